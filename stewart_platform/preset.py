@@ -1,0 +1,421 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""Platform presets: frozen dataclasses and the YAML loader that validates them.
+
+A preset file uses the ROS parameter-file layout (``/**: ros__parameters: ...``, nested groups) so the
+same file configures the nodes. :func:`load_preset` accepts a preset name (a file in ``config/``) or
+a path; every field is checked against :data:`stewart_platform.schema.PRESET_FIELDS` and the
+geometry is checked as a whole (six distinct joints, home inside the stroke, non-singular Jacobian).
+
+Frames: {b} base at the centroid of the ceiling joints, z up; {p} platform at the centroid of its
+joints. Arrays of legs are ``(6,)`` or ``(6, 3)``, legs A..F in the order of the preset's joint table.
+"""
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import PresetError
+from .schema import FIELDS_BY_NAME, PRESET_FIELDS
+
+DEFAULT_PRESET = 'ubc_1997'
+
+
+def _frozen_array(values, shape=None):
+    arr = np.array(values, dtype=np.float64)
+    if shape is not None:
+        arr = arr.reshape(shape)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Joint layout and stroke of the six legs.
+
+    :param b_b_i: base joints in {b}, shape (6, 3) [m].
+    :param p_p_i: platform joints in {p}, shape (6, 3) [m].
+    :param l_min: fully retracted pin-to-pin length [m].
+    :param l_max: fully extended pin-to-pin length [m].
+    :param home_pose: (x, y, z, roll, pitch, yaw) of {p} in {b}, shape (6,) [m, rad].
+    """
+
+    b_b_i: np.ndarray
+    p_p_i: np.ndarray
+    l_min: float
+    l_max: float
+    home_pose: np.ndarray
+
+    @property
+    def stroke(self):
+        """Usable stroke ``l_max - l_min`` [m]."""
+        return self.l_max - self.l_min
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBody:
+    """The moving platform (and anything rigidly fixed to it).
+
+    :param mass: [kg].
+    :param p_inertia: inertia about the CoM, in {p} axes, shape (3, 3) [kg m^2].
+    :param p_com: centre of mass in {p}, shape (3,) [m].
+    """
+
+    mass: float
+    p_inertia: np.ndarray
+    p_com: np.ndarray
+
+
+@dataclass(frozen=True)
+class LegBodies:
+    """A leg as two slender bodies: the upper cylinder (on the base joint) and the lower rod.
+
+    :param m_u: cylinder mass [kg].
+    :param l_u: cylinder CoM distance from the base joint [m].
+    :param i_u: cylinder inertia about its CoM, perpendicular to the axis [kg m^2].
+    :param m_l: rod mass [kg].
+    :param l_l: rod CoM distance from the platform joint [m].
+    :param i_l: rod inertia about its CoM, perpendicular to the axis [kg m^2].
+    """
+
+    m_u: float
+    l_u: float
+    i_u: float
+    m_l: float
+    l_l: float
+    i_l: float
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Cylinder, supply, fluid and valve of one leg (the same on all six).
+
+    Derived quantities are properties: bore area ``A``, annulus area ``a``, the length ``L`` at which
+    the blind chamber's volume would be zero, and ``omega_e`` in rad/s.
+    """
+
+    bore_diameter: float
+    rod_diameter: float
+    dead_volume: float
+    viscous_friction: float
+    supply_pressure: float
+    tank_pressure: float
+    density: float
+    bulk_modulus: float
+    discharge_coefficient: float
+    port_width: float
+    spool_max: float
+    underlap: float
+    valve_frequency_hz: float
+    valve_damping: float
+    dac_bits: int
+    dac_full_scale_v: float
+
+    @property
+    def bore_area(self):
+        """Blind-end piston area A [m^2]."""
+        return math.pi / 4.0 * self.bore_diameter ** 2
+
+    @property
+    def annulus_area(self):
+        """Rod-side annulus area a [m^2]."""
+        return self.bore_area - math.pi / 4.0 * self.rod_diameter ** 2
+
+    @property
+    def omega_e(self):
+        """Valve natural frequency [rad/s]."""
+        return 2.0 * math.pi * self.valve_frequency_hz
+
+    def zero_volume_length(self, l_min):
+        """Leg length L at which the blind chamber volume would be zero [m]: l_min - V_dead / A."""
+        return l_min - self.dead_volume / self.bore_area
+
+
+@dataclass(frozen=True)
+class ControlDefaults:
+    """Digital control defaults of the preset."""
+
+    sample_period: float
+    delay_samples: int
+    kp_p_only: float
+    kp_pressure_feedback: float
+
+
+@dataclass(frozen=True, eq=False)
+class Platform:
+    """A complete platform preset.
+
+    :param name: preset name.
+    :param geometry: :class:`Geometry`.
+    :param body: the platform :class:`RigidBody`.
+    :param legs: :class:`LegBodies`.
+    :param gravity: magnitude [m/s^2]; the gravity vector is (0, 0, -gravity) in {b}.
+    :param actuator: :class:`Actuator`.
+    :param control: :class:`ControlDefaults`.
+    :param values: the validated flat field values, dotted name -> value.
+    """
+
+    name: str
+    geometry: Geometry
+    body: RigidBody
+    legs: LegBodies
+    gravity: float
+    actuator: Actuator
+    control: ControlDefaults
+    values: dict
+
+    @property
+    def b_gravity(self):
+        """Gravity vector in {b}, shape (3,) [m/s^2]."""
+        return np.array([0.0, 0.0, -self.gravity])
+
+    def replace(self, **overrides):
+        """Return a copy with dotted fields overridden, validated like a file.
+
+        :param overrides: dotted names with ``__`` for ``.``, e.g. ``platform__mass_kg=220.0``.
+        """
+        values = dict(self.values)
+        for key, value in overrides.items():
+            name = key.replace('__', '.')
+            if name not in FIELDS_BY_NAME:
+                raise PresetError(f'unknown preset field {name!r}', field=name)
+            values[name] = value
+        return platform_from_values(values, source=f'{self.name} (overridden)')
+
+
+def config_dir():
+    """Return the directory that holds the preset YAML files.
+
+    Looked up in order: ``$STEWART_CONFIG_DIR``; the source tree (``config/`` beside the package);
+    the ament share directory ``share/stewart_platform/config`` of an installed prefix.
+    """
+    env = os.environ.get('STEWART_CONFIG_DIR')
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / 'config']
+    for parent in here.parents:
+        candidates.append(parent / 'share' / 'stewart_platform' / 'config')
+    import sys
+    candidates.append(Path(sys.prefix) / 'share' / 'stewart_platform' / 'config')
+    for cand in candidates:
+        if (cand / f'{DEFAULT_PRESET}.yaml').is_file():
+            return cand
+    raise PresetError('cannot find the preset directory config/ (set STEWART_CONFIG_DIR)')
+
+
+def available_presets():
+    """Names of the presets shipped in :func:`config_dir`."""
+    return sorted(p.stem for p in config_dir().glob('*.yaml'))
+
+
+def _flatten(tree, prefix=''):
+    flat = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _unwrap_ros(doc, source):
+    """Return the ``ros__parameters`` mapping of a ROS parameter file (or the document itself)."""
+    if not isinstance(doc, dict):
+        raise PresetError(f'{source}: a preset must be a YAML mapping, got {type(doc).__name__}')
+    for value in doc.values():
+        if isinstance(value, dict) and 'ros__parameters' in value:
+            params = value['ros__parameters']
+            if not isinstance(params, dict):
+                raise PresetError(f'{source}: ros__parameters must be a mapping')
+            return params
+    return doc
+
+
+def _check_number(field, value, source):
+    where = f'{source}: {field.name}'
+    if isinstance(value, str):
+        # YAML 1.1 reads 6.895e6 (no sign in the exponent) as a string; ROS reads it as a double.
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise PresetError(f'{where} = {value!r} is not a number; allowed {field.allowed()}',
+                          field=field.name, value=value, allowed=field.allowed())
+    if field.kind == 'int' and not float(value).is_integer():
+        raise PresetError(f'{where} = {value!r} is not an integer; allowed {field.allowed()}',
+                          field=field.name, value=value, allowed=field.allowed())
+    v = float(value)
+    below = v <= field.low if field.low_open else v < field.low
+    if not math.isfinite(v) or below or v > field.high:
+        raise PresetError(f'{where} = {value!r} is out of range; allowed {field.allowed()}',
+                          field=field.name, value=value, allowed=field.allowed())
+    return int(v) if field.kind == 'int' else v
+
+
+def validate_values(raw, source='preset'):
+    """Check a flat mapping of dotted names against the schema.
+
+    :param raw: dotted name -> value.
+    :param source: file name or label used in messages.
+    :returns: a new dict with every field present (defaults filled), numbers as float/int and
+        arrays as tuples of floats.
+    :raises PresetError: naming the field, the value and its allowed range.
+    """
+    unknown = sorted(set(raw) - set(FIELDS_BY_NAME))
+    if unknown:
+        raise PresetError(f'{source}: unknown field {unknown[0]!r}', field=unknown[0])
+    out = {}
+    for field in PRESET_FIELDS:
+        if field.name not in raw:
+            if field.default is None:
+                raise PresetError(f'{source}: missing field {field.name} ({field.allowed()})',
+                                  field=field.name, allowed=field.allowed())
+            out[field.name] = field.default
+            continue
+        value = raw[field.name]
+        if field.kind == 'string':
+            if not isinstance(value, str) or not value:
+                raise PresetError(f'{source}: {field.name} = {value!r} must be a non-empty string',
+                                  field=field.name, value=value)
+            out[field.name] = value
+        elif field.kind == 'float_array':
+            if not isinstance(value, (list, tuple)) or len(value) != field.length:
+                raise PresetError(
+                    f'{source}: {field.name} = {value!r} must be a list of {field.allowed()}',
+                    field=field.name, value=value, allowed=field.allowed())
+            sub = dataclasses.replace(field, kind='float', length=0)
+            out[field.name] = tuple(_check_number(sub, v, source) for v in value)
+        else:
+            out[field.name] = _check_number(field, value, source)
+    return out
+
+
+def platform_from_values(raw, source='preset'):
+    """Build a validated :class:`Platform` from a flat mapping of dotted names.
+
+    :raises PresetError: on any missing, malformed, non-finite or out-of-range field, or an invalid
+        geometry as a whole.
+    """
+    v = validate_values(raw, source)
+    g = 'geometry.'
+    b_b_i = _frozen_array(np.column_stack([v[g + 'base_joint_x_m'], v[g + 'base_joint_y_m'],
+                                           v[g + 'base_joint_z_m']]))
+    p_p_i = _frozen_array(np.column_stack([v[g + 'platform_joint_x_m'],
+                                           v[g + 'platform_joint_y_m'],
+                                           v[g + 'platform_joint_z_m']]))
+    geometry = Geometry(b_b_i, p_p_i, v[g + 'leg_min_length_m'], v[g + 'leg_max_length_m'],
+                        _frozen_array(v[g + 'home_pose']))
+    ixx, iyy, izz, ixy, ixz, iyz = v['platform.inertia_kgm2']
+    inertia = _frozen_array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    body = RigidBody(v['platform.mass_kg'], inertia, _frozen_array(v['platform.com_m']))
+    legs = LegBodies(v['leg.cylinder_mass_kg'], v['leg.cylinder_com_m'],
+                     v['leg.cylinder_inertia_kgm2'], v['leg.rod_mass_kg'], v['leg.rod_com_m'],
+                     v['leg.rod_inertia_kgm2'])
+    actuator = Actuator(
+        v['actuator.bore_diameter_m'], v['actuator.rod_diameter_m'],
+        v['actuator.dead_volume_m3'], v['actuator.viscous_friction_nspm'],
+        v['supply.supply_pressure_pa'], v['supply.tank_pressure_pa'],
+        v['fluid.density_kgpm3'], v['fluid.bulk_modulus_pa'],
+        v['valve.discharge_coefficient'], v['valve.port_width_m'], v['valve.spool_max_m'],
+        v['valve.underlap_m'], v['valve.natural_frequency_hz'], v['valve.damping_ratio'],
+        v['valve.dac_bits'], v['valve.dac_full_scale_v'])
+    control = ControlDefaults(v['control.sample_period_s'], v['control.delay_samples'],
+                              v['control.kp_p_only_per_m2'],
+                              v['control.kp_pressure_feedback_per_m2'])
+    platform = Platform(v['preset_name'], geometry, body, legs, v['platform.gravity_mps2'],
+                        actuator, control, v)
+    _check_platform(platform, source)
+    return platform
+
+
+def _check_platform(platform, source):
+    """Whole-preset checks that no single field's range can express."""
+    geo, act = platform.geometry, platform.actuator
+    if geo.l_max <= geo.l_min:
+        raise PresetError(
+            f'{source}: geometry.leg_max_length_m = {geo.l_max!r} must exceed '
+            f'geometry.leg_min_length_m = {geo.l_min!r}', field='geometry.leg_max_length_m',
+            value=geo.l_max, allowed=f'({geo.l_min:g}, 50] m')
+    if act.rod_diameter >= act.bore_diameter:
+        raise PresetError(
+            f'{source}: actuator.rod_diameter_m = {act.rod_diameter!r} must be smaller than '
+            f'actuator.bore_diameter_m = {act.bore_diameter!r} (annulus not smaller than bore)',
+            field='actuator.rod_diameter_m', value=act.rod_diameter,
+            allowed=f'(0, {act.bore_diameter:g}) m')
+    if act.tank_pressure >= act.supply_pressure:
+        raise PresetError(
+            f'{source}: supply.tank_pressure_pa = {act.tank_pressure!r} must be below '
+            f'supply.supply_pressure_pa = {act.supply_pressure!r}', field='supply.tank_pressure_pa',
+            value=act.tank_pressure, allowed=f'[0, {act.supply_pressure:g}) Pa')
+    eig = np.linalg.eigvalsh(platform.body.p_inertia)
+    if eig.min() <= 0.0 or eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
+        raise PresetError(
+            f'{source}: platform.inertia_kgm2 = {platform.values["platform.inertia_kgm2"]!r} is '
+            'not a physical inertia (positive definite, triangle inequality)',
+            field='platform.inertia_kgm2', value=platform.values['platform.inertia_kgm2'])
+    for name, joints in (('base', geo.b_b_i), ('platform', geo.p_p_i)):
+        dist = np.linalg.norm(joints[:, None, :] - joints[None, :, :], axis=-1)
+        dist[np.diag_indices(6)] = np.inf
+        if dist.min() < 1e-6:
+            i, j = np.unravel_index(np.argmin(dist), dist.shape)
+            raise PresetError(
+                f'{source}: geometry.{name}_joint_*: joints {"ABCDEF"[i]} and {"ABCDEF"[j]} '
+                'coincide (six distinct joints needed)', field=f'geometry.{name}_joint_x_m')
+    home = geo.home_pose
+    if home[2] >= 0.0:
+        raise PresetError(
+            f'{source}: geometry.home_pose z = {home[2]!r} must be negative (the platform hangs '
+            'below the base)', field='geometry.home_pose', value=tuple(home),
+            allowed='z < 0 m')
+    # Imported here: kinematics imports this module for the type only.
+    from . import kinematics
+    lengths = kinematics.leg_lengths(geo, home)
+    bad = np.flatnonzero((lengths < geo.l_min) | (lengths > geo.l_max))
+    if bad.size:
+        i = int(bad[0])
+        raise PresetError(
+            f'{source}: geometry.home_pose puts leg {"ABCDEF"[i]} at {lengths[i]:.4f} m, outside '
+            f'the stroke [{geo.l_min:g}, {geo.l_max:g}] m', field='geometry.home_pose',
+            value=tuple(home), allowed=f'leg lengths in [{geo.l_min:g}, {geo.l_max:g}] m')
+    cond = np.linalg.cond(kinematics.jacobian(geo, home))
+    if not np.isfinite(cond) or cond > 1e6:
+        raise PresetError(
+            f'{source}: the Jacobian at geometry.home_pose is singular (condition number '
+            f'{cond:.3g} > 1e6)', field='geometry.home_pose', value=tuple(home))
+
+
+def load_preset(name_or_path=DEFAULT_PRESET):
+    """Load and validate a preset.
+
+    :param name_or_path: a preset name in :func:`config_dir` (e.g. ``'ubc_1997'``) or a path to a
+        YAML file.
+    :returns: :class:`Platform`.
+    :raises PresetError: on a missing file, bad YAML, or any invalid field.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if not (path.suffix in ('.yaml', '.yml') or os.sep in text or path.is_file()):
+        path = config_dir() / f'{text}.yaml'
+        if not path.is_file():
+            raise PresetError(
+                f'unknown preset {text!r}; available: {", ".join(available_presets())}',
+                field='preset', value=text)
+    if not path.is_file():
+        raise PresetError(f'preset file {str(path)!r} does not exist', field='preset', value=text)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise PresetError(f'{path}: not valid YAML{where}', field='preset', value=str(path)) \
+            from None
+    params = _unwrap_ros(doc, str(path))
+    return platform_from_values(_flatten(params), source=path.name)

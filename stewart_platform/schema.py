@@ -1,0 +1,135 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The one schema of the platform parameters: name, type, unit, allowed range, description.
+
+Preset files (``config/*.yaml``) are checked against it, and the ROS nodes build their parameter
+descriptors from it, so a range is written down exactly once.
+
+A field's ``name`` is its dotted path below ``ros__parameters`` in a preset file, e.g.
+``valve.underlap_m``. Array fields have a fixed ``length``; ranges apply element-wise.
+"""
+
+import math
+from dataclasses import dataclass
+
+_INF = math.inf
+
+
+@dataclass(frozen=True)
+class Field:
+    """One parameter.
+
+    :param name: dotted name, e.g. ``'supply.supply_pressure_pa'``.
+    :param kind: ``'float'``, ``'int'``, ``'float_array'`` or ``'string'``.
+    :param unit: SI unit, ``'-'`` when dimensionless.
+    :param low: smallest allowed value (element-wise for arrays).
+    :param high: largest allowed value.
+    :param low_open: ``True`` when ``low`` itself is excluded.
+    :param length: number of elements of an array field.
+    :param default: value used when a preset omits the field; ``None`` makes it required.
+    :param description: one line for users and for ``ParameterDescriptor.description``.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    low: float = -_INF
+    high: float = _INF
+    low_open: bool = False
+    length: int = 0
+    default: object = None
+    description: str = ''
+
+    def allowed(self):
+        """Return the allowed range as text, e.g. ``'(0, 1e+08] Pa'``."""
+        if self.kind == 'string':
+            return 'a string'
+        lo = '(' if self.low_open else '['
+        text = f'{lo}{self.low:g}, {self.high:g}] {self.unit}'.rstrip()
+        if self.length:
+            text = f'{self.length} values, each in {text}'
+        return text
+
+
+def _f(name, unit, low=-_INF, high=_INF, low_open=False, default=None, description=''):
+    return Field(name, 'float', unit, low, high, low_open, 0, default, description)
+
+
+def _a(name, unit, length, low=-_INF, high=_INF, low_open=False, default=None, description=''):
+    return Field(name, 'float_array', unit, low, high, low_open, length, default, description)
+
+
+def _i(name, unit, low, high, default=None, description=''):
+    return Field(name, 'int', unit, low, high, False, 0, default, description)
+
+
+#: Every field of a platform preset, in the order of ``config/ubc_1997.yaml``.
+PRESET_FIELDS = (
+    Field('preset_name', 'string', '-', description='name of the preset'),
+    # geometry
+    _a('geometry.base_joint_x_m', 'm', 6, -20.0, 20.0,
+       description='x of the base (ceiling) joints b_i in {b}, legs A..F'),
+    _a('geometry.base_joint_y_m', 'm', 6, -20.0, 20.0, description='y of b_i in {b}'),
+    _a('geometry.base_joint_z_m', 'm', 6, -20.0, 20.0, description='z of b_i in {b}'),
+    _a('geometry.platform_joint_x_m', 'm', 6, -20.0, 20.0,
+       description='x of the platform joints p_i in {p}, legs A..F'),
+    _a('geometry.platform_joint_y_m', 'm', 6, -20.0, 20.0, description='y of p_i in {p}'),
+    _a('geometry.platform_joint_z_m', 'm', 6, -20.0, 20.0, description='z of p_i in {p}'),
+    _f('geometry.leg_min_length_m', 'm', 0.0, 50.0, True,
+       description='pin-to-pin leg length fully retracted'),
+    _f('geometry.leg_max_length_m', 'm', 0.0, 50.0, True,
+       description='pin-to-pin leg length fully extended'),
+    _a('geometry.home_pose', 'm, rad', 6, -20.0, 20.0,
+       description='home pose (x, y, z, roll, pitch, yaw) of {p} in {b}; z < 0: the platform hangs'),
+    # platform rigid body
+    _f('platform.mass_kg', 'kg', 0.0, 1e5, True, description='mass of the moving platform m_p'),
+    _a('platform.inertia_kgm2', 'kg m^2', 6, -1e5, 1e5,
+       description='inertia about the CoM in {p}: Ixx, Iyy, Izz, Ixy, Ixz, Iyz'),
+    _a('platform.com_m', 'm', 3, -20.0, 20.0, description='centre of mass of the platform in {p}'),
+    _f('platform.gravity_mps2', 'm/s^2', 0.0, 100.0,
+       description='gravity magnitude; gravity acts along -z of {b}'),
+    # legs
+    _f('leg.cylinder_mass_kg', 'kg', 0.0, 1e4, description='upper cylinder (barrel) mass m_u'),
+    _f('leg.cylinder_com_m', 'm', 0.0, 50.0,
+       description='distance l_u of the cylinder CoM from the base joint'),
+    _f('leg.cylinder_inertia_kgm2', 'kg m^2', 0.0, 1e4,
+       description='cylinder inertia about its own CoM, perpendicular to the leg axis'),
+    _f('leg.rod_mass_kg', 'kg', 0.0, 1e4, description='lower rod + piston + eye mass m_l'),
+    _f('leg.rod_com_m', 'm', 0.0, 50.0,
+       description='distance l_l of the rod CoM from the platform joint'),
+    _f('leg.rod_inertia_kgm2', 'kg m^2', 0.0, 1e4,
+       description='rod inertia about its own CoM, perpendicular to the leg axis'),
+    # actuator
+    _f('actuator.bore_diameter_m', 'm', 0.0, 2.0, True, description='cylinder bore D'),
+    _f('actuator.rod_diameter_m', 'm', 0.0, 2.0, True,
+       description='piston rod diameter d (must be smaller than the bore)'),
+    _f('actuator.dead_volume_m3', 'm^3', 0.0, 1.0, True,
+       description='blind-end volume at full retraction (ports, manifold)'),
+    _f('actuator.viscous_friction_nspm', 'N s/m', 0.0, 1e7,
+       description='viscous friction B (seal friction)'),
+    # supply and fluid
+    _f('supply.supply_pressure_pa', 'Pa', 0.0, 1e8, True, description='supply pressure P_s'),
+    _f('supply.tank_pressure_pa', 'Pa', 0.0, 1e7, description='tank pressure P_t'),
+    _f('fluid.density_kgpm3', 'kg/m^3', 0.0, 1e4, True, description='oil density rho'),
+    _f('fluid.bulk_modulus_pa', 'Pa', 0.0, 1e11, True, description='effective bulk modulus beta'),
+    # valve
+    _f('valve.discharge_coefficient', '-', 0.0, 1.0, True, description='orifice C_d'),
+    _f('valve.port_width_m', 'm', 0.0, 1.0, True, description='port width (area gradient) w'),
+    _f('valve.spool_max_m', 'm', 0.0, 0.1, True, description='spool stroke X_max'),
+    _f('valve.underlap_m', 'm', 0.0, 0.01, description='underlap U (0: critically lapped)'),
+    _f('valve.natural_frequency_hz', 'Hz', 0.0, 1e4, True,
+       description='valve natural frequency omega_e / 2 pi (eq. 30)'),
+    _f('valve.damping_ratio', '-', 0.0, 10.0, True, description='valve damping ratio xi_e'),
+    _i('valve.dac_bits', 'bit', 1, 32, description='D/A converter resolution'),
+    _f('valve.dac_full_scale_v', 'V', 0.0, 1000.0, True,
+       description='D/A full scale: +/- this voltage is +/- X_max of spool'),
+    # digital control
+    _f('control.sample_period_s', 's', 0.0, 1.0, True, description='controller sample period T_s'),
+    _i('control.delay_samples', 'samples', 0, 100, description='computation delay'),
+    _f('control.kp_p_only_per_m2', '1/m^2', 0.0, 1e6,
+       description='usable K_p of plain P control (X_v = K_p A (l_d - l))'),
+    _f('control.kp_pressure_feedback_per_m2', '1/m^2', 0.0, 1e6,
+       description='K_p of the pressure-feedback law (eq. 39)'),
+)
+
+FIELDS_BY_NAME = {f.name: f for f in PRESET_FIELDS}
