@@ -39,6 +39,11 @@
       rod_diameter_m: 0.0254        # chosen: 1.0 in, a = 6.334e-4 m^2 (a/A = 0.556)
       dead_volume_m3: 5.0e-5        # chosen: port + manifold passage, valve on the cylinder
       viscous_friction_nspm: 2000.0 # chosen: 400 N at 0.2 m/s, ~10 % of force capacity
+      coulomb_friction_n: 0.0       # Coulomb/Stribeck friction off by default
+      stribeck_velocity_mps: 0.01
+      stribeck_ratio: 1.0
+      end_stop_stiffness_npm: 5.0e+7   # chosen: stiff stop, acts only in contact
+      end_stop_damping_nspm: 2.0e+4    # chosen: damps only while closing
 
     supply:
       supply_pressure_pa: 6.895e+6   # chosen: 1000 psi
@@ -47,6 +52,8 @@
     fluid:
       density_kgpm3: 870.0          # chosen: ISO VG 32-46 mineral oil
       bulk_modulus_pa: 0.7e+9        # chosen: effective, with entrained air and line compliance
+      laminar_pressure_pa: 2.0e+5    # chosen: orifice laminar regularisation, 3 % of P_s
+      pressure_floor_pa: 1.0e+4      # chosen: blind-end pressure floor (cavitation)
 
     valve:
       # Moog 760/G761-class two-stage servovalve, 15 gpm at 1000 psi drop, used three-way.

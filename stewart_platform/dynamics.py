@@ -144,7 +144,7 @@ def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):
     mass, bias, jac = np.empty((6, 6)), np.empty(6), np.empty((6, 6))
     geo = platform.geometry
     kernels.rigid_body_terms(geo.b_b_i, geo.p_p_i, params, _leg_model(legs), q[0, :3].copy(),
-                             rot, nu[0], mass, bias, jac)
+                             rot, nu[0], mass, bias, jac, np.empty(6), np.empty(6))
     return mass, bias, jac
 
 

@@ -470,119 +470,160 @@ def leg_kinematics(b, p, d, rot, nu, lu_, ll_, r, a, ln, n_hat, ldot, jac, g_mat
 
 
 @njit(**_OPTS)
-def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, jac_out):
+def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, jac_out,
+                     len_out, ldot_out):
     """Mass matrix and bias force of the platform (and legs): ``M nu_dot + h = J^T f + w_ext``.
 
     Platform (eq. 10, 11 about the CoM ``c = d + R p_com``), written at the {p} origin in {b}:
     ``M_p = [[m I, -m S(r_c)], [m S(r_c), I_b - m S(r_c)^2]]``, ``I_b = R I_p R^T``.
+
     Legs, by ``legs_model``: :data:`LEGS_NONE` (eq. 14), :data:`LEGS_PAPER` (eq. 13: gravity through
     ``h_il``, ``h_iu``; inertia ``t_i^T (I_l(l) + I_u) alpha_i`` about the base joint with
     ``I_l(l) = I_l,cm + m_l (l - l_l)^2`` and ``I_u = I_u,cm + m_u l_u^2``), or :data:`LEGS_EXACT`
-    (cylinder and rod as slender rigid bodies, also the rod's axial inertia and Coriolis terms).
+    (cylinder and rod as slender rigid bodies: also the rod's axial inertia and Coriolis terms).
+
+    Every leg term has the form ``G_i^T phi`` with ``G_i = [I, -S(R p_i)]`` (``a_i_dot = G_i nu``,
+    eq. 4-6: ``h_iu = l_u N_i``, ``h_il = G_i - l_l N_i``, ``t_i = S(n_i) N_i``,
+    ``N_i = (I - n n^T) G_i / l_i``), i.e. a force ``phi`` at the platform joint. So the legs add
+    ``G_i^T K_i G_i`` to M with ``K_i = c_i I + (m_ax - c_i) n n^T``,
+    ``c_i = (m_u l_u^2 + I_u,cm + I_l,cm + m_l (l_i - l_l)^2) / l_i^2`` and ``m_ax = m_l`` (exact) or
+    0 (paper, which neglects the rod's inertia along the leg).
 
     :param params: packed parameters (see ``dynamics.pack_params``), (N_PARAMS,).
     :param nu: twist (v, omega) in {b}, (6,).
     :param mass_out: written with M (6, 6) [kg, kg m, kg m^2].
     :param bias_out: written with h (6,) [N, N m]: gravity, centrifugal and Coriolis terms.
-    :param jac_out: written with J (6, 6).
+    :param jac_out: written with J (6, 6) (eq. 3).
+    :param len_out: written with the leg lengths (6,) [m].
+    :param ldot_out: written with the leg rates ``J nu`` (6,) [m/s].
     """
     m = params[P_MASS]
     g = params[P_G]
-    ip = np.empty((3, 3))
+    v0, v1, v2, w0, w1, w2 = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    # platform inertia in {b}: ib = R Ip R^T
     for k in range(3):
         for j in range(3):
-            ip[k, j] = params[P_INERTIA + 3 * k + j]
-    ib = rot @ ip @ rot.T
-    rc = rot @ params[P_COM:P_COM + 3]
-    w = nu[3:6]
-    for k in range(6):
-        bias_out[k] = 0.0
-        for j in range(6):
-            mass_out[k, j] = 0.0
-    for k in range(3):
-        mass_out[k, k] = m
-    # -m S(rc) in the top right, m S(rc) bottom left
-    s = np.zeros((3, 3))
-    s[0, 1], s[0, 2], s[1, 0] = -rc[2], rc[1], rc[2]
-    s[1, 2], s[2, 0], s[2, 1] = -rc[0], -rc[1], rc[0]
-    ss = s @ s
+            acc = 0.0
+            for s1 in range(3):
+                for s2 in range(3):
+                    acc += rot[k, s1] * params[P_INERTIA + 3 * s1 + s2] * rot[j, s2]
+            mass_out[3 + k, 3 + j] = acc
+    pc0, pc1, pc2 = params[P_COM], params[P_COM + 1], params[P_COM + 2]
+    c0 = rot[0, 0] * pc0 + rot[0, 1] * pc1 + rot[0, 2] * pc2
+    c1 = rot[1, 0] * pc0 + rot[1, 1] * pc1 + rot[1, 2] * pc2
+    c2 = rot[2, 0] * pc0 + rot[2, 1] * pc1 + rot[2, 2] * pc2
+    # I_b omega and omega x I_b omega (before the -m S^2 term is added to the block)
+    iw0 = mass_out[3, 3] * w0 + mass_out[3, 4] * w1 + mass_out[3, 5] * w2
+    iw1 = mass_out[4, 3] * w0 + mass_out[4, 4] * w1 + mass_out[4, 5] * w2
+    iw2 = mass_out[5, 3] * w0 + mass_out[5, 4] * w1 + mass_out[5, 5] * w2
+    # S(rc) and S(rc)^2
+    srow = ((0.0, -c2, c1), (c2, 0.0, -c0), (-c1, c0, 0.0))
     for k in range(3):
         for j in range(3):
-            mass_out[k, 3 + j] = -m * s[k, j]
-            mass_out[3 + k, j] = m * s[k, j]
-            mass_out[3 + k, 3 + j] = ib[k, j] - m * ss[k, j]
-    wxrc = np.cross(w, rc)
-    # force on the CoM at nu_dot = 0, gravity included: m (w x (w x rc)) - m g_vec
-    fb = m * np.cross(w, wxrc)
-    fb[2] += m * g
-    iw = ib @ w
-    tb = np.cross(w, iw) + np.cross(rc, fb)
-    for k in range(3):
-        bias_out[k] = fb[k]
-        bias_out[3 + k] = tb[k]
+            mass_out[k, j] = m if k == j else 0.0
+            mass_out[k, 3 + j] = -m * srow[k][j]
+            mass_out[3 + k, j] = m * srow[k][j]
+            ss = srow[k][0] * srow[0][j] + srow[k][1] * srow[1][j] + srow[k][2] * srow[2][j]
+            mass_out[3 + k, 3 + j] -= m * ss
+    # force on the CoM at nu_dot = 0, gravity included: m (w x (w x rc)) + m g e_z
+    x0, x1, x2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
+    f0 = m * (w1 * x2 - w2 * x1)
+    f1 = m * (w2 * x0 - w0 * x2)
+    f2 = m * (w0 * x1 - w1 * x0) + m * g
+    bias_out[0], bias_out[1], bias_out[2] = f0, f1, f2
+    bias_out[3] = w1 * iw2 - w2 * iw1 + c1 * f2 - c2 * f1
+    bias_out[4] = w2 * iw0 - w0 * iw2 + c2 * f0 - c0 * f2
+    bias_out[5] = w0 * iw1 - w1 * iw0 + c0 * f1 - c1 * f0
 
-    r = np.empty((6, 3))
-    a = np.empty((6, 3))
-    ln = np.empty(6)
-    n_hat = np.empty((6, 3))
-    ldot = np.empty(6)
-    g_mat = np.empty((6, 3, 6))
-    n_mat = np.empty((6, 3, 6))
-    t_mat = np.empty((6, 3, 6))
-    om = np.empty((6, 3))
-    ab_a = np.empty((6, 3))
-    ab_n = np.empty((6, 3))
-    mu, lu_, iu = params[P_MU], params[P_LU], params[P_IU]
-    ml, ll_, il_ = params[P_ML], params[P_LL], params[P_IL]
-    leg_kinematics(b, p, d, rot, nu, lu_, ll_, r, a, ln, n_hat, ldot, jac_out, g_mat, n_mat,
-                   t_mat, om, ab_a, ab_n)
-    if legs_model == LEGS_NONE:
-        return
-    hl = np.empty((3, 6))
-    abl = np.empty(3)
+    mu, lu_, icm = params[P_MU], params[P_LU], params[P_IU] + params[P_IL]
+    ml, ll_ = params[P_ML], params[P_LL]
+    kk = np.empty((3, 3))
+    ks = np.empty((3, 3))
     for i in range(6):
-        t = t_mat[i]
-        nm = n_mat[i]
-        # angular bias acceleration alpha_b = n x n_ddot_b
-        n0, n1, n2 = n_hat[i, 0], n_hat[i, 1], n_hat[i, 2]
-        alpha_b = np.empty(3)
-        alpha_b[0] = n1 * ab_n[i, 2] - n2 * ab_n[i, 1]
-        alpha_b[1] = n2 * ab_n[i, 0] - n0 * ab_n[i, 2]
-        alpha_b[2] = n0 * ab_n[i, 1] - n1 * ab_n[i, 0]
-        if legs_model == LEGS_PAPER:
-            arm = ln[i] - ll_
-            inertia = iu + mu * lu_ * lu_ + il_ + ml * arm * arm
-            # gravity through h_iu = l_u N and h_il = G - l_l N: -m g^T h = +m g h[2, :]
-            for j in range(6):
-                bias_out[j] += mu * g * lu_ * nm[2, j] + ml * g * (g_mat[i, 2, j] - ll_ * nm[2, j])
-                acc = 0.0
-                for k in range(3):
-                    acc += t[k, j] * alpha_b[k]
-                bias_out[j] += inertia * acc
-                for q in range(6):
-                    acc = 0.0
-                    for k in range(3):
-                        acc += t[k, j] * t[k, q]
-                    mass_out[j, q] += inertia * acc
+        # eq. 1 and 3
+        r0 = rot[0, 0] * p[i, 0] + rot[0, 1] * p[i, 1] + rot[0, 2] * p[i, 2]
+        r1 = rot[1, 0] * p[i, 0] + rot[1, 1] * p[i, 1] + rot[1, 2] * p[i, 2]
+        r2 = rot[2, 0] * p[i, 0] + rot[2, 1] * p[i, 1] + rot[2, 2] * p[i, 2]
+        a0, a1, a2 = r0 + d[0] - b[i, 0], r1 + d[1] - b[i, 1], r2 + d[2] - b[i, 2]
+        ln = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        il = 1.0 / ln
+        n0, n1, n2 = a0 * il, a1 * il, a2 * il
+        len_out[i] = ln
+        jac_out[i, 0], jac_out[i, 1], jac_out[i, 2] = n0, n1, n2
+        jac_out[i, 3] = r1 * n2 - r2 * n1
+        jac_out[i, 4] = r2 * n0 - r0 * n2
+        jac_out[i, 5] = r0 * n1 - r1 * n0
+        # velocities: a_dot = v + w x r, l_dot = n . a_dot, n_dot = (a_dot - n l_dot) / l
+        ad0, ad1, ad2 = v0 + w1 * r2 - w2 * r1, v1 + w2 * r0 - w0 * r2, v2 + w0 * r1 - w1 * r0
+        ld = n0 * ad0 + n1 * ad1 + n2 * ad2
+        ldot_out[i] = ld
+        if legs_model == LEGS_NONE:
+            continue
+        nd0, nd1, nd2 = (ad0 - n0 * ld) * il, (ad1 - n1 * ld) * il, (ad2 - n2 * ld) * il
+        # bias accelerations: a_ddot_b = w x (w x r); l_ddot_b; n_ddot_b; alpha_b = n x n_ddot_b
+        y0, y1, y2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
+        aa0, aa1, aa2 = w1 * y2 - w2 * y1, w2 * y0 - w0 * y2, w0 * y1 - w1 * y0
+        lddb = nd0 * ad0 + nd1 * ad1 + nd2 * ad2 + n0 * aa0 + n1 * aa1 + n2 * aa2
+        nn0 = (aa0 - 2.0 * nd0 * ld - n0 * lddb) * il
+        nn1 = (aa1 - 2.0 * nd1 * ld - n1 * lddb) * il
+        nn2 = (aa2 - 2.0 * nd2 * ld - n2 * lddb) * il
+        al0, al1, al2 = n1 * nn2 - n2 * nn1, n2 * nn0 - n0 * nn2, n0 * nn1 - n1 * nn0
+        arm = ln - ll_
+        cc = (mu * lu_ * lu_ + icm + ml * arm * arm) * il * il
+        # phi: the leg's bias force at the platform joint
+        if legs_model == LEGS_EXACT:
+            m_ax = ml
+            # cylinder: P_perp (m_u l_u (l_u n_ddot_b + g e_z)) / l
+            yu0, yu1, yu2 = mu * lu_ * lu_ * nn0, mu * lu_ * lu_ * nn1, mu * lu_ * (lu_ * nn2 + g)
+            # rod: y - (l_l / l) P_perp y, y = m_l (a_ddot_b - l_l n_ddot_b + g e_z)
+            yl0 = ml * (aa0 - ll_ * nn0)
+            yl1 = ml * (aa1 - ll_ * nn1)
+            yl2 = ml * (aa2 - ll_ * nn2 + g)
+            rot_i = icm
         else:
-            icm = iu + il_
-            for k in range(3):
-                for j in range(6):
-                    hl[k, j] = g_mat[i, k, j] - ll_ * nm[k, j]
-                abl[k] = ab_a[i, k] - ll_ * ab_n[i, k]
-            abl[2] += g
-            for j in range(6):
-                acc = 0.0
-                for k in range(3):
-                    acc += (mu * lu_ * nm[k, j] * (lu_ * ab_n[i, k] + (g if k == 2 else 0.0))
-                            + ml * hl[k, j] * abl[k] + icm * t[k, j] * alpha_b[k])
-                bias_out[j] += acc
-                for q in range(6):
-                    acc = 0.0
-                    for k in range(3):
-                        acc += (mu * lu_ * lu_ * nm[k, j] * nm[k, q] + ml * hl[k, j] * hl[k, q]
-                                + icm * t[k, j] * t[k, q])
-                    mass_out[j, q] += acc
+            m_ax = 0.0
+            yu0, yu1, yu2 = 0.0, 0.0, mu * lu_ * g
+            yl0, yl1, yl2 = 0.0, 0.0, ml * g
+            rot_i = mu * lu_ * lu_ + icm + ml * arm * arm
+        dotu = n0 * yu0 + n1 * yu1 + n2 * yu2
+        dotl = n0 * yl0 + n1 * yl1 + n2 * yl2
+        fr = ll_ * il
+        ph0 = (yu0 - n0 * dotu) * il + yl0 - fr * (yl0 - n0 * dotl)
+        ph1 = (yu1 - n1 * dotu) * il + yl1 - fr * (yl1 - n1 * dotl)
+        ph2 = (yu2 - n2 * dotu) * il + yl2 - fr * (yl2 - n2 * dotl)
+        # rotation: I (alpha_b x n) / l
+        ri = rot_i * il
+        ph0 += ri * (al1 * n2 - al2 * n1)
+        ph1 += ri * (al2 * n0 - al0 * n2)
+        ph2 += ri * (al0 * n1 - al1 * n0)
+        bias_out[0] += ph0
+        bias_out[1] += ph1
+        bias_out[2] += ph2
+        bias_out[3] += r1 * ph2 - r2 * ph1
+        bias_out[4] += r2 * ph0 - r0 * ph2
+        bias_out[5] += r0 * ph1 - r1 * ph0
+        # mass: G^T K G = [[K, -K S(r)], [S(r) K, -S(r) K S(r)]], K = c I + (m_ax - c) n n^T
+        nv = (n0, n1, n2)
+        for k in range(3):
+            for j in range(3):
+                kk[k, j] = (m_ax - cc) * nv[k] * nv[j] + (cc if k == j else 0.0)
+        for k in range(3):
+            # (K S(r))[k, :] = row k of K times S(r): column j of S(r) = e_j x r ... use -r x K_row
+            q0, q1, q2 = kk[k, 0], kk[k, 1], kk[k, 2]
+            ks[k, 0] = q1 * r2 - q2 * r1
+            ks[k, 1] = q2 * r0 - q0 * r2
+            ks[k, 2] = q0 * r1 - q1 * r0
+        for k in range(3):
+            for j in range(3):
+                mass_out[k, j] += kk[k, j]
+                mass_out[k, 3 + j] -= ks[k, j]
+                mass_out[3 + j, k] -= ks[k, j]
+        # -S(r) K S(r): column j is -(r x ks[:, j])
+        for j in range(3):
+            q0, q1, q2 = ks[0, j], ks[1, j], ks[2, j]
+            mass_out[3, 3 + j] -= r1 * q2 - r2 * q1
+            mass_out[4, 3 + j] -= r2 * q0 - r0 * q2
+            mass_out[5, 3 + j] -= r0 * q1 - r1 * q0
 
 
 @njit(**_OPTS)
@@ -596,10 +637,12 @@ def inverse_dynamics_batch(b, p, params, legs_model, poses, twists, twist_dots, 
     lu = np.empty((6, 6))
     piv = np.empty(6, dtype=np.int64)
     q = np.empty(6)
+    ln = np.empty(6)
+    ld = np.empty(6)
     for n in range(poses.shape[0]):
         rpy_to_matrix(poses[n, 3], poses[n, 4], poses[n, 5], rot)
         d[0], d[1], d[2] = poses[n, 0], poses[n, 1], poses[n, 2]
-        rigid_body_terms(b, p, params, legs_model, d, rot, twists[n], mass, bias, jac)
+        rigid_body_terms(b, p, params, legs_model, d, rot, twists[n], mass, bias, jac, ln, ld)
         for k in range(6):
             acc = bias[k]
             for j in range(6):

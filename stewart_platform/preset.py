@@ -115,6 +115,13 @@ class Actuator:
     valve_damping: float
     dac_bits: int
     dac_full_scale_v: float
+    laminar_pressure: float = 2e5
+    pressure_floor: float = 1e4
+    coulomb_friction: float = 0.0
+    stribeck_velocity: float = 0.01
+    stribeck_ratio: float = 1.0
+    end_stop_stiffness: float = 5e7
+    end_stop_damping: float = 2e4
 
     @property
     def bore_area(self):
@@ -326,7 +333,10 @@ def platform_from_values(raw, source='preset'):
         v['fluid.density_kgpm3'], v['fluid.bulk_modulus_pa'],
         v['valve.discharge_coefficient'], v['valve.port_width_m'], v['valve.spool_max_m'],
         v['valve.underlap_m'], v['valve.natural_frequency_hz'], v['valve.damping_ratio'],
-        v['valve.dac_bits'], v['valve.dac_full_scale_v'])
+        v['valve.dac_bits'], v['valve.dac_full_scale_v'], v['fluid.laminar_pressure_pa'],
+        v['fluid.pressure_floor_pa'], v['actuator.coulomb_friction_n'],
+        v['actuator.stribeck_velocity_mps'], v['actuator.stribeck_ratio'],
+        v['actuator.end_stop_stiffness_npm'], v['actuator.end_stop_damping_nspm'])
     control = ControlDefaults(v['control.sample_period_s'], v['control.delay_samples'],
                               v['control.kp_p_only_per_m2'],
                               v['control.kp_pressure_feedback_per_m2'])

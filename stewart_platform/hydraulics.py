@@ -1,0 +1,319 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The electrohydraulic actuator of one leg (paper eq. 15-30) and its linearisation (eq. 31-36).
+
+Each leg: a three-way servovalve (underlap U, port width w) on an asymmetric cylinder whose annulus
+(area a) is tied to the supply P_s, the blind end (area A, pressure P_c) fed by the valve. The
+compiled kernels below act on all six legs at once and are the only implementation of these
+equations; the plant's right-hand side calls them.
+
+Model choices beyond the paper (all parameters of the preset):
+
+* Orifice flow (eq. 16-17) with the laminar regularisation that Simscape and Modelica use,
+  ``q = C_d w x sqrt(2/rho) dp / (dp^2 + p_cr^2)^(1/4)``: turbulent ``sqrt(dp)`` for
+  ``|dp| >> p_cr``, linear through zero so the square root's infinite slope never reaches the
+  integrator, and reverse flow when ``dp < 0``.
+* Chamber volume ``V = A (l - l_min) + V_dead`` (never zero); ``P_c_dot = beta / V (Q - A l_dot)``
+  (eq. 18-20 with constant beta); the blind-end pressure stays at or above ``pressure_floor``
+  (cavitation: the rate is cut to zero when it would go lower).
+* Spool (eq. 30) driven by the normalised command ``u`` in [-1, 1] (``X_c = u X_max``); the opening
+  is saturated at ``+/- X_max``.
+* Leg force ``F = A P_c - a P_s - B l_dot - F_coulomb(l_dot) + F_stop(l, l_dot)``; the end stops
+  are a stiff spring-damper acting only in contact and damping only while closing.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .errors import InputError
+
+_OPTS = dict(cache=True, nogil=True)
+
+# Layout of the packed hydraulic parameter vector.
+(H_A, H_AN, H_VDEAD, H_LMIN, H_LMAX, H_B, H_PS, H_PT, H_BETA, H_KOR, H_PCR, H_XMAX, H_U,
+ H_WE, H_XIE, H_PFLOOR, H_FC, H_VS, H_RS, H_KSTOP, H_CSTOP) = range(21)
+N_HYD = 21
+
+
+def pack_hydraulics(platform):
+    """Packed hydraulic parameters of a preset for the kernels, shape (N_HYD,)."""
+    act, geo = platform.actuator, platform.geometry
+    out = np.empty(N_HYD)
+    out[H_A] = act.bore_area
+    out[H_AN] = act.annulus_area
+    out[H_VDEAD] = act.dead_volume
+    out[H_LMIN] = geo.l_min
+    out[H_LMAX] = geo.l_max
+    out[H_B] = act.viscous_friction
+    out[H_PS] = act.supply_pressure
+    out[H_PT] = act.tank_pressure
+    out[H_BETA] = act.bulk_modulus
+    out[H_KOR] = act.discharge_coefficient * act.port_width * math.sqrt(2.0 / act.density)
+    out[H_PCR] = act.laminar_pressure
+    out[H_XMAX] = act.spool_max
+    out[H_U] = act.underlap
+    out[H_WE] = act.omega_e
+    out[H_XIE] = act.valve_damping
+    out[H_PFLOOR] = act.pressure_floor
+    out[H_FC] = act.coulomb_friction
+    out[H_VS] = act.stribeck_velocity
+    out[H_RS] = act.stribeck_ratio
+    out[H_KSTOP] = act.end_stop_stiffness
+    out[H_CSTOP] = act.end_stop_damping
+    return out
+
+
+@njit(**_OPTS)
+def orifice(dp, p_cr):
+    """Regularised ``sign(dp) sqrt(|dp|)``: ``dp / (dp^2 + p_cr^2)^(1/4)`` [Pa^0.5]."""
+    return dp / math.sqrt(math.sqrt(dp * dp + p_cr * p_cr))
+
+
+@njit(**_OPTS)
+def orifice_slope(dp, p_cr):
+    """Derivative of :func:`orifice` with respect to ``dp``."""
+    s = dp * dp + p_cr * p_cr
+    return (0.5 * dp * dp + p_cr * p_cr) / (s * math.sqrt(math.sqrt(s)))
+
+
+@njit(**_OPTS)
+def valve_flow(x_v, p_c, hp):
+    """Eq. 15-17 and 27-29: flow into the blind end of one leg [m^3/s].
+
+    :param x_v: spool position [m] (saturated here at +/- X_max).
+    :param p_c: blind-end pressure [Pa].
+    :param hp: packed hydraulic parameters.
+    """
+    xm = hp[H_XMAX]
+    x = min(max(x_v, -xm), xm)
+    u = hp[H_U]
+    q1 = max(u + x, 0.0) * orifice(hp[H_PS] - p_c, hp[H_PCR])
+    q2 = max(u - x, 0.0) * orifice(p_c - hp[H_PT], hp[H_PCR])
+    return hp[H_KOR] * (q1 - q2)
+
+
+@njit(**_OPTS)
+def chamber_volume(length, hp):
+    """Blind-chamber volume ``A (l - l_min) + V_dead`` [m^3], kept above 10 % of V_dead."""
+    return max(hp[H_A] * (length - hp[H_LMIN]) + hp[H_VDEAD], 0.1 * hp[H_VDEAD])
+
+
+@njit(**_OPTS)
+def pressure_rate(p_c, flow, length, ldot, hp):
+    """Eq. 18-20: ``P_c_dot = beta / V (Q - A l_dot)`` with the cavitation floor [Pa/s]."""
+    rate = hp[H_BETA] / chamber_volume(length, hp) * (flow - hp[H_A] * ldot)
+    if p_c <= hp[H_PFLOOR] and rate < 0.0:
+        return 0.0
+    return rate
+
+
+@njit(**_OPTS)
+def friction_force(ldot, hp):
+    """Viscous plus optional smoothed Coulomb/Stribeck friction, opposing ``l_dot`` [N]."""
+    f = hp[H_B] * ldot
+    if hp[H_FC] > 0.0:
+        vs = hp[H_VS]
+        f += hp[H_FC] * math.tanh(ldot / vs) * (1.0 + (hp[H_RS] - 1.0)
+                                                 * math.exp(-(ldot / vs) ** 2))
+    return f
+
+
+@njit(**_OPTS)
+def end_stop_force(length, ldot, hp):
+    """End stops: spring-damper in contact only, damping only while closing [N] (+ extends)."""
+    if length < hp[H_LMIN]:
+        return hp[H_KSTOP] * (hp[H_LMIN] - length) + hp[H_CSTOP] * max(-ldot, 0.0)
+    if length > hp[H_LMAX]:
+        return -hp[H_KSTOP] * (length - hp[H_LMAX]) - hp[H_CSTOP] * max(ldot, 0.0)
+    return 0.0
+
+
+@njit(**_OPTS)
+def leg_force(p_c, length, ldot, hp):
+    """Eq. 21: force along the leg ``A P_c - a P_s - friction + end stop`` [N] (+ extends)."""
+    return (hp[H_A] * p_c - hp[H_AN] * hp[H_PS] - friction_force(ldot, hp)
+            + end_stop_force(length, ldot, hp))
+
+
+@njit(**_OPTS)
+def actuator_rates(p_c, x_v, xdot_v, command, length, ldot, hp, force_out, pdot_out,
+                   xddot_out):
+    """All six legs: leg forces, pressure rates and spool accelerations (eq. 15-30).
+
+    :param p_c, x_v, xdot_v: pressures [Pa], spool positions [m] and velocities [m/s], (6,).
+    :param command: normalised spool commands in [-1, 1], (6,) (clipped here).
+    :param length, ldot: leg lengths [m] and rates [m/s], (6,).
+    :param force_out: written with the leg forces (6,) [N].
+    :param pdot_out: written with dP_c/dt (6,) [Pa/s].
+    :param xddot_out: written with the spool accelerations (6,) [m/s^2].
+    """
+    we = hp[H_WE]
+    for i in range(6):
+        q = valve_flow(x_v[i], p_c[i], hp)
+        pdot_out[i] = pressure_rate(p_c[i], q, length[i], ldot[i], hp)
+        force_out[i] = leg_force(p_c[i], length[i], ldot[i], hp)
+        u = min(max(command[i], -1.0), 1.0)
+        xddot_out[i] = we * we * (u * hp[H_XMAX] - x_v[i]) - 2.0 * hp[H_XIE] * we * xdot_v[i]
+
+
+@njit(**_OPTS)
+def null_spool(p_c, hp):
+    """Spool position [m] that gives zero flow at pressure ``p_c`` (inside the lap if U > 0)."""
+    s1 = orifice(hp[H_PS] - p_c, hp[H_PCR])
+    s2 = orifice(p_c - hp[H_PT], hp[H_PCR])
+    if hp[H_U] > 0.0:
+        return hp[H_U] * (s2 - s1) / (s1 + s2)
+    return 0.0
+
+
+def static_pressures(platform, leg_forces):
+    """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` (6,) [Pa]."""
+    act = platform.actuator
+    f = np.asarray(leg_forces, dtype=np.float64)
+    return (f + act.annulus_area * act.supply_pressure) / act.bore_area
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Linearisation coefficients of one leg at a pressure and spool position.
+
+    :param p_c: blind-end pressure [Pa]; :param x_v: spool position [m].
+    :param k_q: flow gain dQ/dX_v [m^2/s]; :param k_c: flow-pressure coefficient -dQ/dP_c
+        [m^3/(s Pa)]; :param k_q_outside_lap: flow gain just outside the lap [m^2/s].
+    """
+
+    p_c: float
+    x_v: float
+    k_q: float
+    k_c: float
+    k_q_outside_lap: float
+
+
+def operating_point(platform, p_c, x_v=None):
+    """Flow gain and flow-pressure coefficient of the valve at ``(p_c, x_v)`` (null by default)."""
+    hp = pack_hydraulics(platform)
+    if x_v is None:
+        x_v = null_spool(p_c, hp)
+    s1 = orifice(hp[H_PS] - p_c, hp[H_PCR])
+    s2 = orifice(p_c - hp[H_PT], hp[H_PCR])
+    d1 = orifice_slope(hp[H_PS] - p_c, hp[H_PCR])
+    d2 = orifice_slope(p_c - hp[H_PT], hp[H_PCR])
+    u = hp[H_U]
+    open1, open2 = max(u + x_v, 0.0), max(u - x_v, 0.0)
+    k_q = hp[H_KOR] * ((s1 if u + x_v > 0 else 0.0) + (s2 if u - x_v > 0 else 0.0))
+    k_c = hp[H_KOR] * (open1 * d1 + open2 * d2)
+    return OperatingPoint(float(p_c), float(x_v), float(k_q), float(k_c), float(hp[H_KOR] * s1))
+
+
+@dataclass(frozen=True)
+class LegLinearModel:
+    """The paper's linear single-cylinder model (eq. 31) at an operating point.
+
+    :param mass: load mass M [kg]; :param volume: oil volume V_0 [m^3]; :param k_q, k_c: valve
+        coefficients; :param omega_h, xi_h: hydraulic natural frequency [rad/s] and damping;
+        :param omega_e, xi_e: valve; :param area: A [m^2]; :param spool_max: X_max [m].
+    """
+
+    mass: float
+    volume: float
+    area: float
+    beta: float
+    friction: float
+    k_q: float
+    k_c: float
+    omega_h: float
+    xi_h: float
+    omega_e: float
+    xi_e: float
+    spool_max: float
+
+    def state_space(self, include_kc=True):
+        """5th-order state space, states (l, l_dot, P_c, X_v, X_v_dot), inputs (u, f).
+
+        ``u`` is the normalised spool command (X_c = u X_max), ``f`` an external force on the leg
+        [N] (opposing extension); outputs (l, X_v, P_c) about the operating point.
+        """
+        from scipy import signal
+        cap = self.volume / self.beta
+        kc = self.k_c if include_kc else 0.0
+        we, xe = self.omega_e, self.xi_e
+        a = np.array([
+            [0.0, 1.0, 0.0, 0.0, 0.0],
+            [0.0, -self.friction / self.mass, self.area / self.mass, 0.0, 0.0],
+            [0.0, -self.area / cap, -kc / cap, self.k_q / cap, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 1.0],
+            [0.0, 0.0, 0.0, -we * we, -2.0 * xe * we]])
+        b = np.array([[0.0, 0.0], [0.0, -1.0 / self.mass], [0.0, 0.0],
+                      [0.0, 0.0], [we * we * self.spool_max, 0.0]])
+        c = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0], [0, 0, 1.0, 0, 0]])
+        return signal.StateSpace(a, b, c, np.zeros((3, 2)))
+
+    def spool_tf(self):
+        """Eq. 30: X_v / u = X_max / (s^2 / w_e^2 + 2 xi_e s / w_e + 1)."""
+        from scipy import signal
+        we, xe = self.omega_e, self.xi_e
+        return signal.TransferFunction([self.spool_max], [1.0 / we ** 2, 2.0 * xe / we, 1.0])
+
+    def length_per_spool_tf(self):
+        """Eq. 31 without the valve: L / X_v = (K_q / A) / (s (s^2/w_h^2 + 2 xi_h s / w_h + 1))."""
+        from scipy import signal
+        wh, xh = self.omega_h, self.xi_h
+        return signal.TransferFunction([self.k_q / self.area],
+                                       [1.0 / wh ** 2, 2.0 * xh / wh, 1.0, 0.0])
+
+    def length_tf(self):
+        """Eq. 31, command to length: L / u (fifth order)."""
+        from scipy import signal
+        sp, lp = self.spool_tf(), self.length_per_spool_tf()
+        return signal.TransferFunction(np.polymul(sp.num, lp.num), np.polymul(sp.den, lp.den))
+
+    def compliance_tf(self):
+        """Eq. 31's force term: L / F = -(V_0 / (A^2 beta)) / (s^2/w_h^2 + 2 xi_h s/w_h + 1)."""
+        from scipy import signal
+        wh, xh = self.omega_h, self.xi_h
+        return signal.TransferFunction([-self.volume / (self.area ** 2 * self.beta)],
+                                       [1.0 / wh ** 2, 2.0 * xh / wh, 1.0])
+
+    def volume_tf(self, p_s_annulus=0.0):
+        """Eq. 36: ``(l - L) / V_u = K_v / (s^2/w_n^2 + 2 xi s/w_n + 1)``, K_v = (1 - P_s a/(A beta))/A.
+
+        :param p_s_annulus: ``P_s a`` [N]; 0 gives the ``beta >> P_c`` limit.
+        """
+        from scipy import signal
+        wh, xh = self.omega_h, self.xi_h
+        k_v = (1.0 - p_s_annulus / (self.area * self.beta)) / self.area
+        return signal.TransferFunction([k_v], [1.0 / wh ** 2, 2.0 * xh / wh, 1.0])
+
+
+def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_lap=False):
+    """Eq. 31 for one leg carrying ``mass`` at ``length`` (default home) and pressure ``p_c``.
+
+    :param mass: load mass M on the leg [kg] (e.g. the heave-equivalent mass).
+    :param length: leg length [m]; the oil volume is ``A (l - l_min) + V_dead``.
+    :param p_c: blind-end pressure [Pa]; default: the mean static pressure of the platform
+        hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``).
+    :param x_v: spool position [m], default the null spool at ``p_c``.
+    :param outside_lap: use the flow gain just outside the lap (large-signal K_q).
+    :returns: :class:`LegLinearModel` with ``omega_h = A sqrt(beta / (V_0 M))`` and
+        ``xi_h = B / (2 A) sqrt(V_0 / (beta M))``.
+    """
+    act, geo = platform.actuator, platform.geometry
+    if not (np.isfinite(mass) and mass > 0.0):
+        raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
+    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
+    area = act.bore_area
+    if p_c is None:
+        from .dynamics import static_leg_forces
+        p_c = float(np.mean(static_pressures(platform, static_leg_forces(platform, legs='none'))))
+    op = operating_point(platform, p_c, x_v)
+    volume = area * (length - geo.l_min) + act.dead_volume
+    beta = act.bulk_modulus
+    omega_h = area * math.sqrt(beta / (volume * mass))
+    xi_h = act.viscous_friction / (2.0 * area) * math.sqrt(volume / (beta * mass))
+    k_q = op.k_q_outside_lap if outside_lap else op.k_q
+    return LegLinearModel(float(mass), float(volume), float(area), float(beta),
+                          float(act.viscous_friction), float(k_q), float(op.k_c), omega_h, xi_h,
+                          act.omega_e, act.valve_damping, act.spool_max)

@@ -1,0 +1,348 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The coupled nonlinear plant: six electrohydraulic legs driving the 6-DOF platform.
+
+State layout of one platform, ``x`` shape (31,) (:data:`STATE_SIZE`), SI units::
+
+    x[0:3]    d       platform origin in {b} [m]
+    x[3:7]    quat    b_R_p as a unit quaternion (x, y, z, w)
+    x[7:10]   v       velocity of the platform origin in {b} [m/s]
+    x[10:13]  omega   angular velocity in {b} [rad/s]
+    x[13:19]  p_c     blind-end pressures of legs A..F [Pa]
+    x[19:25]  x_v     spool positions [m]
+    x[25:31]  xdot_v  spool velocities [m/s]
+
+Input ``u`` shape (6,): normalised spool commands in [-1, 1] (saturated). Optional external
+wrench ``w_ext`` shape (6,): force [N] and moment [N m] about the {p} origin, in {b}.
+
+Dynamics ``f(t, x, u, params) -> xdot`` (:func:`rhs`): leg lengths and rates from the pose (eq. 1,
+2), the actuators (eq. 15-30, :mod:`stewart_platform.hydraulics`), and the rigid body
+``M nu_dot + h = J^T F + w_ext`` (:mod:`stewart_platform.kernels`), the legs' own dynamics
+switchable (``legs='exact'``, ``'paper'`` or ``'none'``). The integrator is fixed-step RK4 with the
+input held constant over each control period (zero-order hold) and ``substeps`` steps inside it.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from stewart_platform import dynamics, hydraulics, kernels
+from stewart_platform.errors import InputError, StewartError
+from stewart_platform.kinematics import as_poses, leg_lengths
+
+STATE_SIZE = 31
+SL_POS, SL_QUAT, SL_VEL, SL_OMEGA = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
+SL_P, SL_XV, SL_XVD = slice(13, 19), slice(19, 25), slice(25, 31)
+
+_OPTS = dict(cache=True, nogil=True)
+
+
+class StepSizeError(StewartError, ValueError):
+    """The integration step is too large for the model's fastest mode."""
+
+
+@njit(**_OPTS)
+def quat_to_matrix(q, out):
+    """Rotation matrix of a unit quaternion (x, y, z, w) into ``out`` (3, 3)."""
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[0, 1] = 2.0 * (x * y - z * w)
+    out[0, 2] = 2.0 * (x * z + y * w)
+    out[1, 0] = 2.0 * (x * y + z * w)
+    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[1, 2] = 2.0 * (y * z - x * w)
+    out[2, 0] = 2.0 * (x * z - y * w)
+    out[2, 1] = 2.0 * (y * z + x * w)
+    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(**_OPTS)
+def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, work, piv):
+    """Right-hand side of one platform: writes ``xdot`` (31,) for state ``x`` and input ``u``.
+
+    :param work: scratch buffer of at least :data:`WORK_SIZE` floats (no allocation here).
+    :param piv: int64 scratch (6,).
+    """
+    rot = work[0:9].reshape((3, 3))
+    mass = work[9:45].reshape((6, 6))
+    jac = work[45:81].reshape((6, 6))
+    lu = work[81:117].reshape((6, 6))
+    bias = work[117:123]
+    length = work[123:129]
+    ldot = work[129:135]
+    force = work[135:141]
+    rhs6 = work[141:147]
+    quat_to_matrix(x[3:7], rot)
+    kernels.rigid_body_terms(b, p, rb, legs_model, x[0:3], rot, x[7:13], mass, bias, jac,
+                             length, ldot)
+    hydraulics.actuator_rates(x[13:19], x[19:25], x[25:31], u, length, ldot, hp, force,
+                              xdot[13:19], xdot[25:31])
+    for i in range(6):
+        xdot[19 + i] = x[25 + i]
+    # rigid body: M nu_dot = J^T F + w_ext - h
+    for j in range(6):
+        acc = w_ext[j] - bias[j]
+        for i in range(6):
+            acc += jac[i, j] * force[i]
+        rhs6[j] = acc
+    kernels.lu_factor(mass, lu, piv)
+    kernels.lu_solve(lu, piv, rhs6, xdot[7:13])
+    # kinematics: d_dot = v, q_dot = 1/2 (omega, 0) (x) q
+    xdot[0], xdot[1], xdot[2] = x[7], x[8], x[9]
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
+    wx, wy, wz = x[10], x[11], x[12]
+    xdot[3] = 0.5 * (qw * wx + wy * qz - wz * qy)
+    xdot[4] = 0.5 * (qw * wy + wz * qx - wx * qz)
+    xdot[5] = 0.5 * (qw * wz + wx * qy - wy * qx)
+    xdot[6] = -0.5 * (wx * qx + wy * qy + wz * qz)
+
+
+WORK_SIZE = 148
+
+
+@njit(**_OPTS)
+def rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, h, n):
+    """Advance ``x`` in place by ``n`` RK4 steps of ``h`` with ``u`` and ``w_ext`` held."""
+    k1 = np.empty(STATE_SIZE)
+    k2 = np.empty(STATE_SIZE)
+    k3 = np.empty(STATE_SIZE)
+    k4 = np.empty(STATE_SIZE)
+    xt = np.empty(STATE_SIZE)
+    work = np.empty(WORK_SIZE)
+    piv = np.empty(6, dtype=np.int64)
+    for _ in range(n):
+        rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, k1, work, piv)
+        for j in range(STATE_SIZE):
+            xt[j] = x[j] + 0.5 * h * k1[j]
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k2, work, piv)
+        for j in range(STATE_SIZE):
+            xt[j] = x[j] + 0.5 * h * k2[j]
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k3, work, piv)
+        for j in range(STATE_SIZE):
+            xt[j] = x[j] + h * k3[j]
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k4, work, piv)
+        for j in range(STATE_SIZE):
+            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        # keep the quaternion unit and the pressures above the floor
+        qn = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
+        for j in range(3, 7):
+            x[j] /= qn
+        for j in range(13, 19):
+            if x[j] < hp[hydraulics.H_PFLOOR]:
+                x[j] = hp[hydraulics.H_PFLOOR]
+
+
+@njit(**_OPTS)
+def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, h, n, states_out):
+    """Open-loop run: ``commands`` (K, 6) held for ``n`` steps each; states (K + 1, 31)."""
+    x = x0.copy()
+    states_out[0] = x
+    for k in range(commands.shape[0]):
+        rk4_steps(x, commands[k], wrenches[k], b, p, rb, legs_model, hp, h, n)
+        states_out[k + 1] = x
+
+
+@njit(**_OPTS)
+def outputs_kernel(x, b, p, length_out, ldot_out):
+    """Leg lengths and rates (6,) of a state (eq. 1, 2)."""
+    rot = np.empty((3, 3))
+    quat_to_matrix(x[3:7], rot)
+    r = np.empty((6, 3))
+    a = np.empty((6, 3))
+    jac = np.empty((6, 6))
+    d = x[0:3].copy()
+    kernels.leg_vectors(b, p, d, rot, r, a, length_out)
+    kernels.jacobian_rows(r, a, length_out, jac)
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += jac[i, j] * x[7 + j]
+        ldot_out[i] = acc
+
+
+@dataclass(frozen=True, eq=False)
+class PlantParams:
+    """Packed parameters of one plant, built by :meth:`Plant.params`.
+
+    :param b, p: joints (6, 3); :param rb: rigid-body parameters (kernels.N_PARAMS,);
+    :param legs_model: kernels.LEGS_*; :param hp: hydraulic parameters (hydraulics.N_HYD,).
+    """
+
+    b: np.ndarray
+    p: np.ndarray
+    rb: np.ndarray
+    legs_model: int
+    hp: np.ndarray
+
+
+def quaternion_from_rpy(rpy):
+    """Unit quaternion (x, y, z, w) of roll-pitch-yaw [rad] (R = Rz Ry Rx)."""
+    r, pch, y = 0.5 * np.asarray(rpy, dtype=np.float64)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(pch), np.sin(pch), np.cos(y), np.sin(y)
+    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
+
+
+def pose_of_state(x):
+    """Pose (x, y, z, roll, pitch, yaw) of a state (31,) or states (N, 31)."""
+    from stewart_platform.kinematics import matrix_to_rpy
+    xs = np.atleast_2d(x)
+    rot = np.empty((xs.shape[0], 3, 3))
+    for n in range(xs.shape[0]):
+        quat_to_matrix(np.ascontiguousarray(xs[n, 3:7]), rot[n])
+    pose = np.concatenate([xs[:, 0:3], matrix_to_rpy(rot)], axis=1)
+    return pose[0] if np.ndim(x) == 1 else pose
+
+
+class Plant:
+    """One simulated platform: parameters, equilibrium, RHS and integrator.
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param legs: leg dynamics model, ``'exact'`` (default), ``'paper'`` or ``'none'``.
+    :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
+    :param step_s: integration step [s]; default: the control period split into
+        :attr:`substeps` steps no larger than :meth:`max_step`.
+    """
+
+    def __init__(self, platform, *, legs='exact', payload_mass=0.0, control_period_s=None,
+                 step_s=None):
+        if legs not in dynamics.LEG_MODELS:
+            raise InputError(f'legs must be one of {sorted(dynamics.LEG_MODELS)}, got {legs!r}')
+        if not (np.isfinite(payload_mass) and payload_mass >= 0.0):
+            raise InputError(f'payload_mass = {payload_mass!r} must be finite and >= 0 [kg]')
+        self.platform = platform
+        self.legs = legs
+        self.payload_mass = float(payload_mass)
+        geo = platform.geometry
+        self.params = PlantParams(np.ascontiguousarray(geo.b_b_i), np.ascontiguousarray(geo.p_p_i),
+                                  dynamics.pack_params(platform, payload_mass),
+                                  dynamics.LEG_MODELS[legs],
+                                  hydraulics.pack_hydraulics(platform))
+        self.control_period = float(control_period_s or platform.control.sample_period)
+        h_max = self.max_step()
+        if step_s is None:
+            self.substeps = max(1, math.ceil(self.control_period / h_max - 1e-9))
+        else:
+            if not (step_s > 0.0):
+                raise StepSizeError(f'step_s = {step_s!r} must be positive')
+            if step_s > h_max * (1.0 + 1e-9):
+                raise StepSizeError(
+                    f'step_s = {step_s:g} s is larger than the fastest mode allows '
+                    f'({h_max:g} s for RK4; fastest mode {self.fastest_mode():.4g} 1/s)')
+            self.substeps = max(1, round(self.control_period / step_s))
+            if abs(self.substeps * step_s - self.control_period) > 1e-12:
+                raise StepSizeError(f'step_s = {step_s:g} s must divide the control period '
+                                    f'{self.control_period:g} s')
+        self.step = self.control_period / self.substeps
+
+    # -- stiffness guard ---------------------------------------------------------------------
+    def fastest_mode(self):
+        """Largest eigenvalue magnitude the plant can show [1/s] (a conservative bound).
+
+        The maximum of: the valve (omega_e); the oil spring at the smallest chamber volume
+        (V_dead) against the smallest modal mass at home; the orifice pole
+        ``beta / V_dead * dQ/dP_c`` at full opening and zero pressure drop (the laminar slope);
+        the end stops' spring and damper against the smallest modal mass.
+        """
+        act = self.platform.actuator
+        hp = self.params.hp
+        mass, _, jac = dynamics.mass_matrix_and_bias(
+            self.platform, self.platform.geometry.home_pose, np.zeros(6), legs=self.legs,
+            params=self.params.rb)
+        jinv = np.linalg.inv(jac)
+        m_min = float(np.linalg.eigvalsh(jinv.T @ mass @ jinv).min())
+        k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
+        w_oil = math.sqrt(k_oil / m_min)
+        slope = hp[hydraulics.H_KOR] * (act.underlap + act.spool_max) / math.sqrt(
+            act.laminar_pressure)
+        orifice_pole = act.bulk_modulus / act.dead_volume * slope
+        stop = math.sqrt((act.end_stop_stiffness + k_oil) / m_min) + \
+            act.end_stop_damping / m_min
+        return max(act.omega_e, w_oil, orifice_pole, stop)
+
+    def max_step(self):
+        """Largest RK4 step the fastest mode allows [s] (|lambda h| <= 2.5)."""
+        return 2.5 / self.fastest_mode()
+
+    # -- state helpers ----------------------------------------------------------------------
+    def equilibrium(self, pose=None):
+        """Static equilibrium at ``pose`` (default home): pressures and spool from eq. 13/14.
+
+        :returns: ``(x0, u0)``: the state (31,) at rest and the spool command (6,) that holds it.
+        """
+        pose = self.platform.geometry.home_pose if pose is None else pose
+        q, _ = as_poses(pose)
+        lengths = leg_lengths(self.platform.geometry, q[0])
+        geo = self.platform.geometry
+        if np.any(lengths < geo.l_min) or np.any(lengths > geo.l_max):
+            from stewart_platform.kinematics import check_workspace
+            check_workspace(geo, lengths)
+        zero = np.zeros(6)
+        f = dynamics.inverse_dynamics(self.platform, q[0], zero, zero, legs=self.legs,
+                                      params=self.params.rb)
+        p_c = hydraulics.static_pressures(self.platform, f)
+        act = self.platform.actuator
+        if np.any(p_c <= act.tank_pressure) or np.any(p_c >= act.supply_pressure):
+            raise InputError(f'pose {q[0]!r} needs pressures {p_c!r} outside the supply range')
+        x_v = np.array([hydraulics.null_spool(pc, self.params.hp) for pc in p_c])
+        x0 = np.zeros(STATE_SIZE)
+        x0[SL_POS] = q[0, :3]
+        x0[SL_QUAT] = quaternion_from_rpy(q[0, 3:])
+        x0[SL_P] = p_c
+        x0[SL_XV] = x_v
+        return x0, x_v / act.spool_max
+
+    def rhs(self, t, x, u, w_ext=None):
+        """``f(t, x, u) -> xdot``: the plant's right-hand side (time-invariant; ``t`` unused).
+
+        :param x: state (31,); :param u: spool commands (6,) in [-1, 1]; :param w_ext: wrench (6,).
+        """
+        prm = self.params
+        xdot = np.empty(STATE_SIZE)
+        w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
+        rhs_kernel(np.ascontiguousarray(x, dtype=np.float64),
+                   np.ascontiguousarray(u, dtype=np.float64), w, prm.b, prm.p, prm.rb,
+                   prm.legs_model, prm.hp, xdot, np.empty(WORK_SIZE),
+                   np.empty(6, dtype=np.int64))
+        return xdot
+
+    def step_zoh(self, x, u, w_ext=None):
+        """Advance ``x`` (31,) in place by one control period with ``u`` held (ZOH).
+
+        :raises InputError: on a non-finite command (the caller chooses hold or safe spool).
+        """
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != (6,) or not np.all(np.isfinite(u)):
+            raise InputError(f'spool command must be 6 finite values, got {u!r}')
+        prm = self.params
+        w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
+        rk4_steps(x, u, w, prm.b, prm.p, prm.rb, prm.legs_model, prm.hp, self.step,
+                  self.substeps)
+        return x
+
+    def simulate(self, x0, commands, wrenches=None):
+        """Open-loop simulation with ZOH commands, one row per control period.
+
+        :param x0: initial state (31,).
+        :param commands: (K, 6) spool commands in [-1, 1] (saturated by the model).
+        :param wrenches: optional (K, 6) external wrenches.
+        :returns: states (K + 1, 31) at the control instants.
+        """
+        u = np.ascontiguousarray(commands, dtype=np.float64)
+        if u.ndim != 2 or u.shape[1] != 6 or not np.all(np.isfinite(u)):
+            raise InputError('commands must be a finite (K, 6) array')
+        w = np.zeros_like(u) if wrenches is None else np.ascontiguousarray(wrenches, float)
+        out = np.empty((u.shape[0] + 1, STATE_SIZE))
+        prm = self.params
+        simulate_kernel(np.ascontiguousarray(x0, dtype=np.float64), u, w, prm.b, prm.p, prm.rb,
+                        prm.legs_model, prm.hp, self.step, self.substeps, out)
+        return out
+
+    def leg_outputs(self, x):
+        """Leg lengths and rates of a state, ``(length (6,), ldot (6,))`` [m, m/s]."""
+        length, ldot = np.empty(6), np.empty(6)
+        outputs_kernel(np.ascontiguousarray(x, dtype=np.float64), self.params.b, self.params.p,
+                       length, ldot)
+        return length, ldot
