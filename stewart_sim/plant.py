@@ -18,15 +18,18 @@ wrench ``w_ext`` shape (6,): force [N] and moment [N m] about the {p} origin, in
 Dynamics ``f(t, x, u, params) -> xdot`` (:func:`rhs`): leg lengths and rates from the pose (eq. 1,
 2), the actuators (eq. 15-30, :mod:`stewart_platform.hydraulics`), and the rigid body
 ``M nu_dot + h = J^T F + w_ext`` (:mod:`stewart_platform.kernels`), the legs' own dynamics
-switchable (``legs='exact'``, ``'paper'`` or ``'none'``). The integrator is fixed-step RK4 with the
-input held constant over each control period (zero-order hold) and ``substeps`` steps inside it.
+switchable (``legs='exact'``, ``'paper'`` or ``'none'``). The integrator is RK4 with the input held
+constant over each control period (zero-order hold) and at least ``substeps`` equal steps inside
+it; a period whose state and input make the orifice pole faster (a wide-open valve on a nearly
+equalised land) is split further, so every step satisfies ``|lambda h| <= 2.5`` (see
+:func:`period_step`). A nominal step larger than the structural fastest mode allows is refused.
 """
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from stewart_platform import dynamics, hydraulics, kernels
 from stewart_platform.errors import InputError, StewartError
@@ -37,6 +40,9 @@ SL_POS, SL_QUAT, SL_VEL, SL_OMEGA = slice(0, 3), slice(3, 7), slice(7, 10), slic
 SL_P, SL_XV, SL_XVD = slice(13, 19), slice(19, 25), slice(25, 31)
 
 _OPTS = dict(cache=True, nogil=True)
+#: Default largest integration step [s]: the accuracy of the tests (halving it moves the legs by
+#: less than 1 micrometre over 1 s: measured 0.33 um) at 2 RK4 steps per 1 ms control period.
+DEFAULT_STEP_S = 5e-4
 
 
 class StepSizeError(StewartError, ValueError):
@@ -134,13 +140,61 @@ def rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, h, n):
                 x[j] = hp[hydraulics.H_PFLOOR]
 
 
+#: RK4 steps are kept within |lambda h| <= STABILITY (RK4's real-axis limit is 2.785).
+STABILITY = 2.5
+#: Pressure change allowed for within one control period when bounding the orifice pole [Pa].
+PRESSURE_MARGIN = 1e6
+
+
 @njit(**_OPTS)
-def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, h, n, states_out):
-    """Open-loop run: ``commands`` (K, 6) held for ``n`` steps each; states (K + 1, 31)."""
+def orifice_pole(x, u, hp):
+    """Largest pressure pole ``beta / V_i * K_c,i`` of the six chambers near state ``x`` [1/s].
+
+    ``K_c`` is bounded from above: the opening is the larger of the spool's position and its
+    target ``u X_max``, and each land's pressure drop is reduced by :data:`PRESSURE_MARGIN` (so
+    the bound holds while the pressure moves within one control period).
+    """
+    lam = 0.0
+    xm = hp[hydraulics.H_XMAX]
+    for i in range(6):
+        pc = x[13 + i]
+        xv = max(abs(x[19 + i]), abs(min(max(u[i], -1.0), 1.0)) * xm)
+        xv = min(xv, xm)
+        d1 = max(hp[hydraulics.H_PS] - pc - PRESSURE_MARGIN, 0.0)
+        d2 = max(pc - hp[hydraulics.H_PT] - PRESSURE_MARGIN, 0.0)
+        opening = hp[hydraulics.H_U] + xv
+        kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
+                                                  hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
+        # chamber volume at the leg's length is not in the state: bound it by V_dead
+        vol = hp[hydraulics.H_VDEAD]
+        lam = max(lam, hp[hydraulics.H_BETA] / vol * kc)
+    return lam
+
+
+@njit(**_OPTS)
+def period_step(x, u, w_ext, b, p, rb, legs_model, hp, period, n_min, lam_fixed):
+    """Advance ``x`` by one control period with ``u`` held (ZOH), stably.
+
+    The period is split into ``n = max(n_min, ceil(period * lambda / STABILITY))`` RK4 steps, where
+    ``lambda = max(lam_fixed, orifice_pole(x, u))`` bounds the fastest mode near ``x``
+    (``lam_fixed``: valve, oil spring at V_dead, end stops). Deterministic: ``n`` depends only on the
+    state and the input. Returns ``n``.
+    """
+    lam = max(lam_fixed, orifice_pole(x, u, hp))
+    n = max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
+    rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, period / n, n)
+    return n
+
+
+@njit(**_OPTS)
+def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, period, n_min, lam_fixed,
+                    states_out):
+    """Open-loop run: ``commands`` (K, 6) held one period each; states (K + 1, 31)."""
     x = x0.copy()
     states_out[0] = x
     for k in range(commands.shape[0]):
-        rk4_steps(x, commands[k], wrenches[k], b, p, rb, legs_model, hp, h, n)
+        period_step(x, commands[k], wrenches[k], b, p, rb, legs_model, hp, period, n_min,
+                    lam_fixed)
         states_out[k + 1] = x
 
 
@@ -221,16 +275,20 @@ class Plant:
                                   dynamics.LEG_MODELS[legs],
                                   hydraulics.pack_hydraulics(platform))
         self.control_period = float(control_period_s or platform.control.sample_period)
+        if not (np.isfinite(self.control_period) and self.control_period > 0.0):
+            raise InputError(f'control_period_s = {control_period_s!r} must be positive [s]')
+        self.lam_fixed = self.fastest_mode(worst_case=False)
         h_max = self.max_step()
         if step_s is None:
-            self.substeps = max(1, math.ceil(self.control_period / h_max - 1e-9))
+            self.substeps = max(1, math.ceil(self.control_period / min(DEFAULT_STEP_S, h_max)
+                                             - 1e-9))
         else:
-            if not (step_s > 0.0):
-                raise StepSizeError(f'step_s = {step_s!r} must be positive')
+            if not (np.isfinite(step_s) and step_s > 0.0):
+                raise StepSizeError(f'step_s = {step_s!r} must be positive [s]')
             if step_s > h_max * (1.0 + 1e-9):
                 raise StepSizeError(
-                    f'step_s = {step_s:g} s is larger than the fastest mode allows '
-                    f'({h_max:g} s for RK4; fastest mode {self.fastest_mode():.4g} 1/s)')
+                    f'step_s = {step_s:g} s is larger than the fastest mode allows: '
+                    f'{h_max:g} s for RK4 (fastest mode {self.lam_fixed:.4g} 1/s)')
             self.substeps = max(1, round(self.control_period / step_s))
             if abs(self.substeps * step_s - self.control_period) > 1e-12:
                 raise StepSizeError(f'step_s = {step_s:g} s must divide the control period '
@@ -238,13 +296,16 @@ class Plant:
         self.step = self.control_period / self.substeps
 
     # -- stiffness guard ---------------------------------------------------------------------
-    def fastest_mode(self):
+    def fastest_mode(self, worst_case=True):
         """Largest eigenvalue magnitude the plant can show [1/s] (a conservative bound).
 
-        The maximum of: the valve (omega_e); the oil spring at the smallest chamber volume
-        (V_dead) against the smallest modal mass at home; the orifice pole
-        ``beta / V_dead * dQ/dP_c`` at full opening and zero pressure drop (the laminar slope);
-        the end stops' spring and damper against the smallest modal mass.
+        Structural part (``worst_case=False``): the maximum of the valve (omega_e), the oil spring
+        at the smallest chamber volume (V_dead) against the smallest modal mass at home, and the
+        end stops' spring and damper against that mass. ``worst_case=True`` adds the orifice
+        pole ``beta / V_dead * dQ/dP_c`` at full opening and zero pressure drop (the laminar
+        slope), which only a wide-open valve on a nearly equalised land reaches: the integrator
+        bounds it from the state at every control period and sub-divides the period as needed
+        (:func:`period_step`), so it never limits the nominal step.
         """
         act = self.platform.actuator
         hp = self.params.hp
@@ -255,16 +316,18 @@ class Plant:
         m_min = float(np.linalg.eigvalsh(jinv.T @ mass @ jinv).min())
         k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
         w_oil = math.sqrt(k_oil / m_min)
-        slope = hp[hydraulics.H_KOR] * (act.underlap + act.spool_max) / math.sqrt(
-            act.laminar_pressure)
-        orifice_pole = act.bulk_modulus / act.dead_volume * slope
         stop = math.sqrt((act.end_stop_stiffness + k_oil) / m_min) + \
             act.end_stop_damping / m_min
-        return max(act.omega_e, w_oil, orifice_pole, stop)
+        lam = max(act.omega_e, w_oil, stop)
+        if worst_case:
+            slope = hp[hydraulics.H_KOR] * (act.underlap + act.spool_max) / math.sqrt(
+                act.laminar_pressure)
+            lam = max(lam, act.bulk_modulus / act.dead_volume * slope)
+        return lam
 
     def max_step(self):
-        """Largest RK4 step the fastest mode allows [s] (|lambda h| <= 2.5)."""
-        return 2.5 / self.fastest_mode()
+        """Largest RK4 step the structural fastest mode allows [s] (``|lambda h| <= 2.5``)."""
+        return STABILITY / self.fastest_mode(worst_case=False)
 
     # -- state helpers ----------------------------------------------------------------------
     def equilibrium(self, pose=None):
@@ -318,8 +381,8 @@ class Plant:
             raise InputError(f'spool command must be 6 finite values, got {u!r}')
         prm = self.params
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
-        rk4_steps(x, u, w, prm.b, prm.p, prm.rb, prm.legs_model, prm.hp, self.step,
-                  self.substeps)
+        period_step(x, u, w, prm.b, prm.p, prm.rb, prm.legs_model, prm.hp, self.control_period,
+                    self.substeps, self.lam_fixed)
         return x
 
     def simulate(self, x0, commands, wrenches=None):
@@ -337,7 +400,8 @@ class Plant:
         out = np.empty((u.shape[0] + 1, STATE_SIZE))
         prm = self.params
         simulate_kernel(np.ascontiguousarray(x0, dtype=np.float64), u, w, prm.b, prm.p, prm.rb,
-                        prm.legs_model, prm.hp, self.step, self.substeps, out)
+                        prm.legs_model, prm.hp, self.control_period, self.substeps,
+                        self.lam_fixed, out)
         return out
 
     def leg_outputs(self, x):
@@ -346,3 +410,75 @@ class Plant:
         outputs_kernel(np.ascontiguousarray(x, dtype=np.float64), self.params.b, self.params.p,
                        length, ldot)
         return length, ldot
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def simulate_batch_kernel(x0s, commands, b, p, rbs, legs_model, hps, period, n_min, lams,
+                          states_out):
+    """Open-loop runs of many platforms in parallel (numba prange over platforms).
+
+    :param x0s: (P, 31); :param commands: (P, K, 6); :param rbs: (P, N_PARAMS);
+    :param hps: (P, N_HYD); :param states_out: (P, K + 1, 31).
+    """
+    for j in prange(x0s.shape[0]):
+        x = x0s[j].copy()
+        w = np.zeros(6)
+        states_out[j, 0] = x
+        for k in range(commands.shape[1]):
+            period_step(x, commands[j, k], w, b, p, rbs[j], legs_model, hps[j], period, n_min,
+                        lams[j])
+            states_out[j, k + 1] = x
+
+
+class PlantBatch:
+    """Many platforms simulated in one call (parameter sweeps, Monte Carlo).
+
+    All plants share the geometry, the leg model and the control period; each has its own
+    rigid-body and hydraulic parameters (payload, bulk modulus, valve bandwidth, ...). The common
+    integration step is the smallest any member needs.
+
+    :param plants: a sequence of :class:`Plant`.
+    """
+
+    def __init__(self, plants):
+        plants = list(plants)
+        if not plants:
+            raise InputError('PlantBatch needs at least one plant')
+        first = plants[0]
+        for pl in plants[1:]:
+            if (pl.params.legs_model != first.params.legs_model
+                    or pl.control_period != first.control_period
+                    or not np.array_equal(pl.params.b, first.params.b)
+                    or not np.array_equal(pl.params.p, first.params.p)):
+                raise InputError('plants of a batch must share geometry, legs model and period')
+        self.plants = plants
+        self.substeps = max(pl.substeps for pl in plants)
+        self.step = first.control_period / self.substeps
+        self.lams = np.array([pl.lam_fixed for pl in plants])
+        self.rbs = np.ascontiguousarray([pl.params.rb for pl in plants])
+        self.hps = np.ascontiguousarray([pl.params.hp for pl in plants])
+
+    def __len__(self):
+        return len(self.plants)
+
+    def simulate(self, x0s, commands):
+        """Open-loop ZOH simulation of every plant.
+
+        :param x0s: (P, 31) initial states.
+        :param commands: (P, K, 6) or (K, 6) (the same for all) spool commands.
+        :returns: states (P, K + 1, 31).
+        """
+        x0s = np.ascontiguousarray(x0s, dtype=np.float64)
+        u = np.asarray(commands, dtype=np.float64)
+        if u.ndim == 2:
+            u = np.broadcast_to(u, (len(self),) + u.shape)
+        u = np.ascontiguousarray(u)
+        if x0s.shape != (len(self), STATE_SIZE) or u.shape[0] != len(self) or u.shape[2] != 6:
+            raise InputError('x0s must be (P, 31) and commands (P, K, 6) or (K, 6)')
+        if not np.all(np.isfinite(u)):
+            raise InputError('commands must be finite')
+        out = np.empty((len(self), u.shape[1] + 1, STATE_SIZE))
+        first = self.plants[0].params
+        simulate_batch_kernel(x0s, u, first.b, first.p, self.rbs, first.legs_model, self.hps,
+                              self.plants[0].control_period, self.substeps, self.lams, out)
+        return out
