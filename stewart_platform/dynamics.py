@@ -135,8 +135,10 @@ def static_leg_forces(platform, pose=None, *, legs='paper', payload_mass=0.0):
 
 def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):
     """``M`` (6, 6) and ``h`` (6,) of ``M nu_dot + h = J^T f``, and ``J`` (6, 6), at one state."""
-    q, _ = as_poses(pose)
-    nu, _ = as_poses(twist, 'twist')
+    q, single = as_poses(pose)
+    nu, single_nu = as_poses(twist, 'twist')
+    if not (single and single_nu):
+        raise InputError('mass_matrix_and_bias takes one pose (6,) and one twist (6,)')
     if params is None:
         params = pack_params(platform)
     rot = np.empty((3, 3))
@@ -156,6 +158,7 @@ def energy(platform, poses, twists, *, legs='exact', payload_mass=0.0):
     ``legs='none'`` the legs are massless.
     """
     from .kinematics import inverse_kinematics, leg_velocity_jacobians, rotation_matrix
+    _leg_model(legs)
     q, single = as_poses(poses)
     nu = _as_twists(twists, q.shape[0], 'twists')
     body, lb, g = platform.body, platform.legs, platform.gravity

@@ -58,23 +58,25 @@ def matrix_to_rpy(rot, out):
 def rotate_by_vector(rot, wx, wy, wz):
     """Left-multiply ``rot`` in place by ``exp([w]x)`` (Rodrigues), w a rotation vector [rad]."""
     th = math.sqrt(wx * wx + wy * wy + wz * wz)
-    e = np.empty((3, 3))
     if th < 1e-12:
         a, b = 1.0, 0.5
     else:
         a = math.sin(th) / th
         b = (1.0 - math.cos(th)) / (th * th)
-    e[0, 0] = 1.0 - b * (wy * wy + wz * wz)
-    e[0, 1] = -a * wz + b * wx * wy
-    e[0, 2] = a * wy + b * wx * wz
-    e[1, 0] = a * wz + b * wx * wy
-    e[1, 1] = 1.0 - b * (wx * wx + wz * wz)
-    e[1, 2] = -a * wx + b * wy * wz
-    e[2, 0] = -a * wy + b * wx * wz
-    e[2, 1] = a * wx + b * wy * wz
-    e[2, 2] = 1.0 - b * (wx * wx + wy * wy)
-    tmp = e @ rot
-    rot[:, :] = tmp
+    e00 = 1.0 - b * (wy * wy + wz * wz)
+    e01 = -a * wz + b * wx * wy
+    e02 = a * wy + b * wx * wz
+    e10 = a * wz + b * wx * wy
+    e11 = 1.0 - b * (wx * wx + wz * wz)
+    e12 = -a * wx + b * wy * wz
+    e20 = -a * wy + b * wx * wz
+    e21 = a * wx + b * wy * wz
+    e22 = 1.0 - b * (wx * wx + wy * wy)
+    for j in range(3):
+        r0, r1, r2 = rot[0, j], rot[1, j], rot[2, j]
+        rot[0, j] = e00 * r0 + e01 * r1 + e02 * r2
+        rot[1, j] = e10 * r0 + e11 * r1 + e12 * r2
+        rot[2, j] = e20 * r0 + e21 * r1 + e22 * r2
 
 
 @njit(**_OPTS)
@@ -298,11 +300,19 @@ def fk_newton(b, p, target, d, rot, tol, max_iter, cond_max, max_step_m, max_ste
             return 1, it, np.inf, cond
         jacobian_rows(r, a, ln, jac)
         ok = lu_factor(jac, lu, piv)
-        cond = condition_1(jac, lu, piv) if ok else np.inf
         if res <= tol:
-            return 0, it, res, cond
-        if not ok or cond > cond_max:
-            return 2, it, res, cond
+            return 0, it, res, (condition_1(jac, lu, piv) if ok else np.inf)
+        if not ok:
+            return 2, it, res, np.inf
+        # cheap screen: the spread of U's diagonal; the exact 1-norm condition only near the limit
+        dmax, dmin = 0.0, np.inf
+        for k in range(6):
+            dmax = max(dmax, abs(lu[k, k]))
+            dmin = min(dmin, abs(lu[k, k]))
+        if dmax > dmin * cond_max * 1e-3:
+            cond = condition_1(jac, lu, piv)
+            if cond > cond_max:
+                return 2, it, res, cond
         if it >= max_iter:
             return 1, it, res, cond
         lu_solve(lu, piv, err, step)
@@ -379,6 +389,16 @@ def fk_robust(b, p, target, seed, home, tol, max_iter, cond_max, restarts, out_p
     if best_status == 0:
         best_status = 1
     return best_status, total, best_res, best_cond
+
+
+@njit(**_OPTS)
+def fk_checked(b, p, target, seed, home, tol, max_iter, cond_max, restarts, out_pose):
+    """:func:`fk_robust` after checking the inputs: status -1 if a length is not finite and
+    positive or the seed is not finite (nothing solved)."""
+    for i in range(6):
+        if not (math.isfinite(target[i]) and target[i] > 0.0 and math.isfinite(seed[i])):
+            return -1, 0, np.inf, np.nan
+    return fk_robust(b, p, target, seed, home, tol, max_iter, cond_max, restarts, out_pose)
 
 
 @njit(**_OPTS)
@@ -537,8 +557,6 @@ def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, j
 
     mu, lu_, icm = params[P_MU], params[P_LU], params[P_IU] + params[P_IL]
     ml, ll_ = params[P_ML], params[P_LL]
-    kk = np.empty((3, 3))
-    ks = np.empty((3, 3))
     for i in range(6):
         # eq. 1 and 3
         r0 = rot[0, 0] * p[i, 0] + rot[0, 1] * p[i, 1] + rot[0, 2] * p[i, 2]
@@ -602,28 +620,26 @@ def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, j
         bias_out[3] += r1 * ph2 - r2 * ph1
         bias_out[4] += r2 * ph0 - r0 * ph2
         bias_out[5] += r0 * ph1 - r1 * ph0
-        # mass: G^T K G = [[K, -K S(r)], [S(r) K, -S(r) K S(r)]], K = c I + (m_ax - c) n n^T
+        # mass: G^T K G = [[K, -K S(r)], [S(r) K, -S(r) K S(r)]], K = c I + (m_ax - c) n n^T,
+        # so K S(r) = c S(r) + (m_ax - c) n (n x r)^T.
+        dm = m_ax - cc
         nv = (n0, n1, n2)
+        nxr = (n1 * r2 - n2 * r1, n2 * r0 - n0 * r2, n0 * r1 - n1 * r0)
+        sr = ((0.0, -r2, r1), (r2, 0.0, -r0), (-r1, r0, 0.0))
         for k in range(3):
             for j in range(3):
-                kk[k, j] = (m_ax - cc) * nv[k] * nv[j] + (cc if k == j else 0.0)
-        for k in range(3):
-            # (K S(r))[k, :] = row k of K times S(r): column j of S(r) = e_j x r ... use -r x K_row
-            q0, q1, q2 = kk[k, 0], kk[k, 1], kk[k, 2]
-            ks[k, 0] = q1 * r2 - q2 * r1
-            ks[k, 1] = q2 * r0 - q0 * r2
-            ks[k, 2] = q0 * r1 - q1 * r0
+                kkj = dm * nv[k] * nv[j] + (cc if k == j else 0.0)
+                ksj = cc * sr[k][j] + dm * nv[k] * nxr[j]
+                mass_out[k, j] += kkj
+                mass_out[k, 3 + j] -= ksj
+                mass_out[3 + j, k] -= ksj
+        # -S(r) K S(r) = -c S(r)^2 - (m_ax - c) (r x n)(n x r)^T = -c S(r)^2 + dm nxr nxr^T
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        rv = (r0, r1, r2)
         for k in range(3):
             for j in range(3):
-                mass_out[k, j] += kk[k, j]
-                mass_out[k, 3 + j] -= ks[k, j]
-                mass_out[3 + j, k] -= ks[k, j]
-        # -S(r) K S(r): column j is -(r x ks[:, j])
-        for j in range(3):
-            q0, q1, q2 = ks[0, j], ks[1, j], ks[2, j]
-            mass_out[3, 3 + j] -= r1 * q2 - r2 * q1
-            mass_out[4, 3 + j] -= r2 * q0 - r0 * q2
-            mass_out[5, 3 + j] -= r0 * q1 - r1 * q0
+                s2 = rv[k] * rv[j] - (rr if k == j else 0.0)
+                mass_out[3 + k, 3 + j] += -cc * s2 + dm * nxr[k] * nxr[j]
 
 
 @njit(**_OPTS)

@@ -261,12 +261,23 @@ def forward_kinematics(geometry, lengths, guess=None, *, tol=FK_TOL, max_iter=FK
     :returns: :class:`FKResult`. Only the hanging assembly (platform below the base, not turned
         over) is ever reported as converged.
     """
-    target, single = _as_lengths(lengths)
-    home = np.ascontiguousarray(geometry.home_pose, dtype=np.float64)
-    seed = home.copy() if guess is None else as_poses(guess, 'guess')[0][0].copy()
     if not (tol > 0.0 and max_iter >= 0 and cond_max > 1.0):
         raise InputError(f'tol={tol!r} must be > 0, max_iter={max_iter!r} >= 0, '
                          f'cond_max={cond_max!r} > 1')
+    home = geometry.home_pose
+    if isinstance(lengths, np.ndarray) and lengths.shape == (6,) and lengths.dtype == np.float64:
+        # fast path for one sample (a node's per-message call): checks done in the kernel
+        seed = home if guess is None else guess
+        if isinstance(seed, np.ndarray) and seed.shape == (6,) and seed.dtype == np.float64:
+            pose = np.empty(6)
+            st, it, res, cond = kernels.fk_checked(
+                geometry.b_b_i, geometry.p_p_i, lengths, seed, home, float(tol), int(max_iter),
+                float(cond_max), bool(restarts), pose)
+            if st >= 0:
+                return FKResult(pose, st == 0, it, res, cond, st)
+    target, single = _as_lengths(lengths)
+    home = np.ascontiguousarray(home, dtype=np.float64)
+    seed = home.copy() if guess is None else as_poses(guess, 'guess')[0][0].copy()
     n = target.shape[0]
     poses = np.empty((n, 6))
     status = np.empty(n, dtype=np.int64)
@@ -291,9 +302,11 @@ def workspace_extents(geometry, *, margin=0.0, step=1e-3, limit=None):
     :param step: search resolution before bisection [m or rad].
     :param limit: search bound per axis, default 3 m and pi/2 rad.
     :returns: (6, 2) array of (negative, positive) offsets from home [m, rad], and the (6, 2)
-        index of the leg that ends each range.
+        index of the leg that ends each range (-1 where the search bound ends it).
+    :raises WorkspaceError: if home itself is outside the stroke shrunk by ``margin``.
     """
     home = np.asarray(geometry.home_pose, dtype=np.float64)
+    check_workspace(geometry, leg_lengths(geometry, home), margin=margin)
     bounds = np.empty((6, 2))
     legs = np.full((6, 2), -1, dtype=np.int64)
     for axis in range(6):

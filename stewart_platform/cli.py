@@ -1,0 +1,553 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The ``stewart`` command-line tool: kinematics at a prompt, the paper's experiments, the demo.
+
+Subcommands::
+
+    stewart ik X Y Z ROLL PITCH YAW          leg lengths, stroke check, cond(J)
+    stewart fk L1 L2 L3 L4 L5 L6 [--guess X Y Z ROLL PITCH YAW] [--tol T] [--max-iter N]
+    stewart workspace [--margin M]           single-axis extents from home
+    stewart experiment NAME --out DIR        e.g. leg-dynamics (Figure 4); 'all' runs every one
+    stewart demo --out DIR                   report.md + summary.json
+
+Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
+``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
+radians). Poses are absolute in the base frame {b}; legs are A..F.
+
+Exit status: 0 success; 1 a valid question with a negative answer (``ik``: a leg outside the
+stroke; ``fk``: no convergence); 2 bad input (a bad number, a wrong count, a bad preset, an output
+directory that cannot be created): one line ``stewart: error: ...`` on stderr, no traceback.
+"""
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+from .errors import StewartError
+
+AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+POSE_NAMES = ('X', 'Y', 'Z', 'ROLL', 'PITCH', 'YAW')
+LENGTH_NAMES = ('L1', 'L2', 'L3', 'L4', 'L5', 'L6')
+LEG_NAMES = 'ABCDEF'
+
+#: Exit status of a valid question with a negative answer (leg outside stroke, FK not converged).
+EXIT_NEGATIVE = 1
+#: Exit status of bad input.
+EXIT_USAGE = 2
+
+
+class CommandError(ValueError):
+    """Bad command-line input; the message names the offending argument and value."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser with one-line errors and negative numbers (``-1e-3``, ``-inf``) as values."""
+
+    # argparse alone takes only '-12' and '-1.5' for numbers, '-1e-3' would be an unknown option.
+    _NUMBER = re.compile(r'^-(\d+\.?\d*([eE][-+]?\d+)?|\.\d+([eE][-+]?\d+)?|inf|infinity|nan)$',
+                         re.IGNORECASE)
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self._NUMBER
+
+    def error(self, message):
+        """Print one line and exit with status 2."""
+        self.exit(EXIT_USAGE, f'stewart: error: {message} (see: {self.prog} --help)\n')
+
+
+def _one_line(text):
+    return ' '.join(str(text).split('\n')).strip()
+
+
+def _number(name, text):
+    """Parse one number of the command line; reject non-numbers and non-finite values."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise CommandError(f'{name} = {text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise CommandError(f'{name} = {text} is not finite')
+    return value
+
+
+def _numbers(names, texts, what):
+    if len(texts) != len(names):
+        got = ' '.join(texts) if texts else 'nothing'
+        raise CommandError(f'{what} needs {len(names)} numbers {" ".join(names)}, got '
+                           f'{len(texts)}: {got}')
+    return [_number(n, t) for n, t in zip(names, texts)]
+
+
+def _finite_float(text):
+    """Argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text} is not finite')
+    return value
+
+
+def _positive_float(text):
+    value = _finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f'{text} must be > 0')
+    return value
+
+
+def _nonnegative_float(text):
+    value = _finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
+    return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
+    return value
+
+
+# --- conversions and formatting --------------------------------------------------------------
+
+def _pose_in(values, degrees):
+    """Command-line pose (angles in the chosen unit) -> pose [m, rad]."""
+    pose = list(values)
+    if degrees:
+        pose[3:] = [math.radians(a) for a in pose[3:]]
+    return pose
+
+
+def _pose_out(pose, degrees):
+    """Pose [m, rad] -> list in the output unit."""
+    out = [float(v) for v in pose]
+    if degrees:
+        out[3:] = [math.degrees(a) for a in out[3:]]
+    return out
+
+
+def _angle_unit(degrees):
+    return 'deg' if degrees else 'rad'
+
+
+def _axis_unit(axis, degrees):
+    return 'm' if axis < 3 else _angle_unit(degrees)
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if hasattr(obj, 'tolist'):
+        return _json_safe(obj.tolist())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _print_json(obj):
+    print(json.dumps(_json_safe(obj), indent=2, allow_nan=False))
+
+
+def text_table(headers, rows, align=None):
+    """Aligned plain-text table.
+
+    :param headers: column titles.
+    :param rows: rows of strings.
+    :param align: per column ``'l'`` or ``'r'``; default first left, others right.
+    :returns: the lines, joined with newlines.
+    """
+    cells = [list(map(str, headers))] + [list(map(str, r)) for r in rows]
+    align = align or 'l' + 'r' * (len(headers) - 1)
+    widths = [max(len(r[c]) for r in cells) for c in range(len(headers))]
+    lines = []
+    for row in cells:
+        parts = [cell.ljust(w) if a == 'l' else cell.rjust(w)
+                 for cell, w, a in zip(row, widths, align)]
+        lines.append('  '.join(parts).rstrip())
+    return '\n'.join(lines)
+
+
+def _fixed(value, digits):
+    text = f'{value:.{digits}f}'
+    return text[1:] if text.lstrip('-0.') == '' and text.startswith('-') else text
+
+
+def _pose_table(pose, degrees):
+    headers = [f'{a} [{_axis_unit(i, degrees)}]' for i, a in enumerate(AXES)]
+    cells = [_fixed(v, 4 if (i >= 3 and degrees) else 6)
+             for i, v in enumerate(_pose_out(pose, degrees))]
+    return text_table(headers, [cells], align='r' * 6)
+
+
+def _cond(matrix):
+    import numpy as np
+    try:
+        return float(np.linalg.cond(matrix))
+    except np.linalg.LinAlgError:
+        return math.inf
+
+
+# --- model summaries (also used by the demo report) ------------------------------------------
+
+def ik_summary(geometry, pose):
+    """Leg lengths, stroke check and cond(J) at one pose.
+
+    :param geometry: :class:`stewart_platform.preset.Geometry`.
+    :param pose: (6,) [m, rad].
+    :returns: dict with ``lengths_m`` (6,), ``inside`` (6 bools), ``outside`` (list of dicts
+        ``leg``, ``length_m``, ``limit`` ('l_min' or 'l_max'), ``excess_m``), ``stroke_m`` and
+        ``jacobian_condition`` (2-norm).
+    """
+    from .kinematics import jacobian, leg_lengths
+    lengths = leg_lengths(geometry, pose)
+    inside = [bool(geometry.l_min <= v <= geometry.l_max) for v in lengths]
+    outside = []
+    for i, ok in enumerate(inside):
+        if not ok:
+            low = lengths[i] < geometry.l_min
+            limit = geometry.l_min if low else geometry.l_max
+            outside.append({'leg': LEG_NAMES[i], 'length_m': float(lengths[i]),
+                            'limit': 'l_min' if low else 'l_max', 'limit_m': limit,
+                            'excess_m': float(abs(lengths[i] - limit))})
+    return {'lengths_m': [float(v) for v in lengths], 'inside': inside, 'outside': outside,
+            'stroke_m': [geometry.l_min, geometry.l_max],
+            'jacobian_condition': _cond(jacobian(geometry, pose))}
+
+
+def workspace_summary(geometry, margin=0.0):
+    """Single-axis extents from home with the limiting leg and which end of its stroke it hits.
+
+    :param geometry: :class:`stewart_platform.preset.Geometry`.
+    :param margin: safety margin inside each end of the stroke [m].
+    :returns: list of six dicts (x, y, z, roll, pitch, yaw): ``axis``, ``negative``,
+        ``positive`` (offsets from home [m or rad]), ``negative_leg``, ``positive_leg`` (leg name,
+        ``None`` when the search bound was reached first), ``negative_end``, ``positive_end``
+        (``'l_min'``, ``'l_max'`` or ``'search bound'``).
+    """
+    import numpy as np
+    from .kinematics import leg_lengths, workspace_extents
+    bounds, legs = workspace_extents(geometry, margin=margin)
+    home = np.asarray(geometry.home_pose, dtype=np.float64)
+    lo, hi = geometry.l_min + margin, geometry.l_max - margin
+    out = []
+    for axis in range(6):
+        entry = {'axis': AXES[axis]}
+        for side, key in enumerate(('negative', 'positive')):
+            leg = int(legs[axis, side])
+            entry[key] = float(bounds[axis, side])
+            if leg < 0:
+                entry[f'{key}_leg'] = None
+                entry[f'{key}_end'] = 'search bound'
+                continue
+            pose = home.copy()
+            pose[axis] += bounds[axis, side]
+            length = float(leg_lengths(geometry, pose)[leg])
+            entry[f'{key}_leg'] = LEG_NAMES[leg]
+            entry[f'{key}_end'] = 'l_max' if abs(length - hi) < abs(length - lo) else 'l_min'
+        out.append(entry)
+    return out
+
+
+# --- subcommands -----------------------------------------------------------------------------
+
+def _load_platform(args):
+    from .preset import load_preset
+    if args.config is not None:
+        path = Path(args.config)
+        if not path.is_file():
+            raise CommandError(f'--config {args.config!r}: no such file')
+        return load_preset(path)
+    return load_preset(args.preset)
+
+
+def cmd_ik(args):
+    """``stewart ik``."""
+    values = _numbers(POSE_NAMES, args.pose, 'ik')
+    platform = _load_platform(args)
+    pose = _pose_in(values, args.degrees)
+    res = ik_summary(platform.geometry, pose)
+    geo = platform.geometry
+    if args.json:
+        _print_json({'command': 'ik', 'preset': platform.name,
+                     'angle_unit': _angle_unit(args.degrees),
+                     'pose': _pose_out(pose, args.degrees), 'legs': list(LEG_NAMES),
+                     'lengths_m': res['lengths_m'], 'inside': res['inside'],
+                     'all_inside': not res['outside'], 'outside': res['outside'],
+                     'stroke_m': res['stroke_m'], 'jacobian_condition': res['jacobian_condition'],
+                     'condition_norm': '2-norm'})
+    else:
+        print(f'preset {platform.name}: inverse kinematics (eq. 1)')
+        print(_pose_table(pose, args.degrees))
+        print()
+        rows = []
+        for i, length in enumerate(res['lengths_m']):
+            if res['inside'][i]:
+                state = 'inside'
+            else:
+                low = length < geo.l_min
+                state = (f'OUTSIDE: {abs(length - (geo.l_min if low else geo.l_max)):.4f} m '
+                         f'{"below l_min" if low else "above l_max"}')
+            rows.append([LEG_NAMES[i], f'{length:.6f}', state])
+        print(text_table(['leg', 'length [m]', f'stroke [{geo.l_min:g}, {geo.l_max:g}] m'],
+                         rows, align='lrl'))
+        print()
+        print(f'cond(J) = {res["jacobian_condition"]:.4g} (2-norm)')
+    if res['outside']:
+        bad = ', '.join(f'{o["leg"]} = {o["length_m"]:.4f} m' for o in res['outside'])
+        print(f'stewart: pose outside the workspace: leg {bad} outside the stroke '
+              f'[{geo.l_min:g}, {geo.l_max:g}] m', file=sys.stderr)
+        return EXIT_NEGATIVE
+    return 0
+
+
+def cmd_fk(args):
+    """``stewart fk``."""
+    lengths = _numbers(LENGTH_NAMES, args.lengths, 'fk')
+    guess = None
+    if args.guess is not None:
+        guess = _pose_in([_number(f'--guess {n}', t) for n, t in zip(POSE_NAMES, args.guess)],
+                         args.degrees)
+    platform = _load_platform(args)
+    from .kinematics import forward_kinematics
+    kwargs = {}
+    if args.tol is not None:
+        kwargs['tol'] = args.tol
+    if args.max_iter is not None:
+        kwargs['max_iter'] = args.max_iter
+    res = forward_kinematics(platform.geometry, lengths, guess, **kwargs)
+    status_text = res.STATUS_TEXT.get(res.status, str(res.status))
+    if args.json:
+        _print_json({'command': 'fk', 'preset': platform.name,
+                     'angle_unit': _angle_unit(args.degrees), 'lengths_m': lengths,
+                     'pose': _pose_out(res.pose, args.degrees), 'converged': res.converged,
+                     'status': res.status, 'status_text': status_text,
+                     'iterations': res.iterations, 'residual_m': res.residual,
+                     'condition': res.condition, 'condition_norm': '1-norm'})
+    else:
+        print(f'preset {platform.name}: forward kinematics (Newton)')
+        print(_pose_table(res.pose, args.degrees))
+        print()
+        rows = [['converged', f'{"yes" if res.converged else "no"} ({status_text})'],
+                ['iterations', str(res.iterations)],
+                ['residual', f'{res.residual:.3g} m (max |l(pose) - L|)'],
+                ['cond(J)', f'{res.condition:.4g} (1-norm, at the pose)']]
+        print(text_table(['', ''], rows, align='ll').split('\n', 1)[1])
+    if not res.converged:
+        print(f'stewart: forward kinematics did not converge: {status_text} (residual '
+              f'{res.residual:.3g} m)', file=sys.stderr)
+        return EXIT_NEGATIVE
+    return 0
+
+
+def cmd_workspace(args):
+    """``stewart workspace``."""
+    platform = _load_platform(args)
+    geo = platform.geometry
+    rows = workspace_summary(geo, margin=args.margin)
+    scale = [1.0] * 3 + [180.0 / math.pi if args.degrees else 1.0] * 3
+    if args.json:
+        out = []
+        for i, row in enumerate(rows):
+            row = dict(row, unit=_axis_unit(i, args.degrees))
+            row['negative'] *= scale[i]
+            row['positive'] *= scale[i]
+            out.append(row)
+        _print_json({'command': 'workspace', 'preset': platform.name,
+                     'angle_unit': _angle_unit(args.degrees), 'margin_m': args.margin,
+                     'stroke_m': [geo.l_min, geo.l_max],
+                     'home_pose': _pose_out(geo.home_pose, args.degrees), 'axes': out})
+        return 0
+    print(f'preset {platform.name}: single-axis extents from home that keep every leg in '
+          f'[{geo.l_min + args.margin:g}, {geo.l_max - args.margin:g}] m '
+          f'(margin {args.margin:g} m)')
+    print('home:')
+    print(_pose_table(geo.home_pose, args.degrees))
+    print()
+
+    def leg(row, key):
+        name = row[f'{key}_leg']
+        return f'{name} ({row[f"{key}_end"]})' if name else row[f'{key}_end']
+
+    table = [[row['axis'], _axis_unit(i, args.degrees), f'{row["negative"] * scale[i]:+.4f}',
+              leg(row, 'negative'), f'{row["positive"] * scale[i]:+.4f}', leg(row, 'positive')]
+             for i, row in enumerate(rows)]
+    print(text_table(['axis', 'unit', 'negative', 'limited by', 'positive', 'limited by'], table,
+                     align='llrlrl'))
+    return 0
+
+
+def cmd_experiment(args):
+    """``stewart experiment NAME``."""
+    from stewart_sim.experiments import EXPERIMENTS, run_all
+    platform = _load_platform(args)
+    if args.experiment == 'all':
+        summaries = run_all(platform, args.out, args)
+        if args.json:
+            _print_json({'command': 'experiment', 'experiment': 'all', 'out': args.out,
+                         'summaries': summaries})
+        else:
+            for name in summaries:
+                print(f'{name}: {Path(args.out) / EXPERIMENTS[name].dir_name}')
+            print(f'summary: {Path(args.out) / "summary.json"}')
+        return 0
+    experiment = EXPERIMENTS[args.experiment]
+    summary = experiment.run(platform, args.out, args)
+    if args.json:
+        _print_json(dict(summary, out=args.out))
+        return 0
+    if experiment.text_summary is not None:
+        print(experiment.text_summary(summary))
+        print()
+    for path in summary.get('files', {}).values():
+        print(f'wrote {Path(args.out) / path}')
+    return 0
+
+
+def cmd_demo(args):
+    """``stewart demo``."""
+    from stewart_sim.experiments.demo import run_demo
+    platform = _load_platform(args)
+    source = f'file {args.config}' if args.config is not None else 'shipped preset'
+    summary = run_demo(platform, args.out, source=source)
+    report_path = Path(args.out) / summary['files']['report']
+    if args.json:
+        _print_json(dict(summary, out=args.out, report=str(report_path)))
+        return 0
+    home = summary['home']
+    fig4 = summary['experiments']['leg-dynamics']
+    print(f'preset {platform.name} ({source}): wrote {args.out}')
+    print(f'home leg length {min(home["lengths_m"]):.4f} .. {max(home["lengths_m"]):.4f} m, '
+          f'cond(J) = {home["jacobian_condition"]:.4g}')
+    sh = fig4['shares']
+    print(f'Figure 4: leg dynamics share max {100 * sh["leg_dynamics"]["max"]:.1f} % (leg '
+          f'{sh["leg_dynamics"]["max_leg"]}), inertial part only '
+          f'{100 * sh["leg_inertia"]["max"]:.1f} % (leg {sh["leg_inertia"]["max_leg"]})')
+    print(f'summary: {Path(args.out) / summary["files"]["summary"]}')
+    print(f'report: {report_path}')
+    return 0
+
+
+# --- parser ----------------------------------------------------------------------------------
+
+def _common_options():
+    from .preset import DEFAULT_PRESET
+    common = _Parser(add_help=False)
+    group = common.add_argument_group('common options')
+    which = group.add_mutually_exclusive_group()
+    which.add_argument('--preset', default=DEFAULT_PRESET, metavar='NAME',
+                       help=f'preset name in config/ (default {DEFAULT_PRESET})')
+    which.add_argument('--config', default=None, metavar='FILE',
+                       help='preset YAML file (instead of --preset)')
+    group.add_argument('--json', action='store_true',
+                       help='print one JSON object on stdout instead of text')
+    group.add_argument('--degrees', action='store_true',
+                       help='angles in and out in degrees (default radians)')
+    return common
+
+
+_EPILOG = ('exit status: 0 success, 1 negative answer (leg outside the stroke, FK not '
+           'converged), 2 bad input (one line "stewart: error: ..." on stderr)')
+
+
+def build_parser():
+    """The argparse parser of ``stewart`` (subcommands ik, fk, workspace, experiment, demo)."""
+    from stewart_sim.experiments import EXPERIMENTS
+    common = _common_options()
+    parser = _Parser(prog='stewart', description=__doc__.split('\n')[0], epilog=_EPILOG)
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True,
+                                parser_class=_Parser)
+
+    ik = sub.add_parser(
+        'ik', parents=[common], help='inverse kinematics: leg lengths of a pose',
+        usage='%(prog)s [options] X Y Z ROLL PITCH YAW',
+        description='Leg lengths of a pose (eq. 1), whether each is inside the stroke '
+                    '[l_min, l_max], and the Jacobian condition number (2-norm). Exit status 1 '
+                    'if any leg is outside the stroke (the table is printed anyway).',
+        epilog=_EPILOG)
+    ik.add_argument('pose', nargs='*', metavar='X Y Z ROLL PITCH YAW',
+                    help='pose of {p} in {b} [m, and rad or deg with --degrees]; negative '
+                         'numbers work as they are (e.g. 0 0 -1.0501 0 0 0)')
+    ik.set_defaults(handler=cmd_ik)
+
+    fk = sub.add_parser(
+        'fk', parents=[common], help='forward kinematics: pose of six leg lengths',
+        usage='%(prog)s [options] L1 L2 L3 L4 L5 L6',
+        description='Newton forward kinematics: the pose whose leg lengths are L1..L6 (legs '
+                    'A..F). Exit status 1 if it did not converge (the best attempt is printed).',
+        epilog=_EPILOG)
+    fk.add_argument('lengths', nargs='*', metavar='L1 L2 L3 L4 L5 L6',
+                    help='leg lengths of legs A..F [m]')
+    fk.add_argument('--guess', nargs=6, metavar=POSE_NAMES,
+                    help='starting pose (default home) [m, and rad or deg with --degrees]')
+    fk.add_argument('--tol', type=_positive_float, default=None, metavar='M',
+                    help='tolerance on max |l(pose) - L| [m] (default 1e-11)')
+    fk.add_argument('--max-iter', type=_nonnegative_int, default=None, metavar='N',
+                    help='Newton iteration cap per attempt (default 30)')
+    fk.set_defaults(handler=cmd_fk)
+
+    ws = sub.add_parser(
+        'workspace', parents=[common], help='single-axis workspace extents from home',
+        description='For each axis alone, the offsets from home (both directions) that keep '
+                    'every leg inside [l_min + margin, l_max - margin], with the leg that ends '
+                    'the range.', epilog=_EPILOG)
+    ws.add_argument('--margin', type=_nonnegative_float, default=0.0, metavar='M',
+                    help='margin inside each end of the stroke [m] (default 0)')
+    ws.set_defaults(handler=cmd_workspace)
+
+    ex = sub.add_parser('experiment', help='run an experiment of the paper',
+                        description='Run an experiment that reproduces the paper; it writes its '
+                                    'files into --out DIR.', epilog=_EPILOG)
+    ex_sub = ex.add_subparsers(dest='experiment', metavar='NAME', required=True,
+                               parser_class=_Parser)
+    for name, experiment in EXPERIMENTS.items():
+        p = ex_sub.add_parser(name, parents=[common], help=experiment.help,
+                              description=experiment.help, epilog=_EPILOG)
+        p.add_argument('--out', required=True, metavar='DIR', help='output directory')
+        if experiment.add_arguments is not None:
+            experiment.add_arguments(p)
+        p.set_defaults(handler=cmd_experiment)
+    p = ex_sub.add_parser('all', parents=[common], help='every experiment, each in DIR/<name>/',
+                          epilog=_EPILOG)
+    p.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    p.set_defaults(handler=cmd_experiment)
+
+    demo = sub.add_parser(
+        'demo', parents=[common], help='write the demo report (report.md, summary.json)',
+        description='Write DIR/report.md (home pose, leg lengths, cond(J), workspace, Figure 4 '
+                    'with its plot) and DIR/summary.json. Existing files of the same names are '
+                    'replaced; nothing else in DIR is touched.', epilog=_EPILOG)
+    demo.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    demo.set_defaults(handler=cmd_demo)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``stewart`` console script.
+
+    :param argv: arguments without the program name (default ``sys.argv[1:]``).
+    :returns: exit status (0, 1 or 2, see the module docstring).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (StewartError, ValueError, OSError) as exc:
+        print(f'stewart: error: {_one_line(exc)}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
