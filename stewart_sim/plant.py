@@ -404,6 +404,17 @@ class Plant:
                         self.lam_fixed, out)
         return out
 
+    n_legs = 6
+
+    def leg_state(self, x):
+        """The ``leg_state`` layout (6, 3) of a state: length [m], velocity [m/s], P_c [Pa]."""
+        length, ldot = self.leg_outputs(x)
+        return np.column_stack([length, ldot, x[SL_P]])
+
+    def spool(self, x):
+        """Spool positions (6,) [m]."""
+        return np.array(x[SL_XV])
+
     def leg_outputs(self, x):
         """Leg lengths and rates of a state, ``(length (6,), ldot (6,))`` [m, m/s]."""
         length, ldot = np.empty(6), np.empty(6)

@@ -1,0 +1,134 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The paper's single-cylinder setting: one nonlinear leg carrying a lumped mass.
+
+"The control study presented here addresses only the single cylinder control" (paper, section 4):
+one actuator (eq. 15-30, the same kernels as the platform's legs) driving a mass ``M`` (for the
+platform's heave, the heave-equivalent mass per leg, ../shared/parameters.md section 4.2) against a
+constant load ``f_load`` (the leg's static force, tension negative)::
+
+    M l_ddot = F_leg(P_c, l, l_dot) - f_load - f_ext
+
+State ``s`` (5,): length [m], velocity [m/s], blind-end pressure [Pa], spool [m], spool rate [m/s].
+The interface (``equilibrium``, ``step_zoh``, ``leg_state``, ``control_period``) matches
+:class:`stewart_sim.plant.Plant` with one leg, so the closed-loop harness drives either.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from stewart_platform import hydraulics
+from stewart_platform.errors import InputError
+
+from .plant import DEFAULT_STEP_S, STABILITY
+
+_OPTS = dict(cache=True, nogil=True)
+
+
+@njit(**_OPTS)
+def single_leg_rhs(s, u, mass, f_load, hp, sdot):
+    """Right-hand side of the single-leg model, writes ``sdot`` (5,)."""
+    length, ldot, p_c, x_v, xd_v = s[0], s[1], s[2], s[3], s[4]
+    q = hydraulics.valve_flow(x_v, p_c, hp)
+    sdot[0] = ldot
+    sdot[1] = (hydraulics.leg_force(p_c, length, ldot, hp) - f_load) / mass
+    sdot[2] = hydraulics.pressure_rate(p_c, q, length, ldot, hp)
+    we = hp[hydraulics.H_WE]
+    uc = min(max(u, -1.0), 1.0)
+    sdot[3] = xd_v
+    sdot[4] = we * we * (uc * hp[hydraulics.H_XMAX] - x_v) - 2.0 * hp[hydraulics.H_XIE] * we * xd_v
+
+
+@njit(**_OPTS)
+def single_leg_period(s, u, mass, f_load, hp, period, n_min, lam_fixed):
+    """One control period of RK4 with ``u`` held; sub-divided like the platform's plant."""
+    xm = hp[hydraulics.H_XMAX]
+    opening = hp[hydraulics.H_U] + min(max(abs(s[3]), abs(min(max(u, -1.0), 1.0)) * xm), xm)
+    d1 = max(hp[hydraulics.H_PS] - s[2] - 1e6, 0.0)
+    d2 = max(s[2] - hp[hydraulics.H_PT] - 1e6, 0.0)
+    kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
+                                              hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
+    lam = max(lam_fixed, hp[hydraulics.H_BETA] / hp[hydraulics.H_VDEAD] * kc)
+    n = max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
+    h = period / n
+    k1, k2, k3, k4, st = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
+    for _ in range(n):
+        single_leg_rhs(s, u, mass, f_load, hp, k1)
+        for j in range(5):
+            st[j] = s[j] + 0.5 * h * k1[j]
+        single_leg_rhs(st, u, mass, f_load, hp, k2)
+        for j in range(5):
+            st[j] = s[j] + 0.5 * h * k2[j]
+        single_leg_rhs(st, u, mass, f_load, hp, k3)
+        for j in range(5):
+            st[j] = s[j] + h * k3[j]
+        single_leg_rhs(st, u, mass, f_load, hp, k4)
+        for j in range(5):
+            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if s[2] < hp[hydraulics.H_PFLOOR]:
+            s[2] = hp[hydraulics.H_PFLOOR]
+    return n
+
+
+class SingleLegPlant:
+    """One nonlinear leg with a lumped mass (the paper's single-cylinder study).
+
+    :param platform: preset (actuator and stroke).
+    :param mass: moving mass M [kg]; default the heave-equivalent mass of the preset,
+        ``m_p / (6 cos^2 alpha) + m_rod`` (../shared/parameters.md section 4.2).
+    :param f_load: static leg force [N] (tension negative); default the eq. 14 force of the
+        platform hanging at home.
+    :param control_period_s: controller period, default the preset's.
+    """
+
+    n_legs = 1
+
+    def __init__(self, platform, mass=None, f_load=None, control_period_s=None):
+        from stewart_platform.dynamics import static_leg_forces
+        from stewart_platform.kinematics import inverse_kinematics
+        self.platform = platform
+        if mass is None:
+            ik = inverse_kinematics(platform.geometry, platform.geometry.home_pose)
+            cos_a = float(np.mean(np.abs(ik.directions[:, 2])))
+            mass = platform.body.mass / (6.0 * cos_a ** 2) + platform.legs.m_l
+        if not (np.isfinite(mass) and mass > 0.0):
+            raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
+        self.mass = float(mass)
+        if f_load is None:
+            f_load = float(np.mean(static_leg_forces(platform, legs='none')))
+        self.f_load = float(f_load)
+        self.hp = hydraulics.pack_hydraulics(platform)
+        self.control_period = float(control_period_s or platform.control.sample_period)
+        act = platform.actuator
+        k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
+        self.lam_fixed = max(act.omega_e, math.sqrt(k_oil / self.mass),
+                             math.sqrt((k_oil + act.end_stop_stiffness) / self.mass)
+                             + act.end_stop_damping / self.mass)
+        self.substeps = max(1, math.ceil(self.control_period / DEFAULT_STEP_S - 1e-9))
+
+    def equilibrium(self, length=None):
+        """Rest at ``length`` (default mid-stroke): ``(s0 (5,), u0 (1,))``."""
+        geo, act = self.platform.geometry, self.platform.actuator
+        length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
+        p_c = (self.f_load + act.annulus_area * act.supply_pressure) / act.bore_area
+        x_v = hydraulics.null_spool(p_c, self.hp)
+        return np.array([length, 0.0, p_c, x_v, 0.0]), np.array([x_v / act.spool_max])
+
+    def step_zoh(self, s, u):
+        """Advance ``s`` in place by one control period with the command ``u`` (1,) held."""
+        u0 = float(np.asarray(u, dtype=np.float64).reshape(-1)[0])
+        if not math.isfinite(u0):
+            raise InputError(f'spool command must be finite, got {u!r}')
+        single_leg_period(s, u0, self.mass, self.f_load, self.hp, self.control_period,
+                          self.substeps, self.lam_fixed)
+        return s
+
+    def leg_state(self, s):
+        """The ``leg_state`` layout (1, 3): length, velocity, pressure."""
+        return np.array([[s[0], s[1], s[2]]])
+
+    def spool(self, s):
+        """Spool position (1,) [m]."""
+        return np.array([s[3]])
