@@ -458,13 +458,19 @@ def _common_options():
 
 _EPILOG = ('exit status: 0 success, 1 negative answer (leg outside the stroke, FK not '
            'converged), 2 bad input (one line "stewart: error: ..." on stderr)')
+_DESCRIPTION = ('Hydraulic Stewart platform (Li and Salcudean 1997): kinematics, workspace, the '
+                "paper's experiments and the demo report. Every subcommand takes --preset NAME "
+                'or --config FILE, --json (one JSON object on stdout) and --degrees (angles in '
+                'and out in degrees; default radians). Poses are (x, y, z, roll, pitch, yaw) of '
+                'the platform in the base frame {b}, absolute; legs are A..F.')
 
 
 def build_parser():
     """The argparse parser of ``stewart`` (subcommands ik, fk, workspace, experiment, demo)."""
     from stewart_sim.experiments import EXPERIMENTS
+    from .kinematics import FK_MAX_ITER, FK_TOL
     common = _common_options()
-    parser = _Parser(prog='stewart', description=__doc__.split('\n')[0], epilog=_EPILOG)
+    parser = _Parser(prog='stewart', description=_DESCRIPTION, epilog=_EPILOG)
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True,
                                 parser_class=_Parser)
 
@@ -491,9 +497,9 @@ def build_parser():
     fk.add_argument('--guess', nargs=6, metavar=POSE_NAMES,
                     help='starting pose (default home) [m, and rad or deg with --degrees]')
     fk.add_argument('--tol', type=_positive_float, default=None, metavar='M',
-                    help='tolerance on max |l(pose) - L| [m] (default 1e-11)')
+                    help=f'tolerance on max |l(pose) - L| [m] (default {FK_TOL:g})')
     fk.add_argument('--max-iter', type=_nonnegative_int, default=None, metavar='N',
-                    help='Newton iteration cap per attempt (default 30)')
+                    help=f'Newton iteration cap per attempt (default {FK_MAX_ITER})')
     fk.set_defaults(handler=cmd_fk)
 
     ws = sub.add_parser(

@@ -1,0 +1,89 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""Experiments that reproduce the paper, and their registry.
+
+An experiment is a module with a ``run(platform, out_dir, args) -> dict`` function: it writes its
+files into ``out_dir`` and returns a JSON-ready summary. :data:`EXPERIMENTS` maps the command-line
+name (``stewart experiment NAME``) to an :class:`Experiment` that holds ``run`` and, optionally,
+the functions that add its command-line options, format its summary for a terminal and write its
+section of a markdown report. To add one: write the module, then one :func:`register` call below.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional
+
+from .. import report
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One registered experiment.
+
+    :param name: command-line name, e.g. ``'leg-dynamics'``.
+    :param help: one line for ``stewart experiment --help``.
+    :param run: ``run(platform, out_dir, args) -> dict``; ``args`` is an argparse namespace or
+        ``None`` (defaults).
+    :param add_arguments: ``add_arguments(parser)``, the experiment's own options, or ``None``.
+    :param text_summary: ``text_summary(summary) -> str`` for the terminal, or ``None``.
+    :param report_section: ``report_section(summary, prefix) -> str`` (markdown; ``prefix`` is the
+        experiment directory relative to the report), or ``None``.
+    """
+
+    name: str
+    help: str
+    run: Callable
+    add_arguments: Optional[Callable] = None
+    text_summary: Optional[Callable] = None
+    report_section: Optional[Callable] = None
+
+    @property
+    def dir_name(self):
+        """Subdirectory used when several experiments share an output directory."""
+        return self.name.replace('-', '_')
+
+
+#: name -> :class:`Experiment`, in the order they were registered.
+EXPERIMENTS = {}
+
+
+def register(experiment):
+    """Add ``experiment`` to :data:`EXPERIMENTS` and return it.
+
+    :raises ValueError: if the name is taken or is ``'all'``.
+    """
+    if experiment.name in EXPERIMENTS or experiment.name == 'all':
+        raise ValueError(f'experiment name {experiment.name!r} is already used')
+    EXPERIMENTS[experiment.name] = experiment
+    return experiment
+
+
+def run_experiment(name, platform, out_dir, args=None):
+    """Run one registered experiment.
+
+    :raises KeyError: for an unknown name.
+    """
+    return EXPERIMENTS[name].run(platform, out_dir, args)
+
+
+def run_all(platform, out_dir, args=None):
+    """Run every experiment with its defaults, each in ``out_dir/<name>/``.
+
+    Writes ``out_dir/summary.json`` and returns it as a dict name -> summary.
+    """
+    out = report.ensure_out_dir(out_dir)
+    summaries = {}
+    for name, experiment in EXPERIMENTS.items():
+        summaries[name] = experiment.run(platform, Path(out) / experiment.dir_name, None)
+    report.write_json(Path(out) / 'summary.json', summaries)
+    return summaries
+
+
+def _register_builtin():
+    from . import leg_dynamics
+    register(Experiment(leg_dynamics.NAME, leg_dynamics.HELP, leg_dynamics.run,
+                        leg_dynamics.add_arguments, leg_dynamics.text_summary,
+                        leg_dynamics.report_section))
+
+
+_register_builtin()

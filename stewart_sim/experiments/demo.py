@@ -1,0 +1,139 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The demo report (``stewart demo --out DIR``, ``make demo``).
+
+Writes into ``DIR``:
+
+* ``report.md``: the preset's home pose, home leg lengths and cond(J), the static leg forces, the
+  single-axis workspace extents, and the Figure 4 experiment with its plot (relative link
+  ``leg_dynamics/leg_dynamics.png``);
+* ``summary.json``: the same numbers (keys ``preset``, ``source``, ``home``,
+  ``static_home_force_n``, ``workspace``, ``experiments``, ``files``), SI units, angles in rad;
+* ``leg_dynamics/``: the experiment's own files (see :mod:`.leg_dynamics`).
+
+Files of the same names are replaced; nothing else in ``DIR`` is touched.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from stewart_platform.cli import ik_summary, workspace_summary
+from stewart_platform.dynamics import static_leg_forces
+from stewart_platform.kinematics import LEG_NAMES
+
+from . import EXPERIMENTS
+from .. import report
+
+FILES = {'report': 'report.md', 'summary': 'summary.json'}
+#: Experiments included in the demo report, in order.
+DEMO_EXPERIMENTS = ('leg-dynamics',)
+
+
+def _angle(rad):
+    return f'{rad:.4f} rad ({math.degrees(rad):.2f} deg)'
+
+
+def _home_section(platform, home):
+    geo = platform.geometry
+    pose = geo.home_pose
+    lines = ['## Home pose', '',
+             'Pose of the platform frame {p} in the base frame {b} (z up; the platform hangs '
+             'below the base):', '']
+    lines.append(report.markdown_table(
+        ['x [m]', 'y [m]', 'z [m]', 'roll', 'pitch', 'yaw'],
+        [[f'{pose[0]:.4f}', f'{pose[1]:.4f}', f'{pose[2]:.4f}', _angle(pose[3]),
+          _angle(pose[4]), _angle(pose[5])]], align='rrrrrr'))
+    lines += ['', '## Leg lengths at home', '']
+    rows = [[leg, f'{home["lengths_m"][i]:.4f}', 'yes' if home['inside'][i] else 'NO']
+            for i, leg in enumerate(LEG_NAMES)]
+    lines.append(report.markdown_table(['leg', 'length [m]', 'inside the stroke'], rows,
+                                       align='lrc'))
+    lines += ['', f'Stroke [{geo.l_min:g}, {geo.l_max:g}] m; condition number of the Jacobian '
+              f'(eq. 3) at home, 2-norm: **cond(J) = {home["jacobian_condition"]:.3f}**.', '']
+    return lines
+
+
+def _static_section(static):
+    lines = ['## Static leg forces at home', '',
+             'Forces along each leg holding the platform still [N] (positive extends the leg, '
+             'tension is negative):', '']
+    rows = [[leg, f'{static["none"][i]:.1f}', f'{static["paper"][i]:.1f}',
+             f'{static["exact"][i]:.1f}'] for i, leg in enumerate(LEG_NAMES)]
+    lines.append(report.markdown_table(
+        ['leg', 'platform only (eq. 14)', 'with legs (eq. 13)', 'exact legs'], rows))
+    return lines + ['']
+
+
+def _extent_cell(axis, value):
+    if axis < 3:
+        return f'{value:+.4f} m'
+    return f'{value:+.4f} rad ({math.degrees(value):+.1f} deg)'
+
+
+def _limit_cell(row, key):
+    name = row[f'{key}_leg']
+    return f'{name} ({row[f"{key}_end"]})' if name else row[f'{key}_end']
+
+
+def _workspace_section(geo, workspace):
+    lines = ['## Workspace', '',
+             'Offsets from home along one axis at a time (all other axes at home) that keep every '
+             f'leg inside the stroke [{geo.l_min:g}, {geo.l_max:g}] m, and the leg (and the end '
+             'of its stroke) that ends each range:', '']
+    rows = [[row['axis'], _extent_cell(i, row['negative']), _limit_cell(row, 'negative'),
+             _extent_cell(i, row['positive']), _limit_cell(row, 'positive')]
+            for i, row in enumerate(workspace)]
+    lines.append(report.markdown_table(
+        ['axis', 'negative', 'limited by', 'positive', 'limited by'], rows, align='lrlrl'))
+    return lines + ['']
+
+
+def run_demo(platform, out_dir, args=None, *, source=None):
+    """Write the demo report and return its summary (as written to ``summary.json``).
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param out_dir: output directory (created if needed).
+    :param args: argparse namespace passed on to the experiments, or ``None`` (defaults).
+    :param source: where the preset came from, for the report (e.g. ``'file my.yaml'``); default
+        ``'shipped preset'``.
+    :raises OSError: if the directory cannot be created or written.
+    """
+    out = report.ensure_out_dir(out_dir)
+    geo = platform.geometry
+    home = ik_summary(geo, geo.home_pose)
+    static = {m: static_leg_forces(platform, legs=m) for m in ('none', 'paper', 'exact')}
+    workspace = workspace_summary(geo)
+    experiments = {}
+    sections = []
+    for name in DEMO_EXPERIMENTS:
+        experiment = EXPERIMENTS[name]
+        summary = experiment.run(platform, out / experiment.dir_name, args)
+        experiments[name] = summary
+        if experiment.report_section is not None:
+            sections.append(experiment.report_section(summary, f'{experiment.dir_name}/'))
+    source = source or 'shipped preset'
+    lines = [f'# Hydraulic Stewart platform: demo report ({platform.name})', '',
+             f'Preset **{platform.name}** ({source}); model of Li and Salcudean (1997). Units SI; '
+             'poses are absolute in the base frame {b}; legs A..F. Generated by '
+             '`stewart demo`.', '']
+    lines += _home_section(platform, home)
+    lines += _static_section(static)
+    lines += _workspace_section(geo, workspace)
+    lines += sections
+    summary = {
+        'preset': platform.name,
+        'source': source,
+        'home': {'pose': np.asarray(geo.home_pose), 'lengths_m': home['lengths_m'],
+                 'inside': home['inside'], 'stroke_m': home['stroke_m'],
+                 'jacobian_condition': home['jacobian_condition'], 'condition_norm': '2-norm'},
+        'static_home_force_n': static,
+        'workspace': workspace,
+        'experiments': experiments,
+        'files': dict(FILES, **{name: EXPERIMENTS[name].dir_name + '/'
+                                for name in DEMO_EXPERIMENTS}),
+    }
+    (Path(out) / FILES['report']).write_text('\n'.join(lines).rstrip() + '\n')
+    report.write_json(Path(out) / FILES['summary'], summary)
+    return report.json_safe(summary)
