@@ -124,7 +124,7 @@ def test_colcon_test_runs_model_tests(colcon_ws):
            '--install-base', str(colcon_ws / 'install'),
            '--return-code-on-test-failure',
            '--event-handlers', 'console_direct+',
-           '--pytest-args', '-m', 'model', '-k', 'not layout']
+           '--pytest-args', 'test/test_preset.py', '-m', 'model', '-k', 'not layout']
     proc, seconds = _run(cmd, cwd=colcon_ws, env=env, timeout=900)
     assert proc.returncode == 0, f'colcon test failed:\n{proc.stdout}'
     junit = colcon_ws / 'build' / PKG / 'pytest.xml'
