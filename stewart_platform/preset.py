@@ -357,7 +357,8 @@ def _check_platform(platform, source):
     if act.rod_diameter >= act.bore_diameter:
         raise PresetError(
             f'{source}: actuator.rod_diameter_m = {act.rod_diameter!r} must be smaller than '
-            f'actuator.bore_diameter_m = {act.bore_diameter!r} (annulus not smaller than bore)',
+            f'actuator.bore_diameter_m = {act.bore_diameter!r} (annulus not smaller than bore); '
+            f'allowed (0, {act.bore_diameter:g}) m',
             field='actuator.rod_diameter_m', value=act.rod_diameter,
             allowed=f'(0, {act.bore_diameter:g}) m')
     if act.tank_pressure >= act.supply_pressure:

@@ -250,6 +250,17 @@ def pose_of_state(x):
     return pose[0] if np.ndim(x) == 1 else pose
 
 
+def _check_state(x, writable=False):
+    """Reject anything but a finite float64 state of shape (31,) (C-contiguous if written)."""
+    if not isinstance(x, np.ndarray) or x.shape != (STATE_SIZE,) or x.dtype != np.float64:
+        raise InputError(f'state must be a float64 array of shape ({STATE_SIZE},), got '
+                         f'{type(x).__name__} {getattr(x, "dtype", "")} {np.shape(x)}')
+    if writable and not (x.flags.c_contiguous and x.flags.writeable):
+        raise InputError('state must be a writable, C-contiguous array (it is updated in place)')
+    if not np.all(np.isfinite(x)):
+        raise InputError('state holds non-finite values')
+
+
 class Plant:
     """One simulated platform: parameters, equilibrium, RHS and integrator.
 
@@ -376,6 +387,7 @@ class Plant:
 
         :raises InputError: on a non-finite command (the caller chooses hold or safe spool).
         """
+        _check_state(x, writable=True)
         u = np.asarray(u, dtype=np.float64)
         if u.shape != (6,) or not np.all(np.isfinite(u)):
             raise InputError(f'spool command must be 6 finite values, got {u!r}')
@@ -393,6 +405,7 @@ class Plant:
         :param wrenches: optional (K, 6) external wrenches.
         :returns: states (K + 1, 31) at the control instants.
         """
+        _check_state(x0)
         u = np.ascontiguousarray(commands, dtype=np.float64)
         if u.ndim != 2 or u.shape[1] != 6 or not np.all(np.isfinite(u)):
             raise InputError('commands must be a finite (K, 6) array')
@@ -484,7 +497,8 @@ class PlantBatch:
         if u.ndim == 2:
             u = np.broadcast_to(u, (len(self),) + u.shape)
         u = np.ascontiguousarray(u)
-        if x0s.shape != (len(self), STATE_SIZE) or u.shape[0] != len(self) or u.shape[2] != 6:
+        if (x0s.shape != (len(self), STATE_SIZE) or u.ndim != 3 or u.shape[0] != len(self)
+                or u.shape[2] != 6):
             raise InputError('x0s must be (P, 31) and commands (P, K, 6) or (K, 6)')
         if not np.all(np.isfinite(u)):
             raise InputError('commands must be finite')
