@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""Run the model-core benchmarks and print each figure against its baseline and target.
+"""Run the model and plant benchmarks and print each figure against its baseline and target.
 
     python bench/run.py                 # full run (well under 2 minutes)
     python bench/run.py --quick         # small sizes, a few seconds (the smoke test uses this)
@@ -33,19 +33,24 @@ import scipy  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
 
 import bench_model as bm  # noqa: E402
+import bench_plant as bp  # noqa: E402
 
 #: Sizes: full run and --quick.
 SIZES = {
     'full': dict(ik_batch=1_000_000, ik_loop=20_000, fk_samples=10_000, fk_ls_stride=20,
-                 id_batch=100_000, id_loop=2_000, repeat=5),
+                 id_batch=100_000, id_loop=2_000, plant_s=5.0, plant_baseline_s=0.05,
+                 batch_n=100, batch_s=1.0, repeat=5),
     'quick': dict(ik_batch=20_000, ik_loop=1_000, fk_samples=1_000, fk_ls_stride=50,
-                  id_batch=2_000, id_loop=100, repeat=3),
+                  id_batch=2_000, id_loop=100, plant_s=0.2, plant_baseline_s=0.01,
+                  batch_n=4, batch_s=0.05, repeat=3),
 }
 
 #: Targets of the issue.
 IK_MIN_POSES_PER_S = 2.0e6
 FK_MAX_US = 20.0
 ID_MAX_US = 5.0
+PLANT_MIN_REALTIME = 20.0
+BATCH_MIN_PLATFORM_S_PER_S = 200.0
 
 
 def _fmt(x, digits=3):
@@ -135,6 +140,35 @@ def report_id(r):
           "(relative); 'paper'/'exact' solve a larger model than the baseline")
 
 
+def report_plant(r, b):
+    c = r['cases']
+    print(f"\n[4] Plant, one platform: {r['sim_seconds']:g} s simulated, RK4 {r['substeps']} "
+          f"steps of {r['step_s'] * 1e6:.0f} us per 1 ms period (baseline: "
+          f"{r['baseline_sim_seconds']:g} s)")
+    rows = []
+    for name, label in (('compiled', 'Plant.simulate (compiled integrator)'),
+                        ('python_rk4', 'Python-loop RK4 over Plant.rhs (baseline)')):
+        x = c[name]
+        ratio = 'x 1 (baseline)' if name == 'python_rk4' else \
+            f"x {_fmt(x['speedup_vs_python_rk4_best'])}"
+        rows.append((label, _fmt(x['realtime_factor_best']), _fmt(x['realtime_factor_median']),
+                     f"{x['us_per_period_best']:.3g}", ratio))
+    _table(('case', 'x real time best', 'median', 'us/period', 'speed-up'), rows)
+    print(f"  baseline agrees to {r['baseline_max_abs_diff_length_m']:.1e} m of leg length")
+    c = b['cases']
+    print(f"\n[5] Plant batch: {b['n_plants']} platforms (bulk modulus, valve bandwidth, payload "
+          f"varied), {b['sim_seconds']:g} s each, {b['substeps']} steps per period")
+    rows = []
+    for name, label in (('batch', 'PlantBatch.simulate (prange)'),
+                        ('sequential', 'Plant.simulate one by one (baseline)')):
+        x = c[name]
+        ratio = 'x 1 (baseline)' if name == 'sequential' else \
+            f"x {_fmt(x['speedup_vs_sequential_best'])}"
+        rows.append((label, _fmt(x['platform_s_per_s_best']),
+                     _fmt(x['platform_s_per_s_median']), ratio))
+    _table(('case', 'platform-s/s best', 'median', 'speed-up'), rows)
+
+
 def targets(res):
     """The issue's targets, judged on the best of N (the median shown beside it)."""
     ik = res['ik']['cases']['batched']
@@ -155,6 +189,12 @@ def targets(res):
         dict(name="ID legs='exact' batched", unit='us/pose', op='<=', target=ID_MAX_US,
              best=idc['legs=exact']['us_per_pose_best'],
              median=idc['legs=exact']['us_per_pose_median']),
+        dict(name='plant, one platform', unit='x real time', op='>=', target=PLANT_MIN_REALTIME,
+             best=res['plant']['cases']['compiled']['realtime_factor_best'],
+             median=res['plant']['cases']['compiled']['realtime_factor_median']),
+        dict(name='plant batch', unit='platform-s/s', op='>=', target=BATCH_MIN_PLATFORM_S_PER_S,
+             best=res['batch']['cases']['batch']['platform_s_per_s_best'],
+             median=res['batch']['cases']['batch']['platform_s_per_s_median']),
     ]
     for t in out:
         ok = (lambda v: v >= t['target']) if t['op'] == '>=' else (lambda v: v <= t['target'])
@@ -213,6 +253,10 @@ def main(argv=None):
     report_fk(res['fk'])
     res['id'] = bm.bench_id(pl, sizes['id_batch'], sizes['id_loop'], sizes['repeat'])
     report_id(res['id'])
+    res['plant'] = bp.bench_single(pl, sizes['plant_s'], sizes['plant_baseline_s'],
+                                   sizes['repeat'])
+    res['batch'] = bp.bench_batch(pl, sizes['batch_n'], sizes['batch_s'], sizes['repeat'])
+    report_plant(res['plant'], res['batch'])
     res['targets'] = targets(res)
     report_targets(res['targets'])
     res['meta']['wall_s'] = time.perf_counter() - t_start
