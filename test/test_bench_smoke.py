@@ -30,7 +30,11 @@ def test_bench_quick_runs_and_writes_json(repo_root, tmp_path):
     for case in data['fk']['cases'].values():
         assert {'us_per_solve_best', 'us_per_solve_median', 'speedup_vs_least_squares_best'} \
             <= set(case)
-    assert len(data['targets']) == 5
+    assert len(data['targets']) == 7
+    assert {'compiled', 'python_rk4'} <= set(data['plant']['cases'])
+    assert {'batch', 'sequential'} <= set(data['batch']['cases'])
+    # the Python-loop baseline does the same arithmetic as the compiled integrator
+    assert data['plant']['baseline_max_abs_diff_length_m'] < 1e-9
     for target in data['targets']:
         assert {'name', 'target', 'best', 'median', 'met'} <= set(target)
         assert isinstance(target['met'], bool)
