@@ -80,10 +80,12 @@ def run_all(platform, out_dir, args=None):
 
 
 def _register_builtin():
-    from . import leg_dynamics
-    register(Experiment(leg_dynamics.NAME, leg_dynamics.HELP, leg_dynamics.run,
-                        leg_dynamics.add_arguments, leg_dynamics.text_summary,
-                        leg_dynamics.report_section))
+    from . import identify, leg_dynamics, modes
+    for module in (leg_dynamics, modes, identify):
+        register(Experiment(module.NAME, module.HELP, module.run,
+                            getattr(module, 'add_arguments', None),
+                            getattr(module, 'text_summary', None),
+                            getattr(module, 'report_section', None)))
 
 
 _register_builtin()
