@@ -21,8 +21,8 @@ Laws (gains in physical units):
   absolute ``P_c`` (L: the length at which the blind chamber's volume would be zero,
   ``l_min - V_dead / A``, not the stroke); the static offset of this form is
   ``-(l_d - L) P_c0 / beta`` (about -1.8 mm for the default preset);
-* ``model_based``: pressure feedback on ``P_c - P_c,ff``, which removes that offset, plus an optional
-  velocity feed-forward ``X_v,ff = k_ff A l_dot_d / K_q``.
+* ``model_based``: pressure feedback on ``P_c - P_c,ff``, which removes that offset, plus an
+  optional velocity feed-forward ``X_v,ff = k_ff A l_dot_d / K_q``.
 """
 
 import math
@@ -53,6 +53,8 @@ class LegLaw:
     """
 
     name = ''
+    #: Names of the gains :meth:`set_gains` may change.
+    gain_names = ('kp',)
 
     def __init__(self, platform, kp, n_legs=6):
         act = platform.actuator
@@ -67,10 +69,11 @@ class LegLaw:
 
     def set_gains(self, **gains):
         """Change gains at run time; each is validated (finite, >= 0) before any is applied."""
+        for key in gains:
+            if key not in self.gain_names:
+                raise InputError(f'{self.name} has no gain {key!r}; its gains are '
+                                 f'{", ".join(self.gain_names)}')
         checked = {k: _check_gain(k, v) for k, v in gains.items()}
-        for key in checked:
-            if not hasattr(self, key) or key.startswith('_'):
-                raise InputError(f'{self.name} has no gain {key!r}')
         for key, value in checked.items():
             setattr(self, key, value)
 
@@ -93,7 +96,8 @@ class LegLaw:
     def update(self, setpoint, measured, feedforward=None):
         """One control step: normalised spool commands (n,) in [-1, 1] (see module docstring)."""
         l_d, y = self._inputs(setpoint, measured)
-        x_v = self._spool(l_d, y, feedforward)
+        with np.errstate(invalid='ignore', over='ignore'):
+            x_v = self._spool(l_d, y, feedforward)  # non-finite legs are masked below
         bad = ~np.isfinite(x_v) | ~np.isfinite(l_d) | ~np.all(np.isfinite(y), axis=1)
         if feedforward is not None and isinstance(self, ModelBasedLaw):
             bad |= ~np.all(np.isfinite(np.asarray(feedforward, dtype=np.float64)), axis=1)
@@ -131,6 +135,7 @@ class ModelBasedLaw(LegLaw):
     """
 
     name = 'model_based'
+    gain_names = ('kp', 'kq', 'kff')
 
     def __init__(self, platform, kp, n_legs=6, kq=1.85, kff=0.0):
         super().__init__(platform, kp, n_legs)

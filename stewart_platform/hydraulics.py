@@ -90,9 +90,12 @@ def valve_flow(x_v, p_c, hp):
     xm = hp[H_XMAX]
     x = min(max(x_v, -xm), xm)
     u = hp[H_U]
-    q1 = max(u + x, 0.0) * orifice(hp[H_PS] - p_c, hp[H_PCR])
-    q2 = max(u - x, 0.0) * orifice(p_c - hp[H_PT], hp[H_PCR])
-    return hp[H_KOR] * (q1 - q2)
+    q = 0.0
+    if u + x > 0.0:
+        q += (u + x) * orifice(hp[H_PS] - p_c, hp[H_PCR])
+    if u - x > 0.0:
+        q -= (u - x) * orifice(p_c - hp[H_PT], hp[H_PCR])
+    return hp[H_KOR] * q
 
 
 @njit(**_OPTS)

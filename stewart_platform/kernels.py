@@ -238,6 +238,41 @@ def lu_solve_transposed(lu, piv, rhs, x):
 
 
 @njit(**_OPTS)
+def cholesky_solve(mat, rhs, x, low):
+    """Solve ``mat x = rhs`` for a symmetric positive definite 6x6 ``mat`` (the mass matrix).
+
+    :param low: scratch (6, 6), written with the Cholesky factor.
+    :returns: ``False`` if ``mat`` is not positive definite (``x`` untouched).
+    """
+    n = mat.shape[0]
+    for j in range(n):
+        s = mat[j, j]
+        for k in range(j):
+            s -= low[j, k] * low[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        low[j, j] = d
+        inv = 1.0 / d
+        for i in range(j + 1, n):
+            s = mat[i, j]
+            for k in range(j):
+                s -= low[i, k] * low[j, k]
+            low[i, j] = s * inv
+    for i in range(n):
+        s = rhs[i]
+        for k in range(i):
+            s -= low[i, k] * x[k]
+        x[i] = s / low[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= low[k, i] * x[k]
+        x[i] = s / low[i, i]
+    return True
+
+
+@njit(**_OPTS)
 def condition_1(mat, lu, piv):
     """Exact 1-norm condition number ``|A|_1 |A^-1|_1`` of a factored 6x6 matrix."""
     n = mat.shape[0]

@@ -53,7 +53,8 @@ def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None
                     record_states=False):
     """Run ``law`` on ``plant`` along ``setpoints``.
 
-    :param plant: :class:`stewart_sim.plant.Plant` or :class:`stewart_sim.single_leg.SingleLegPlant`.
+    :param plant: :class:`stewart_sim.plant.Plant` or
+        :class:`stewart_sim.single_leg.SingleLegPlant`.
     :param law: a :mod:`stewart_control.laws` law with ``n_legs`` equal to the plant's.
     :param setpoints: (K, n) leg-length setpoints, one per sample [m].
     :param x0: initial state (default: the plant's equilibrium at home / mid-stroke).
@@ -78,7 +79,13 @@ def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None
         x0 = x_eq if x0 is None else x0
         u0 = u_eq if u0 is None else u0
     x = np.array(x0, dtype=np.float64)
-    delay = plant.platform.control.delay_samples if delay is None else int(delay)
+    u0 = np.array(u0, dtype=np.float64).reshape(-1)
+    if u0.shape != (n,) or not np.all(np.isfinite(u0)):
+        raise InputError(f'u0 must be {n} finite commands, got {u0!r}')
+    delay = plant.platform.control.delay_samples if delay is None else delay
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InputError(f'delay = {delay!r} must be an integer number of samples >= 0')
+    delay = int(delay)
     k_total = sp.shape[0]
     ys = np.empty((k_total, n, 3))
     cmd = np.empty((k_total, n))
@@ -86,7 +93,7 @@ def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None
     spool = np.empty((k_total, n))
     fault = np.zeros((k_total, n), dtype=bool)
     states = np.empty((k_total, x.size)) if record_states else None
-    pending = [np.array(u0, dtype=np.float64).reshape(n)] * delay
+    pending = [u0] * delay
     law.reset()
     for k in range(k_total):
         y = plant.leg_state(x)

@@ -93,8 +93,9 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, work, piv):
         for i in range(6):
             acc += jac[i, j] * force[i]
         rhs6[j] = acc
-    kernels.lu_factor(mass, lu, piv)
-    kernels.lu_solve(lu, piv, rhs6, xdot[7:13])
+    if not kernels.cholesky_solve(mass, rhs6, xdot[7:13], lu):
+        for j in range(6):
+            xdot[7 + j] = np.nan
     # kinematics: d_dot = v, q_dot = 1/2 (omega, 0) (x) q
     xdot[0], xdot[1], xdot[2] = x[7], x[8], x[9]
     qx, qy, qz, qw = x[3], x[4], x[5], x[6]

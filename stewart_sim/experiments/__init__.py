@@ -80,8 +80,8 @@ def run_all(platform, out_dir, args=None):
 
 
 def _register_builtin():
-    from . import identify, leg_dynamics, modes
-    for module in (leg_dynamics, modes, identify):
+    from . import identify, leg_dynamics, modes, x_sine
+    for module in (leg_dynamics, modes, identify, x_sine):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),
