@@ -80,7 +80,7 @@ class LegLaw:
     def reset(self):
         """Forget faults and the last command (the laws are static: no other state)."""
         self.fault[:] = False
-        self.last_command[:] = 0.0
+        self.last_command = np.zeros(self.n_legs)
 
     def _inputs(self, setpoint, measured):
         l_d = np.asarray(setpoint, dtype=np.float64).reshape(-1)

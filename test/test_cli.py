@@ -213,3 +213,12 @@ def test_demo_writes_report_and_summary(tmp_path):
     assert summary['experiments']['leg-dynamics']['experiment'] == 'leg-dynamics'
     assert len(summary['workspace']) == 6
     assert (out / 'keep.txt').read_text() == 'not ours'
+    # the main job: every experiment, and the paper's claims with a figure each
+    assert "The paper's claims, measured" in text
+    ids = {row['id'] for row in summary['claims']}
+    assert {'leg-dynamics', 'identify', 'modes', 'x-sine', 'bandwidth-heave', 'p-unstable'} <= ids
+    for row in summary['claims']:
+        assert (out / row['figure']).is_file(), row
+        assert row['holds'] in (True, False, None)
+    links = re.findall(r'\]\(([^)]+\.(?:png|md))\)', text)
+    assert links and all((out / rel).is_file() for rel in links)

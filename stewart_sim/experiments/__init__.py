@@ -10,10 +10,8 @@ section of a markdown report. To add one: write the module, then one :func:`regi
 """
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Optional
 
-from .. import report
 
 
 @dataclass(frozen=True)
@@ -69,19 +67,16 @@ def run_experiment(name, platform, out_dir, args=None):
 def run_all(platform, out_dir, args=None):
     """Run every experiment with its defaults, each in ``out_dir/<name>/``.
 
-    Writes ``out_dir/summary.json`` and returns it as a dict name -> summary.
+    Writes ``out_dir/report.md`` (the paper's claims measured, then every experiment's section)
+    and ``out_dir/summary.json``; returns the summaries as a dict name -> summary.
     """
-    out = report.ensure_out_dir(out_dir)
-    summaries = {}
-    for name, experiment in EXPERIMENTS.items():
-        summaries[name] = experiment.run(platform, Path(out) / experiment.dir_name, None)
-    report.write_json(Path(out) / 'summary.json', summaries)
-    return summaries
+    from .demo import run_demo
+    return run_demo(platform, out_dir, None)['experiments']
 
 
 def _register_builtin():
-    from . import identify, leg_dynamics, modes, x_sine
-    for module in (leg_dynamics, modes, identify, x_sine):
+    from . import bandwidth, gain_margin, identify, leg_dynamics, modes, x_sine
+    for module in (leg_dynamics, identify, modes, gain_margin, bandwidth, x_sine):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),
