@@ -243,11 +243,9 @@ def frequency_response_matrix(u, y, fs, nperseg=None, detrend='linear', window='
 
 # -- parametric fits ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class ValveFit:
-    """Eq. 30 fitted: ``X_v / u = K / (s^2 / w_e^2 + 2 xi_e s / w_e + 1)``.
+class _SecondOrderFit:
+    """Fields shared by the fitted models: gain, natural frequency and damping of a 2nd order.
 
-    :param gain: K [units of X_v per unit of u, e.g. m per normalised command].
-    :param omega: w_e [rad/s]; :param damping: xi_e [-].
     :param rms_log_error: RMS of the weighted complex log error over the fitted band [-].
     :param band_hz: (fmin, fmax) fitted [Hz]; :param success: the optimiser converged.
     """
@@ -261,34 +259,28 @@ class ValveFit:
 
     @property
     def frequency_hz(self):
-        """w_e / 2 pi [Hz]."""
+        """omega / 2 pi [Hz]."""
         return self.omega / (2.0 * math.pi)
+
+
+class ValveFit(_SecondOrderFit):
+    """Eq. 30 fitted: ``X_v / u = K / (s^2 / w_e^2 + 2 xi_e s / w_e + 1)``.
+
+    ``gain``: K [units of X_v per unit of u, e.g. m per normalised command]; ``omega``: w_e
+    [rad/s]; ``damping``: xi_e [-].
+    """
 
     def response(self, f, hold_s=0.0, delay_s=0.0):
         """The fitted model at ``f`` (F,) [Hz], complex, with the same hold and delay."""
         return valve_response(f, self.gain, self.omega, self.damping, hold_s, delay_s)
 
 
-@dataclass(frozen=True)
-class CylinderFit:
+class CylinderFit(_SecondOrderFit):
     """Eq. 31 (valve removed) fitted: ``l / X_v = G / (s (s^2/w_h^2 + 2 xi_h s / w_h + 1))``.
 
-    :param gain: G = K_q / A [1/s for l and X_v both in m].
-    :param omega: w_h [rad/s]; :param damping: xi_h [-].
-    :param rms_log_error, band_hz, success: as :class:`ValveFit`.
+    ``gain``: G = K_q / A [1/s for l and X_v both in m]; ``omega``: w_h [rad/s]; ``damping``:
+    xi_h [-].
     """
-
-    gain: float
-    omega: float
-    damping: float
-    rms_log_error: float
-    band_hz: tuple
-    success: bool
-
-    @property
-    def frequency_hz(self):
-        """w_h / 2 pi [Hz]."""
-        return self.omega / (2.0 * math.pi)
 
     def response(self, f, hold_s=0.0, delay_s=0.0):
         """The fitted model at ``f`` (F,) [Hz], complex."""
