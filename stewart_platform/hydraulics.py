@@ -163,6 +163,22 @@ def actuator_rates(p_c, x_v, xdot_v, command, length, ldot, hp, force_out, pdot_
 
 
 @njit(**_OPTS)
+def actuator_rates_at(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
+    """:func:`actuator_rates` on a state vector: pressures at ``x[i_p:i_p + 6]``, spools at
+    ``x[i_xv:...]``, spool rates at ``x[i_xvd:...]``; writes ``xdot`` at the same offsets (the
+    spool position rate excepted) and the leg forces into ``force_out`` (no slicing, no allocation).
+    """
+    we = hp[H_WE]
+    for i in range(6):
+        p_c, x_v = x[i_p + i], x[i_xv + i]
+        q = valve_flow(x_v, p_c, hp)
+        xdot[i_p + i] = pressure_rate(p_c, q, length[i], ldot[i], hp)
+        force_out[i] = leg_force(p_c, length[i], ldot[i], hp)
+        u = min(max(command[i], -1.0), 1.0)
+        xdot[i_xvd + i] = we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * x[i_xvd + i]
+
+
+@njit(**_OPTS)
 def null_spool(p_c, hp):
     """Spool position [m] that gives zero flow at pressure ``p_c`` (inside the lap if U > 0)."""
     s1 = orifice(hp[H_PS] - p_c, hp[H_PCR])

@@ -65,26 +65,29 @@ def quat_to_matrix(q, out):
 
 
 @njit(**_OPTS)
-def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, work, piv):
+def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
     """Right-hand side of one platform: writes ``xdot`` (31,) for state ``x`` and input ``u``.
 
-    :param work: scratch buffer of at least :data:`WORK_SIZE` floats (no allocation here).
-    :param piv: int64 scratch (6,).
+    :param ws: work arrays from :func:`new_workspace` (nothing is allocated here).
     """
-    rot = work[0:9].reshape((3, 3))
-    mass = work[9:45].reshape((6, 6))
-    jac = work[45:81].reshape((6, 6))
-    lu = work[81:117].reshape((6, 6))
-    bias = work[117:123]
-    length = work[123:129]
-    ldot = work[129:135]
-    force = work[135:141]
-    rhs6 = work[141:147]
-    quat_to_matrix(x[3:7], rot)
-    kernels.rigid_body_terms(b, p, rb, legs_model, x[0:3], rot, x[7:13], mass, bias, jac,
-                             length, ldot)
-    hydraulics.actuator_rates(x[13:19], x[19:25], x[25:31], u, length, ldot, hp, force,
-                              xdot[13:19], xdot[25:31])
+    rot, mass, jac, low, bias, length, ldot, force, rhs6, d, nu, acc6 = ws
+    for k in range(3):
+        d[k] = x[k]
+    for k in range(6):
+        nu[k] = x[7 + k]
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
+    rot[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    rot[0, 1] = 2.0 * (qx * qy - qz * qw)
+    rot[0, 2] = 2.0 * (qx * qz + qy * qw)
+    rot[1, 0] = 2.0 * (qx * qy + qz * qw)
+    rot[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    rot[1, 2] = 2.0 * (qy * qz - qx * qw)
+    rot[2, 0] = 2.0 * (qx * qz - qy * qw)
+    rot[2, 1] = 2.0 * (qy * qz + qx * qw)
+    rot[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
+    hydraulics.actuator_rates_at(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
+                                 ldot, hp, force)
     for i in range(6):
         xdot[19 + i] = x[25 + i]
     # rigid body: M nu_dot = J^T F + w_ext - h
@@ -93,12 +96,14 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, work, piv):
         for i in range(6):
             acc += jac[i, j] * force[i]
         rhs6[j] = acc
-    if not kernels.cholesky_solve(mass, rhs6, xdot[7:13], lu):
+    if kernels.cholesky_solve(mass, rhs6, acc6, low):
+        for j in range(6):
+            xdot[7 + j] = acc6[j]
+    else:
         for j in range(6):
             xdot[7 + j] = np.nan
     # kinematics: d_dot = v, q_dot = 1/2 (omega, 0) (x) q
     xdot[0], xdot[1], xdot[2] = x[7], x[8], x[9]
-    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
     wx, wy, wz = x[10], x[11], x[12]
     xdot[3] = 0.5 * (qw * wx + wy * qz - wz * qy)
     xdot[4] = 0.5 * (qw * wy + wz * qx - wx * qz)
@@ -106,7 +111,14 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, work, piv):
     xdot[6] = -0.5 * (wx * qx + wy * qy + wz * qz)
 
 
-WORK_SIZE = 148
+@njit(**_OPTS)
+def new_workspace():
+    """Work arrays of :func:`rhs_kernel`: rot, M, J, Cholesky factor, h, l, l_dot, F, rhs, d, nu."""
+    return (np.empty((3, 3)), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6),
+            np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(3), np.empty(6),
+            np.empty(6))
+
+
 
 
 @njit(**_OPTS)
@@ -117,19 +129,18 @@ def rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, h, n):
     k3 = np.empty(STATE_SIZE)
     k4 = np.empty(STATE_SIZE)
     xt = np.empty(STATE_SIZE)
-    work = np.empty(WORK_SIZE)
-    piv = np.empty(6, dtype=np.int64)
+    ws = new_workspace()
     for _ in range(n):
-        rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, k1, work, piv)
+        rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, k1, ws)
         for j in range(STATE_SIZE):
             xt[j] = x[j] + 0.5 * h * k1[j]
-        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k2, work, piv)
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k2, ws)
         for j in range(STATE_SIZE):
             xt[j] = x[j] + 0.5 * h * k2[j]
-        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k3, work, piv)
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k3, ws)
         for j in range(STATE_SIZE):
             xt[j] = x[j] + h * k3[j]
-        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k4, work, piv)
+        rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k4, ws)
         for j in range(STATE_SIZE):
             x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         # keep the quaternion unit and the pressures above the floor
@@ -379,8 +390,7 @@ class Plant:
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
         rhs_kernel(np.ascontiguousarray(x, dtype=np.float64),
                    np.ascontiguousarray(u, dtype=np.float64), w, prm.b, prm.p, prm.rb,
-                   prm.legs_model, prm.hp, xdot, np.empty(WORK_SIZE),
-                   np.empty(6, dtype=np.int64))
+                   prm.legs_model, prm.hp, xdot, new_workspace())
         return xdot
 
     def step_zoh(self, x, u, w_ext=None):
