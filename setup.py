@@ -15,6 +15,10 @@ PACKAGE_NAME = 'stewart_platform'
 # '<exe name>': '<module>:<function>'.
 EXECUTABLES = {
     'stewart': 'stewart_platform.cli:main',
+    'kinematics_node': 'stewart_platform.kinematics_node:main',
+    'controller_node': 'stewart_control.controller_node:main',
+    'plant_node': 'stewart_sim.plant_node:main',
+    'trajectory_node': 'stewart_control.trajectory_node:main',
 }
 
 setup(

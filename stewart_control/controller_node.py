@@ -1,0 +1,329 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+r"""The controller node: one valve command per ``leg_state`` sample, from a leg control law.
+
+Topics (relative names; ``msg_docs/`` has the details):
+
+* subscribes ``leg_state`` (Float64MultiArray (6, 3)), ``leg_length_setpoint``
+  (Float64MultiArray (6,)) and ``leg_force_feedforward`` (Float64MultiArray (6, 2): force [N],
+  desired leg velocity [m/s]; used by the ``model_based`` law);
+* publishes ``valve_command`` (Float64MultiArray (6,), always in [-1, 1]) and ``diagnostics``.
+
+The law (:mod:`stewart_control.laws`: ``p``, ``pressure_feedback``, ``model_based``) is chosen by
+the read-only parameter ``law``; its gains (``kp_per_m2``, and ``kq_m2ps``, ``kff`` of
+``model_based``) change at run time and are validated by the law before they apply. ``kp_per_m2``
+defaults to the preset's gain for the law (``control.kp_p_only_per_m2`` or
+``control.kp_pressure_feedback_per_m2``); ``kq_m2ps`` to the valve's flow gain just outside the
+lap at the static pressure at home (as the x-sine experiment uses).
+
+Every ``leg_state`` sample is answered by exactly one ``valve_command`` (also when a leg faults:
+the law puts a leg with a non-finite measurement at null, ``u = 0``). A ``leg_state`` of the
+wrong length or layout is rejected and not answered.
+
+Safe command (setpoint stale or absent): a setpoint counts as fresh while its arrival time (ROS
+time, the ``/clock`` of the plant under ``use_sim_time``) is less than ``setpoint_timeout_s``
+old. Otherwise the controller latches ``l_d`` = the measured leg lengths once, when the setpoint
+goes stale (or before the first setpoint ever), and holds them until a fresh setpoint arrives.
+``model_based`` without a fresh feed-forward uses ``P_c,ff = P_c`` (measured) and no velocity
+feed-forward, i.e. the pressure term drops out (plain P control on the same gain); diagnostics
+say so.
+
+Feed-forward conversion (``model_based``): ``P_c,ff = static_pressures(f + F_friction(l_dot_d))``
+= ``(f + a P_s + F_friction(l_dot_d)) / A``, the same arithmetic as
+:func:`stewart_control.feedforward.pressure_feedforward`, from the model's own functions.
+
+``sync_setpoints`` (default false), for lockstep determinism: a ``leg_state`` sample is answered
+only after a new setpoint (and, for ``model_based`` once a feed-forward has been seen, a new
+feed-forward) has arrived since the previous sample; the sample is kept pending and answered from
+the setpoint callback. If none arrives within ``sync_timeout_s`` (wall clock; sim time stands
+still while the plant waits), the sample is answered with the latest setpoint (or the safe hold)
+and diagnostics say so; further samples are answered at once until setpoints arrive again. With
+a trajectory at the plant rate this makes a lockstep run equal bit for bit to
+:func:`stewart_sim.closed_loop.run_closed_loop` with ``setpoint(k)`` = the setpoint computed from
+the pose of tick ``k``.
+
+Start::
+
+    python -m stewart_control.controller_node --ros-args -p law:=pressure_feedback \
+        -p use_sim_time:=true -p sync_setpoints:=true
+"""
+
+import collections
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from stewart_control.feedforward import friction
+from stewart_control.laws import LAW_NAMES, make_law
+from stewart_platform import qos, ros_io
+from stewart_platform.dynamics import static_leg_forces
+from stewart_platform.errors import InputError
+from stewart_platform.hydraulics import operating_point, static_pressures
+from stewart_platform.node_params import NodeParam, NodeParameters, ParameterError
+
+#: Gain parameters and the law attribute each sets.
+GAIN_PARAMS = {'kp_per_m2': 'kp', 'kq_m2ps': 'kq', 'kff': 'kff'}
+
+PARAMS = (
+    NodeParam('law', 'string', 'pressure_feedback', read_only=True, choices=LAW_NAMES,
+              description='leg control law (stewart_control.laws)'),
+    NodeParam('kp_per_m2', 'float', None, '1/m^2', 0.0, 1e6,
+              description='position gain K_p (X_v = K_p A e); default the preset gain for the '
+                          'law'),
+    NodeParam('kq_m2ps', 'float', None, 'm^2/s', 0.0, 1e3, low_open=True,
+              description='model_based: valve flow gain K_q of the velocity feed-forward; '
+                          'default the flow gain outside the lap at the static pressure at home'),
+    NodeParam('kff', 'float', 0.0, '-', 0.0, 1.0,
+              description='model_based: velocity feed-forward weight (0: off)'),
+    NodeParam('setpoint_timeout_s', 'float', 0.05, 's', 0.0, 3600.0, low_open=True,
+              description='ROS-time age after which a setpoint (and a feed-forward) is stale; '
+                          'stale or absent setpoint: hold the measured length'),
+    NodeParam('sync_setpoints', 'bool', False, read_only=True,
+              description='answer a leg_state sample only after a new setpoint arrived since '
+                          'the previous sample (lockstep determinism)'),
+    NodeParam('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
+              description='wall-clock wait for a new setpoint with sync_setpoints before the '
+                          'latest one is used (keep it below command_timeout_s of the plant)'),
+)
+
+
+def _defaults(platform, values, name):
+    if name == 'kp_per_m2':
+        ctl = platform.control
+        return {name: float(ctl.kp_p_only if values['law'] == 'p'
+                            else ctl.kp_pressure_feedback)}
+    if name == 'kq_m2ps':
+        p_c0 = static_pressures(platform, static_leg_forces(platform, legs='exact'))
+        return {name: float(operating_point(platform, float(np.mean(p_c0))).k_q_outside_lap)}
+    return None
+
+
+class ControllerNode(Node):
+    """The controller node (see the module docstring).
+
+    :param kwargs: passed to :class:`rclpy.node.Node` (``context=``, ``parameter_overrides=``).
+    :raises ParameterError: on a bad parameter (named, with its range).
+    """
+
+    def __init__(self, node_name='controller_node', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = NodeParameters(self, PARAMS, _defaults, self._on_gains)
+        prm = self.params
+        self.platform = prm.platform
+        self.executor_kind = prm['executor']
+        options = {}
+        if prm['law'] == 'model_based':
+            options = {'kq': prm['kq_m2ps'], 'kff': prm['kff']}
+        try:
+            self.law = make_law(prm['law'], self.platform, kp=prm['kp_per_m2'], **options)
+        except InputError as exc:
+            raise ParameterError(f'parameter law: {exc}', name='law') from None
+        self.model_based = prm['law'] == 'model_based'
+        self.sync = prm['sync_setpoints']
+        self.setpoint = None               # (6,) [m]
+        self.setpoint_ns = None            # ROS time of its arrival
+        self.feedforward = None            # (6, 2): P_c,ff [Pa], l_dot_d [m/s]
+        self.feedforward_ns = None
+        self.latched = None                # l_d held while the setpoint is stale / absent
+        self.holding = True
+        self.command = np.zeros(6)
+        self._new_setpoint = False
+        self._new_feedforward = False
+        self._seen_feedforward = False
+        self._sync_lost = False
+        self._pending = None               # a sample waiting for its setpoint (sync)
+        self._pending_wall = 0.0
+        self.counts = collections.Counter()
+        self.rejects = ros_io.RejectLog(self.get_logger())
+        self._cmd_msg = ros_io.leg_vector_msg(np.zeros(6))
+
+        self.pub_command = self.create_publisher(Float64MultiArray, 'valve_command', qos.LOOP)
+        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
+        self.create_subscription(Float64MultiArray, 'leg_length_setpoint', self._on_setpoint,
+                                 qos.LOOP)
+        self.create_subscription(Float64MultiArray, 'leg_force_feedforward',
+                                 self._on_feedforward, qos.LOOP)
+        self.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, qos.LOOP)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.sync:
+            self.create_timer(min(0.01, prm['sync_timeout_s'] / 4.0), self._on_sync_timer,
+                              clock=steady)
+        self.create_timer(prm['diagnostics_period_s'], self._publish_diag, clock=steady)
+        self.get_logger().info(f'controller_node: law {self.law.name}, kp = {self.law.kp:g} '
+                               f'1/m^2, sync_setpoints {self.sync}')
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _on_gains(self, changed):
+        gains = {GAIN_PARAMS[k]: v for k, v in changed.items() if k in GAIN_PARAMS}
+        unknown = [k for k in gains if k not in self.law.gain_names]
+        if unknown:
+            raise ValueError(f'law {self.law.name} has no gain {unknown[0]} (its gains: '
+                             f'{", ".join(self.law.gain_names)})')
+        if gains:
+            self.law.set_gains(**gains)   # validated before any is applied
+            self.get_logger().info(f'controller_node: gains {gains}')
+
+    # -- inputs -------------------------------------------------------------------------------
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+    def _on_setpoint(self, msg):
+        try:
+            sp = ros_io.read_leg_vector(msg)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('leg_length_setpoint', exc)
+            return
+        self.setpoint, self.setpoint_ns = sp, self._now_ns()
+        self._new_setpoint = True
+        self._sync_lost = False
+        self.counts['setpoints'] += 1
+        self._answer_pending()
+
+    def _on_feedforward(self, msg):
+        try:
+            ff = ros_io.read_feedforward(msg)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('leg_force_feedforward', exc)
+            return
+        force, ldot = ff[:, 0], ff[:, 1]
+        p_ff = static_pressures(self.platform, force + friction(self.platform, ldot))
+        self.feedforward = np.column_stack([p_ff, ldot])
+        self.feedforward_ns = self._now_ns()
+        self._new_feedforward = True
+        self._seen_feedforward = True
+        self.counts['feed-forwards'] += 1
+        self._answer_pending()
+
+    def _on_leg_state(self, msg):
+        try:
+            y = ros_io.read_leg_state(msg, allow_nonfinite=True)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('leg_state', exc)
+            return
+        self.counts['samples'] += 1
+        if self._pending is not None:
+            # a new sample while one waits: answer the old one now with what there is
+            self.counts['sync fallbacks'] += 1
+            self._answer(self._pending)
+        if self.sync and not self._sync_lost and not self._inputs_new():
+            self._pending, self._pending_wall = y, time.monotonic()
+            return
+        self._answer(y)
+
+    def _inputs_new(self):
+        if not self._new_setpoint:
+            return False
+        return not (self.model_based and self._seen_feedforward and not self._new_feedforward)
+
+    def _answer_pending(self):
+        if self._pending is not None and self._inputs_new():
+            y, self._pending = self._pending, None
+            self._answer(y)
+
+    def _on_sync_timer(self):
+        if self._pending is not None and \
+                time.monotonic() - self._pending_wall > self.params['sync_timeout_s']:
+            y, self._pending = self._pending, None
+            self._sync_lost = True
+            self.counts['sync timeouts'] += 1
+            self.get_logger().warning(
+                'controller_node: no new setpoint within sync_timeout_s; answering with the '
+                'latest (until setpoints arrive again)', throttle_duration_sec=1.0)
+            self._answer(y)
+
+    # -- the control step ---------------------------------------------------------------------
+    def _fresh(self, stamp_ns, now_ns):
+        if stamp_ns is None:
+            return False
+        age = (now_ns - stamp_ns) * 1e-9
+        return abs(age) <= self.params['setpoint_timeout_s']
+
+    def _answer(self, y):
+        now = self._now_ns()
+        if self._fresh(self.setpoint_ns, now):
+            l_d = self.setpoint
+            self.latched = None
+            if self.holding:
+                self.holding = False
+                self.get_logger().info('controller_node: tracking the setpoint')
+        else:
+            if self.latched is None:
+                self.latched = y[:, 0].copy()
+                self.counts['holds'] += 1
+                self.get_logger().warning(
+                    'controller_node: setpoint stale or absent; holding the measured lengths',
+                    throttle_duration_sec=1.0)
+            self.holding = True
+            l_d = self.latched
+        ff = None
+        if self.model_based:
+            if not self.holding and self._fresh(self.feedforward_ns, now):
+                ff = self.feedforward
+            else:
+                ff = np.column_stack([y[:, 2], np.zeros(6)])
+                self.counts['no feed-forward'] += 1
+        u = self.law.update(l_d, y, ff)
+        # belt and braces: nothing outside [-1, 1] and nothing non-finite ever leaves
+        u = np.clip(np.where(np.isfinite(u), u, 0.0), -1.0, 1.0)
+        self.command = u
+        if np.any(self.law.fault):
+            self.counts['faulted samples'] += 1
+        self._new_setpoint = False
+        self._new_feedforward = False
+        self.pub_command.publish(ros_io.leg_vector_msg(u, self._cmd_msg))
+
+    # -- diagnostics --------------------------------------------------------------------------
+    def _publish_diag(self):
+        level, text = ros_io.OK, 'tracking the setpoint'
+        if self.counts['samples'] == 0:
+            level, text = ros_io.WARN, 'no leg_state received yet'
+        elif self.holding:
+            level, text = ros_io.WARN, 'setpoint stale or absent: holding the measured lengths'
+        elif np.any(self.law.fault):
+            level, text = ros_io.ERROR, 'leg fault: non-finite input, valve at null'
+        elif self._sync_lost:
+            level, text = ros_io.WARN, 'sync_setpoints: timed out, using the latest setpoint'
+        elif self.rejects.total:
+            level, text = ros_io.WARN, f'{self.rejects.total} rejected message(s)'
+        values = {'law': self.law.name, 'kp [1/m^2]': self.law.kp,
+                  'sync_setpoints': self.sync, 'holding': self.holding,
+                  'leg faults': ''.join('ABCDEF'[i] for i in np.flatnonzero(self.law.fault)),
+                  'last command': self.command}
+        if self.model_based:
+            values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
+        if self.latched is not None:
+            values['held lengths [m]'] = self.latched
+        values.update(dict(self.counts))
+        values.update(self.rejects.values())
+        status = ros_io.diagnostic_status(f'{self.get_name()}: controller', level, text, values)
+        self.pub_diag.publish(ros_io.diagnostic_array([status], self._now_ns()))
+
+
+def main(args=None):
+    """Run the controller node until shutdown; exit status 2 on a bad parameter."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode()
+        qos.spin_node(node, node.executor_kind)
+    except ParameterError as exc:
+        print(f'controller_node: error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

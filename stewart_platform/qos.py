@@ -1,0 +1,86 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""QoS profiles and the executor helper, defined once for every node.
+
+Measured on these machines (``ROS2_ON_PYPI.md``): lockstep needs RELIABLE on both ends (best
+effort depth 1 drops samples at 1 kHz); the SingleThreadedExecutor sustains about 5 kHz; the
+EventsExecutor about 20 kHz but runs callbacks only when spun with a timeout; the
+MultiThreadedExecutor loses most samples at 1 kHz and is not used.
+
+=================  =====================================================================  =====
+profile            topics                                                                 depth
+=================  =====================================================================  =====
+:data:`LOOP`       leg_state, valve_command, leg_length_setpoint, leg_force_feedforward   10
+:data:`POSE`       pose_command, platform_pose, platform_pose_estimate                    10
+:data:`DIAGNOSTICS` diagnostics                                                           10
+:data:`CLOCK`      /clock (published by the plant, subscribed by the trajectory node)     10
+=================  =====================================================================  =====
+
+All are RELIABLE, KEEP_LAST, VOLATILE: a RELIABLE publisher also serves BEST_EFFORT subscribers
+(rclpy's own ``use_sim_time`` clock subscription is BEST_EFFORT depth 1).
+"""
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+def _reliable(depth):
+    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                      depth=depth, durability=DurabilityPolicy.VOLATILE)
+
+
+#: The control loop: leg_state, valve_command, leg_length_setpoint, leg_force_feedforward.
+LOOP = _reliable(10)
+#: Pose topics: pose_command (in), platform_pose and platform_pose_estimate (out).
+POSE = _reliable(10)
+#: The command pose stream (an alias of :data:`POSE`).
+POSE_COMMAND = POSE
+#: diagnostics (diagnostic_msgs/DiagnosticArray).
+DIAGNOSTICS = _reliable(10)
+#: /clock as the plant publishes it and the trajectory node reads it (every tick matters).
+CLOCK = _reliable(10)
+
+EXECUTORS = ('single', 'events')
+#: Default spin timeout [s]: bounds how late a shutdown (SIGINT / SIGTERM) is noticed.
+SPIN_TIMEOUT_S = 0.1
+
+
+def make_executor(kind='single', context=None):
+    """Make a SingleThreadedExecutor (``'single'``) or the EventsExecutor (``'events'``).
+
+    Falls back to the SingleThreadedExecutor if ``rclpy.experimental`` has no EventsExecutor.
+
+    :raises ValueError: for an unknown kind.
+    """
+    if kind not in EXECUTORS:
+        raise ValueError(f'executor {kind!r} is not one of {", ".join(EXECUTORS)}')
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # pragma: no cover - older rclpy
+            return SingleThreadedExecutor(context=context)
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
+    """Spin ``node`` with timeouts until its context shuts down (or ``until()`` is true).
+
+    Always ``spin_once(timeout_sec=...)``: the EventsExecutor runs no callbacks without a
+    timeout, and a timeout lets a SIGINT / SIGTERM shutdown end the loop promptly. An
+    ``ExternalShutdownException`` propagates to the caller (the node's ``main()``).
+
+    :param executor: ``'single'``, ``'events'`` or an executor instance.
+    :param timeout_s: spin timeout [s].
+    :param until: optional callable; the loop ends when it returns true.
+    """
+    ctx = node.context
+    exe = make_executor(executor, ctx) if isinstance(executor, str) else executor
+    exe.add_node(node)
+    try:
+        while ctx.ok() and not (until is not None and until()):
+            exe.spin_once(timeout_sec=timeout_s)
+    finally:
+        exe.remove_node(node)
+        if isinstance(executor, str):
+            exe.shutdown(timeout_sec=1.0)

@@ -1,0 +1,172 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""Backends of the plant node: what sits behind ``leg_state`` and ``valve_command`` (ROS-free).
+
+The plant node owns the ROS side (topics, clock, watchdog, lockstep / realtime pacing) and drives
+a :class:`Backend` through four calls, once per control period ``T_s``::
+
+    y = backend.read_state()          # (6, 3): length [m], velocity [m/s], P_c [Pa] at t_k
+    backend.apply_command(u)          # (6,) in [-1, 1], held over [t_k, t_k + T_s)
+    backend.step()                    # advance to t_{k+1} (sim: integrate; hardware: wait / no-op)
+    backend.reset()                   # back to the initial state
+
+The controller never sees the backend, so a ``hardware`` backend (valve I/O unit: DAC writes in
+``apply_command``, ADC and encoder reads in ``read_state``, its own watchdog; ``step`` must not
+block for more than a fraction of ``T_s``, the node's wall-clock timer paces it) slots in by
+subclassing :class:`Backend`, registering in :data:`BACKENDS` and listing its constructor
+options in :attr:`Backend.OPTIONS` (each read from a plant-node parameter declared in
+``stewart_sim.plant_node.PARAMS``); the controller, the kinematics and the topics do not change.
+A hardware backend sets :attr:`Backend.simulated` to ``False``: the node then runs it only in
+``realtime`` mode and does not emulate a computation delay (the real one happens by itself).
+
+:class:`DelayLine` emulates the controller's computation delay exactly as
+:func:`stewart_sim.closed_loop.run_closed_loop` does: the command computed at sample ``k`` is
+applied over ``[t_{k+d}, t_{k+d+1})``, with the equilibrium command before the first ``d``.
+"""
+
+from abc import ABC, abstractmethod
+from collections import deque
+
+import numpy as np
+
+from stewart_platform.errors import InputError
+
+#: The valves' safe state: spool command 0 (null, the spool centred).
+SAFE_COMMAND = np.zeros(6)
+
+
+class Backend(ABC):
+    """A platform the plant node drives (simulated or real).
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param period_s: control period ``T_s`` [s].
+    """
+
+    #: Name used by the ``backend`` parameter.
+    name = ''
+    #: ``True`` for a simulator (lockstep allowed, delay emulated, ground-truth pose available).
+    simulated = True
+    #: Constructor options and the plant-node parameter each comes from, option -> parameter.
+    OPTIONS = {}
+
+    def __init__(self, platform, period_s):
+        self.platform = platform
+        self.period_s = float(period_s)
+
+    @abstractmethod
+    def reset(self):
+        """Return to the initial state; returns the command that holds it, (6,) in [-1, 1]."""
+
+    @abstractmethod
+    def read_state(self):
+        """Return the ``leg_state`` (6, 3) at the current instant (NaN: a failed sensor)."""
+
+    @abstractmethod
+    def apply_command(self, u):
+        """Set the valve commands (6,) in [-1, 1] held over the next period."""
+
+    @abstractmethod
+    def step(self):
+        """Advance one control period with the applied command."""
+
+    def read_pose(self):
+        """Ground-truth pose as ``(position (3,) [m], quaternion (x, y, z, w))``, or ``None``."""
+        return None
+
+    def close(self):
+        """Release resources (hardware: put the valves to their safe state and close the I/O)."""
+
+
+class SimBackend(Backend):
+    """The nonlinear simulator :class:`stewart_sim.plant.Plant`, integrated with ZOH commands.
+
+    Starts at the static equilibrium at home (:meth:`Plant.equilibrium`), as the closed-loop
+    harness does.
+
+    :param legs: leg dynamics model of the plant (``'exact'``, ``'paper'``, ``'none'``).
+    :param payload_mass: extra mass at the platform CoM [kg].
+    """
+
+    name = 'sim'
+    simulated = True
+    OPTIONS = {'legs': 'legs', 'payload_mass': 'payload_mass_kg'}
+
+    def __init__(self, platform, period_s=None, *, legs='exact', payload_mass=0.0):
+        from stewart_sim.plant import Plant, SL_POS, SL_QUAT
+        period = platform.control.sample_period if period_s is None else period_s
+        super().__init__(platform, period)
+        self.plant = Plant(platform, legs=legs, payload_mass=payload_mass,
+                           control_period_s=self.period_s)
+        self._sl_pos, self._sl_quat = SL_POS, SL_QUAT
+        self.x0, self.u0 = self.plant.equilibrium()
+        self.x = self.x0.copy()
+        self._u = self.u0.copy()
+        # compile / load the numba kernels now, not on the first sample
+        self.plant.step_zoh(self.x0.copy(), self.u0)
+        self.plant.leg_state(self.x0)
+
+    def reset(self):
+        self.x[:] = self.x0
+        self._u[:] = self.u0
+        return self.u0.copy()
+
+    def read_state(self):
+        return self.plant.leg_state(self.x)
+
+    def apply_command(self, u):
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != (6,) or not np.all(np.isfinite(u)):
+            raise InputError(f'valve command must be 6 finite values, got {u!r}')
+        self._u[:] = np.clip(u, -1.0, 1.0)
+
+    def step(self):
+        self.plant.step_zoh(self.x, self._u)
+
+    def read_pose(self):
+        return self.x[self._sl_pos].copy(), self.x[self._sl_quat].copy()
+
+
+#: Registered backends, name -> class. A hardware backend adds itself here.
+BACKENDS = {'sim': SimBackend}
+
+
+def make_backend(name, platform, period_s=None, **options):
+    """Build a backend by name.
+
+    :raises InputError: for an unknown name.
+    """
+    if name not in BACKENDS:
+        raise InputError(f'unknown backend {name!r}; available: {", ".join(sorted(BACKENDS))}')
+    return BACKENDS[name](platform, period_s, **options)
+
+
+class DelayLine:
+    """A FIFO of ``delay`` commands: ``push(u_k)`` returns the command to apply now.
+
+    Identical to the ``pending`` list of :func:`stewart_sim.closed_loop.run_closed_loop`: with
+    ``delay = d`` the first ``d`` pushes return ``u0``, then each returns the command pushed ``d``
+    calls before.
+
+    :param delay: computation delay in samples (>= 0).
+    :param u0: command (6,) applied before the first computed one arrives.
+    """
+
+    def __init__(self, delay, u0):
+        if isinstance(delay, bool) or int(delay) != delay or delay < 0:
+            raise InputError(f'delay = {delay!r} must be an integer number of samples >= 0')
+        self.delay = int(delay)
+        self._queue = deque()
+        self.fill(u0)
+
+    def fill(self, u):
+        """Replace every queued command with ``u`` (e.g. the safe state after a timeout)."""
+        u = np.array(u, dtype=np.float64)
+        self._queue = deque(u.copy() for _ in range(self.delay))
+
+    def push(self, u):
+        """Queue ``u`` (6,) and return the command to apply over the current period."""
+        u = np.array(u, dtype=np.float64)
+        if not self.delay:
+            return u
+        self._queue.append(u)
+        return self._queue.popleft()
