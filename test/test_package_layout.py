@@ -80,9 +80,12 @@ def test_package_xml(repo_root):
 @not_nested
 def test_colcon_build_layout(colcon_ws, repo_root):
     prefix = colcon_ws / 'install' / PKG
-    exe = prefix / 'lib' / PKG / 'stewart'
-    assert exe.is_file(), f'{exe} missing (setup.cfg install_scripts?)'
-    assert os.access(exe, os.X_OK), f'{exe} is not executable'
+    for name in ('stewart', 'kinematics_node', 'controller_node', 'plant_node',
+                 'trajectory_node'):
+        exe = prefix / 'lib' / PKG / name
+        assert exe.is_file(), f'{exe} missing (setup.cfg install_scripts?)'
+        assert os.access(exe, os.X_OK), f'{exe} is not executable'
+    assert (prefix / 'share' / PKG / 'msg_docs' / 'leg_state.md').is_file()
     assert (prefix / 'share/ament_index/resource_index/packages' / PKG).is_file()
     assert (prefix / 'share' / PKG / 'package.xml').is_file()
     if not (repo_root / 'config' / 'ubc_1997.yaml').is_file():
