@@ -142,31 +142,17 @@ def leg_force(p_c, length, ldot, hp):
 
 
 @njit(**_OPTS)
-def actuator_rates(p_c, x_v, xdot_v, command, length, ldot, hp, force_out, pdot_out,
-                   xddot_out):
+def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
     """All six legs: leg forces, pressure rates and spool accelerations (eq. 15-30).
 
-    :param p_c, x_v, xdot_v: pressures [Pa], spool positions [m] and velocities [m/s], (6,).
+    Reads a state vector at offsets (no slicing, no allocation): pressures ``x[i_p + i]`` [Pa],
+    spool positions ``x[i_xv + i]`` [m] and velocities ``x[i_xvd + i]`` [m/s], i = 0..5.
+
+    :param xdot: written at ``i_p + i`` with dP_c/dt [Pa/s] and at ``i_xvd + i`` with the spool
+        accelerations [m/s^2] (the spool position rate is the caller's: it is ``x[i_xvd + i]``).
     :param command: normalised spool commands in [-1, 1], (6,) (clipped here).
     :param length, ldot: leg lengths [m] and rates [m/s], (6,).
     :param force_out: written with the leg forces (6,) [N].
-    :param pdot_out: written with dP_c/dt (6,) [Pa/s].
-    :param xddot_out: written with the spool accelerations (6,) [m/s^2].
-    """
-    we = hp[H_WE]
-    for i in range(6):
-        q = valve_flow(x_v[i], p_c[i], hp)
-        pdot_out[i] = pressure_rate(p_c[i], q, length[i], ldot[i], hp)
-        force_out[i] = leg_force(p_c[i], length[i], ldot[i], hp)
-        u = min(max(command[i], -1.0), 1.0)
-        xddot_out[i] = we * we * (u * hp[H_XMAX] - x_v[i]) - 2.0 * hp[H_XIE] * we * xdot_v[i]
-
-
-@njit(**_OPTS)
-def actuator_rates_at(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
-    """:func:`actuator_rates` on a state vector: pressures at ``x[i_p:i_p + 6]``, spools at
-    ``x[i_xv:...]``, spool rates at ``x[i_xvd:...]``; writes ``xdot`` at the same offsets (the
-    spool position rate excepted) and the leg forces into ``force_out`` (no slicing, no allocation).
     """
     we = hp[H_WE]
     for i in range(6):

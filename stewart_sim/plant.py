@@ -86,8 +86,8 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
     rot[2, 1] = 2.0 * (qy * qz + qx * qw)
     rot[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
     kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
-    hydraulics.actuator_rates_at(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
-                                 ldot, hp, force)
+    hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
+                              ldot, hp, force)
     for i in range(6):
         xdot[19 + i] = x[25 + i]
     # rigid body: M nu_dot = J^T F + w_ext - h
