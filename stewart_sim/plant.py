@@ -50,18 +50,18 @@ class StepSizeError(StewartError, ValueError):
 
 
 @njit(**_OPTS)
-def quat_to_matrix(q, out):
-    """Rotation matrix of a unit quaternion (x, y, z, w) into ``out`` (3, 3)."""
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    out[0, 1] = 2.0 * (x * y - z * w)
-    out[0, 2] = 2.0 * (x * z + y * w)
-    out[1, 0] = 2.0 * (x * y + z * w)
-    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    out[1, 2] = 2.0 * (y * z - x * w)
-    out[2, 0] = 2.0 * (x * z - y * w)
-    out[2, 1] = 2.0 * (y * z + x * w)
-    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+def quat_to_matrix(x, i, out):
+    """Rotation matrix of the unit quaternion (x, y, z, w) stored at ``x[i:i + 4]``, into ``out``."""
+    qx, qy, qz, qw = x[i], x[i + 1], x[i + 2], x[i + 3]
+    out[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    out[0, 1] = 2.0 * (qx * qy - qz * qw)
+    out[0, 2] = 2.0 * (qx * qz + qy * qw)
+    out[1, 0] = 2.0 * (qx * qy + qz * qw)
+    out[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    out[1, 2] = 2.0 * (qy * qz - qx * qw)
+    out[2, 0] = 2.0 * (qx * qz - qy * qw)
+    out[2, 1] = 2.0 * (qy * qz + qx * qw)
+    out[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
 @njit(**_OPTS)
@@ -75,16 +75,7 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
         d[k] = x[k]
     for k in range(6):
         nu[k] = x[7 + k]
-    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
-    rot[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
-    rot[0, 1] = 2.0 * (qx * qy - qz * qw)
-    rot[0, 2] = 2.0 * (qx * qz + qy * qw)
-    rot[1, 0] = 2.0 * (qx * qy + qz * qw)
-    rot[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
-    rot[1, 2] = 2.0 * (qy * qz - qx * qw)
-    rot[2, 0] = 2.0 * (qx * qz - qy * qw)
-    rot[2, 1] = 2.0 * (qy * qz + qx * qw)
-    rot[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    quat_to_matrix(x, 3, rot)
     kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
     hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
                               ldot, hp, force)
@@ -104,6 +95,7 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
             xdot[7 + j] = np.nan
     # kinematics: d_dot = v, q_dot = 1/2 (omega, 0) (x) q
     xdot[0], xdot[1], xdot[2] = x[7], x[8], x[9]
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
     wx, wy, wz = x[10], x[11], x[12]
     xdot[3] = 0.5 * (qw * wx + wy * qz - wz * qy)
     xdot[4] = 0.5 * (qw * wy + wz * qx - wx * qz)
@@ -214,7 +206,7 @@ def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, period, n_
 def outputs_kernel(x, b, p, length_out, ldot_out):
     """Leg lengths and rates (6,) of a state (eq. 1, 2)."""
     rot = np.empty((3, 3))
-    quat_to_matrix(x[3:7], rot)
+    quat_to_matrix(x, 3, rot)
     r = np.empty((6, 3))
     a = np.empty((6, 3))
     jac = np.empty((6, 6))
@@ -257,7 +249,7 @@ def pose_of_state(x):
     xs = np.atleast_2d(x)
     rot = np.empty((xs.shape[0], 3, 3))
     for n in range(xs.shape[0]):
-        quat_to_matrix(np.ascontiguousarray(xs[n, 3:7]), rot[n])
+        quat_to_matrix(np.ascontiguousarray(xs[n]), 3, rot[n])
     pose = np.concatenate([xs[:, 0:3], matrix_to_rpy(rot)], axis=1)
     return pose[0] if np.ndim(x) == 1 else pose
 
