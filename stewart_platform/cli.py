@@ -9,6 +9,8 @@ Subcommands::
     stewart workspace [--margin M]           single-axis extents from home
     stewart experiment NAME --out DIR        e.g. leg-dynamics (Figure 4); 'all' runs every one
     stewart demo --out DIR                   report.md + summary.json
+    stewart run [--mode lockstep|realtime] [--duration S] [--namespace NS] [--executor E]
+                                             the four ROS nodes as processes, x-sine, figures
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -438,6 +440,54 @@ def cmd_demo(args):
     return 0
 
 
+def _node_param(text):
+    """Argparse type of ``--param NODE:NAME:=VALUE``."""
+    from .bringup import NODE_NAMES
+    node, sep, rest = text.partition(':')
+    name, sep2, value = rest.partition(':=')
+    if not sep or not sep2 or node not in NODE_NAMES or not name:
+        raise argparse.ArgumentTypeError(f'{text!r} is not NODE:NAME:=VALUE with NODE one of '
+                                         f'{", ".join(NODE_NAMES)}')
+    return node, name, value
+
+
+def cmd_run(args):
+    """``stewart run``."""
+    from . import bringup
+    from .preset import config_dir
+    platform = _load_platform(args)
+    preset_file = Path(args.config) if args.config is not None else \
+        config_dir() / f'{args.preset}.yaml'
+    extra = {}
+    for node, name, value in args.param or ():
+        extra.setdefault(node, []).append((name, value))
+    cfg = bringup.RunConfig(
+        preset_file=str(preset_file), mode=args.mode, duration_s=args.duration,
+        namespace=args.namespace, executor=args.executor, axis='x', amplitude=args.amplitude,
+        frequency_hz=args.frequency, sync=args.sync, trajectory_rate_hz=args.trajectory_rate,
+        extra_params=extra, log_dir=args.log_dir)
+    if not args.json:
+        until = f'{args.duration:g} s of sim time' if args.duration > 0 else 'Ctrl-C'
+        print(f'stewart run: preset {platform.name}, mode {args.mode}, executor '
+              f'{args.executor}, x-sine {args.amplitude:g} m at {args.frequency:g} Hz, until '
+              f'{until}', flush=True)
+    def started(_):
+        if not args.json:
+            print('stewart run: running (Ctrl-C to stop)', flush=True)
+
+    try:
+        result = bringup.run(cfg, platform, on_started=started)
+    except bringup.NodeFailedError as exc:
+        print(f'stewart: error: {_one_line(exc)}', file=sys.stderr)
+        return bringup.EXIT_NODE_FAILED
+    fig = result.figures()
+    if args.json:
+        _print_json(fig)
+    else:
+        print('\n'.join(bringup.format_figures(fig, args.mode)))
+    return 0
+
+
 # --- parser ----------------------------------------------------------------------------------
 
 def _common_options():
@@ -466,7 +516,7 @@ _DESCRIPTION = ('Hydraulic Stewart platform (Li and Salcudean 1997): kinematics,
 
 
 def build_parser():
-    """The argparse parser of ``stewart`` (subcommands ik, fk, workspace, experiment, demo)."""
+    """The argparse parser of ``stewart`` (ik, fk, workspace, experiment, demo, run)."""
     from stewart_sim.experiments import EXPERIMENTS
     from .kinematics import FK_MAX_ITER, FK_TOL
     common = _common_options()
@@ -535,6 +585,40 @@ def build_parser():
                     'replaced; nothing else in DIR is touched.', epilog=_EPILOG)
     demo.add_argument('--out', required=True, metavar='DIR', help='output directory')
     demo.set_defaults(handler=cmd_demo)
+
+    run = sub.add_parser(
+        'run', parents=[common], help='start the four ROS nodes as processes and track an x-sine',
+        description='Start trajectory_node, kinematics_node, controller_node and plant_node as '
+                    'separate processes (ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST; '
+                    'set ROS_DOMAIN_ID yourself), drive an x-sine about home, and print the '
+                    'tracking figures (per-leg RMS and peak error of leg_state against the '
+                    'desired lengths, x error amplitude of platform_pose) when the plant has run '
+                    '--duration seconds of sim time or on Ctrl-C (SIGINT or SIGTERM), after '
+                    'stopping every node. Exit status 1 with one line if a node fails.',
+        epilog=_EPILOG)
+    run.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                     help='plant mode (default lockstep: deterministic, as fast as it goes)')
+    run.add_argument('--duration', type=_nonnegative_float, default=0.0, metavar='S',
+                     help='sim seconds to run (default 0: until Ctrl-C)')
+    run.add_argument('--namespace', default='', metavar='NS',
+                     help='namespace of every node; /clock is remapped to NS/clock')
+    run.add_argument('--executor', choices=('single', 'events'), default='events',
+                     help='executor of every node (default events: the EventsExecutor)')
+    run.add_argument('--amplitude', type=_finite_float, default=0.05, metavar='M',
+                     help='x-sine amplitude [m] (default 0.05)')
+    run.add_argument('--frequency', type=_positive_float, default=1.0, metavar='HZ',
+                     help='x-sine frequency [Hz] (default 1)')
+    run.add_argument('--sync', action='store_true',
+                     help='trajectory at the plant rate and sync_setpoints (bit-exact lockstep '
+                          'against the offline harness; slower)')
+    run.add_argument('--trajectory-rate', type=_positive_float, default=100.0, metavar='HZ',
+                     help='pose_command rate without --sync [Hz] (default 100)')
+    run.add_argument('--param', action='append', type=_node_param, metavar='NODE:NAME:=VALUE',
+                     help='extra parameter of one node (repeatable), e.g. '
+                          'controller_node:kp_per_m2:=40.0')
+    run.add_argument('--log-dir', default=None, metavar='DIR',
+                     help='keep each node\'s output in DIR/<node>.log (default: discarded)')
+    run.set_defaults(handler=cmd_run)
     return parser
 
 

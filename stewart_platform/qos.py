@@ -20,25 +20,28 @@ All are RELIABLE, KEEP_LAST, VOLATILE: a RELIABLE publisher also serves BEST_EFF
 (rclpy's own ``use_sim_time`` clock subscription is BEST_EFFORT depth 1).
 """
 
+import time
+
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 
-def _reliable(depth):
+def reliable(depth):
+    """A RELIABLE, KEEP_LAST ``depth``, VOLATILE profile (e.g. a deep recorder's reader)."""
     return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                       depth=depth, durability=DurabilityPolicy.VOLATILE)
 
 
 #: The control loop: leg_state, valve_command, leg_length_setpoint, leg_force_feedforward.
-LOOP = _reliable(10)
+LOOP = reliable(10)
 #: Pose topics: pose_command (in), platform_pose and platform_pose_estimate (out).
-POSE = _reliable(10)
+POSE = reliable(10)
 #: The command pose stream (an alias of :data:`POSE`).
 POSE_COMMAND = POSE
 #: diagnostics (diagnostic_msgs/DiagnosticArray).
-DIAGNOSTICS = _reliable(10)
+DIAGNOSTICS = reliable(10)
 #: /clock as the plant publishes it and the trajectory node reads it (every tick matters).
-CLOCK = _reliable(10)
+CLOCK = reliable(10)
 
 EXECUTORS = ('single', 'events')
 #: Default spin timeout [s]: bounds how late a shutdown (SIGINT / SIGTERM) is noticed.
@@ -68,7 +71,8 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
 
     Always ``spin_once(timeout_sec=...)``: the EventsExecutor runs no callbacks without a
     timeout, and a timeout lets a SIGINT / SIGTERM shutdown end the loop promptly. An
-    ``ExternalShutdownException`` propagates to the caller (the node's ``main()``).
+    ``ExternalShutdownException`` propagates to the caller (the node's ``main()``); a
+    ``RuntimeError`` raised by ``spin_once`` once the context is shut down ends the loop.
 
     :param executor: ``'single'``, ``'events'`` or an executor instance.
     :param timeout_s: spin timeout [s].
@@ -79,7 +83,19 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
     exe.add_node(node)
     try:
         while ctx.ok() and not (until is not None and until()):
-            exe.spin_once(timeout_sec=timeout_s)
+            try:
+                exe.spin_once(timeout_sec=timeout_s)
+            except RuntimeError:
+                # a SIGINT that lands while the EventsExecutor converts a message raises
+                # 'Unable to convert call argument' (the KeyboardInterrupt, swallowed by
+                # pybind11) just before rclpy's handler shuts the context down: that is the
+                # shutdown; anything else is re-raised
+                end = time.monotonic() + 1.0
+                while ctx.ok() and time.monotonic() < end:
+                    time.sleep(0.01)
+                if ctx.ok():
+                    raise
+                break
     finally:
         exe.remove_node(node)
         if isinstance(executor, str):

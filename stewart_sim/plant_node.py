@@ -16,7 +16,7 @@ instant ``t_k = k T_s`` (integer nanoseconds ``k * round(T_s * 1e9)`` on the wir
 Modes (parameter ``mode``):
 
 ``lockstep`` (default, ``sim`` only)
-    Publish ``/clock(t_k)``, then ``leg_state(k)`` and ``platform_pose(k)``; advance one period
+    Publish ``leg_state(k)``, then ``/clock(t_k)`` and ``platform_pose(k)``; advance one period
     only after a valid ``valve_command`` has arrived, which answers sample ``k``. The command
     computed at sample ``k`` is applied over ``[t_{k+d}, t_{k+d+1})`` with
     ``d = control.delay_samples`` (the equilibrium command before the first ``d``), exactly as
@@ -40,8 +40,11 @@ Modes (parameter ``mode``):
     received since the previous tick (through the same delay line), steps, and publishes. A
     tick with no new command holds the previous one (counted as a late command); no valid
     command for ``command_timeout_s`` (default 0.05 s) gives the safe state. Tick period
-    statistics (median, p99, max, missed deadlines: periods longer than 1.5 T_s) are on
-    diagnostics.
+    statistics (median, p99, max, missed deadlines: periods longer than 1.5 T_s) over the last
+    2000 ticks, and ``missed deadlines (run)`` since the start, are on diagnostics. The timer
+    starts at once, unless ``wait_for_subscribers`` or ``wait_for_clock_subscribers`` is above
+    0: then it starts at the start gate of lockstep (``wait_for_controller``, both counts,
+    ``start_delay_s``).
 
 A ``valve_command`` with the wrong length or layout, a non-finite value or a value outside
 [-1, 1] is rejected (counted, logged throttled, on diagnostics) and counts as no command.
@@ -96,12 +99,12 @@ PARAMS = (
               description='lockstep: publish the first sample only once a valve_command '
                           'publisher is matched'),
     NodeParam('wait_for_subscribers', 'int', 0, 'subscriptions', 0, 1000, read_only=True,
-              description='lockstep: publish the first sample only once leg_state has at least '
-                          'this many matched subscriptions (0: do not wait)'),
+              description='publish the first sample only once leg_state has at least this '
+                          'many matched subscriptions (0: do not wait; > 0 gates realtime too)'),
     NodeParam('wait_for_clock_subscribers', 'int', 0, 'subscriptions', 0, 1000,
               read_only=True,
-              description='lockstep: publish the first sample only once /clock has at least '
-                          'this many matched subscriptions (0: do not wait)'),
+              description='publish the first sample only once /clock has at least this many '
+                          'matched subscriptions (0: do not wait; > 0 gates realtime too)'),
     NodeParam('start_delay_s', 'float', 0.5, 's', 0.0, 60.0, read_only=True,
               description='lockstep: wall-clock settle time between the match and the first '
                           'sample (lets every node of the loop finish discovery)'),
@@ -185,14 +188,17 @@ class PlantNode(Node):
         self.sub_command = self.create_subscription(Float64MultiArray, 'valve_command',
                                                     self._on_command, qos.LOOP)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # realtime starts at once unless a subscriber count is asked for (then it waits at the
+        # same start gate as lockstep)
+        self._gated = self.mode == 'lockstep' or prm['wait_for_subscribers'] > 0 or \
+            prm['wait_for_clock_subscribers'] > 0
         self._tick_timer = self.create_timer(self.period_s, self._on_tick, clock=steady,
-                                             autostart=self.mode == 'realtime')
+                                             autostart=not self._gated)
         self._watchdog = self.create_timer(0.005, self._on_watchdog, clock=steady)
         self._diag_timer = self.create_timer(prm['diagnostics_period_s'], self._publish_diag,
                                              clock=steady)
-        if self.mode == 'realtime':
-            self.state = 'running'
-            self._publish_sample()
+        if not self._gated:
+            self._start_running()
         self.get_logger().info(
             f'plant_node: backend {prm["backend"]}, mode {self.mode}, T_s = {self.period_s:g} s, '
             f'delay {self.delay} sample(s), command timeout {prm["command_timeout_s"]:g} s')
@@ -204,13 +210,17 @@ class PlantNode(Node):
         return self.k * self.period_ns
 
     def _publish_sample(self):
-        """Publish /clock(t_k), then leg_state(k) and platform_pose(k)."""
+        """Publish leg_state(k), then /clock(t_k) and platform_pose(k).
+
+        ``leg_state`` goes first: the controller starts on it while the rest is published (a
+        publish costs about 0.1 ms here; the loop's round trip is the lockstep pace).
+        """
         t_ns = self.t_ns
+        y = self.backend.read_state()
+        self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
         if self.params['publish_clock']:
             ros_io.ns_to_stamp(t_ns, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
-        y = self.backend.read_state()
-        self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
         if self.params['publish_pose']:
             pose = self.backend.read_pose()
             if pose is not None:
@@ -234,6 +244,7 @@ class PlantNode(Node):
             self.done = True
             self._tick_timer.cancel()
             self.get_logger().info(f'plant_node: {self.k} samples done')
+            self._publish_diag()                # the final counts
             return
         self._publish_sample()
 
@@ -277,11 +288,16 @@ class PlantNode(Node):
         self.get_logger().error(f'plant_node: {why}; valves at their safe state (spool '
                                 'command 0)')
 
+    def _start_running(self):
+        """Realtime: start the tick timer with sample 0."""
+        self.state = 'running'
+        self._last_command_wall = time.monotonic()
+        self._publish_sample()
+        self._tick_timer.reset()
+
     def _on_watchdog(self):
         now = time.monotonic()
         timeout = self.params['command_timeout_s']
-        if self.mode != 'lockstep':
-            return
         if self.state == STARTING:
             if not self._start_matched():
                 self._matched_wall = None
@@ -289,9 +305,14 @@ class PlantNode(Node):
             if self._matched_wall is None:
                 self._matched_wall = now
             if now - self._matched_wall >= self.params['start_delay_s']:
+                if self.mode == 'realtime':
+                    self._start_running()
+                    return
                 self.state = WAITING
                 self._publish_sample()
-        elif self.state == WAITING and now - self._published_wall > timeout:
+        if self.mode != 'lockstep':
+            return
+        if self.state == WAITING and now - self._published_wall > timeout:
             self._enter_safe(f'no valve_command for sample {self.k} within {timeout:g} s')
             self.state = DEGRADED
             self._resync_pending = False
@@ -311,6 +332,8 @@ class PlantNode(Node):
         if self.state in (DONE, FAULT):
             return
         if self.mode == 'realtime':
+            if self._tick_walls and now - self._tick_walls[-1] > 1.5 * self.period_s:
+                self.counts['missed deadlines (run)'] += 1
             self._tick_walls.append(now)
             if self._fresh is not None:
                 self._held, self._fresh = self._fresh, None

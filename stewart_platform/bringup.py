@@ -1,0 +1,631 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""Bring-up: the four nodes as separate processes, a monitor, and the tracking figures.
+
+:func:`run` starts ``trajectory_node``, ``kinematics_node`` and ``controller_node`` (each
+``python -m <module>`` in a session of its own), waits until the graph shows them connected,
+then starts ``plant_node`` (``max_samples`` from the duration, so it stops by itself) and records
+``leg_state``, ``platform_pose``, ``valve_command`` and ``diagnostics`` with a :class:`Monitor`
+node of its own. At the end (the plant done, a stop request, or a node that died) every process
+gets SIGINT to its process group, then SIGTERM and SIGKILL after timeouts.
+
+Every node runs with ``use_sim_time`` (the plant's ``/clock``, in both modes); with a namespace
+``/clock`` is remapped to ``<ns>/clock`` on every node, the monitor included. Two set-ups:
+
+* default: the trajectory at ``trajectory_rate_hz`` (100 Hz) without ``sync_setpoints``: a
+  lockstep sample needs only the plant -> controller -> plant round trip;
+* ``sync=True``: the trajectory at the plant rate and ``sync_setpoints``; in lockstep the leg
+  states then equal :func:`stewart_sim.closed_loop.run_closed_loop` bit for bit
+  (:func:`reference_setpoints`).
+
+The tracking error is ``l_d(t_k) - l(t_k)`` with ``l_d`` the inverse kinematics of the desired
+pose at the sample time (the trajectory node's :class:`~stewart_control.trajectory_node.PoseSource`
+with the same parameters), ``l`` the measured lengths of ``leg_state``.
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import StewartError
+
+#: (executable, module) of the four nodes, in start order.
+NODES = (('trajectory_node', 'stewart_control.trajectory_node'),
+         ('kinematics_node', 'stewart_platform.kinematics_node'),
+         ('controller_node', 'stewart_control.controller_node'),
+         ('plant_node', 'stewart_sim.plant_node'))
+NODE_NAMES = tuple(n for n, _ in NODES)
+#: Reader history depth of the monitor's loop subscriptions (RELIABLE, KEEP_LAST).
+MONITOR_DEPTH = 10000
+#: With ``sync``: the controller's ``sync_timeout_s`` and the lockstep plant's
+#: ``command_timeout_s`` [s] (wall clock; a pause this long breaks determinism).
+SYNC_TIMEOUT_S = 2.0
+SYNC_COMMAND_TIMEOUT_S = 5.0
+#: Exit status of ``stewart run`` when a node fails to start or dies.
+EXIT_NODE_FAILED = 1
+
+
+class NodeFailedError(StewartError, RuntimeError):
+    """A node process exited early or did not come up in time."""
+
+
+@dataclass
+class RunConfig:
+    """What :func:`run` starts.
+
+    :param preset_file: preset YAML (``/**: ros__parameters:`` layout) given to every node.
+    :param mode: ``'lockstep'`` or ``'realtime'`` (the plant's ``mode``).
+    :param duration_s: sim time to run [s] (0: until :meth:`Bringup.request_stop`).
+    :param namespace: namespace of every node (``''``: none); moves ``/clock`` too.
+    :param executor: ``'single'`` or ``'events'``, for every node and the monitor.
+    :param axis: axis of the sine.
+    :param amplitude: sine amplitude [m or rad].
+    :param frequency_hz: sine frequency [Hz].
+    :param sync: trajectory at the plant rate plus ``sync_setpoints`` (deterministic).
+    :param trajectory_rate_hz: rate of ``pose_command`` without ``sync`` [Hz].
+    :param start_delay_s: the plant's ``start_delay_s`` (lockstep) [s].
+    :param extra_params: ``{node: [(name, value_text), ...]}`` extra ``-p name:=value``.
+    :param raw: the monitor keeps ``leg_state`` as the bytes on the wire (else decoded).
+    :param start_timeout_s: wall time for the nodes to come up [s].
+    :param log_dir: where each node's output goes (default: a temporary directory).
+    """
+
+    preset_file: str
+    mode: str = 'lockstep'
+    duration_s: float = 0.0
+    namespace: str = ''
+    executor: str = 'events'
+    axis: str = 'x'
+    amplitude: float = 0.05
+    frequency_hz: float = 1.0
+    sync: bool = False
+    trajectory_rate_hz: float = 100.0
+    start_delay_s: float = 0.5
+    extra_params: dict = field(default_factory=dict)
+    raw: bool = False
+    start_timeout_s: float = 30.0
+    log_dir: str = None
+
+
+def _ros_float(value):
+    text = repr(float(value))
+    return text if any(c in text for c in '.en') else text + '.0'
+
+
+def clock_topic(namespace):
+    """The ``/clock`` topic of a platform in ``namespace`` (``'/clock'`` without one)."""
+    ns = namespace.strip('/')
+    return f'/{ns}/clock' if ns else '/clock'
+
+
+def ros_args(cfg):
+    """ROS arguments shared by every node: namespace, /clock remap, preset, executor."""
+    args = ['--ros-args']
+    ns = cfg.namespace.strip('/')
+    if ns:
+        args += ['-r', f'__ns:=/{ns}', '-r', f'/clock:={clock_topic(ns)}']
+    args += ['--params-file', str(cfg.preset_file), '-p', f'executor:={cfg.executor}']
+    return args
+
+
+def max_samples(cfg, period_s):
+    """The plant's ``max_samples`` for ``cfg.duration_s`` (0: unlimited)."""
+    if cfg.duration_s <= 0.0:
+        return 0
+    return max(1, int(round(cfg.duration_s / period_s)))
+
+
+def _flag(cfg, node, name, default=True):
+    """A bool parameter of ``node`` as ``cfg.extra_params`` sets it (else ``default``)."""
+    value = dict(cfg.extra_params.get(node, ())).get(name)
+    if value is None:
+        return default
+    return value.strip().lower() not in ('false', '0', 'no', 'off')
+
+
+def node_command(cfg, name, period_s):
+    """The command line of node ``name`` for ``cfg``.
+
+    :param period_s: the preset's control period [s].
+    """
+    module = dict(NODES)[name]
+    args = [sys.executable, '-m', module] + ros_args(cfg)
+    params = []
+    if name != 'plant_node' and 'use_sim_time' not in dict(cfg.extra_params.get(name, ())):
+        params.append(('use_sim_time', 'true'))
+    if name == 'trajectory_node':
+        rate = 1.0 / period_s if cfg.sync else cfg.trajectory_rate_hz
+        params += [('generator', 'sine'), ('axis', cfg.axis),
+                   ('amplitude', _ros_float(cfg.amplitude)),
+                   ('frequency_hz', _ros_float(cfg.frequency_hz)),
+                   ('rate_hz', _ros_float(rate)), ('time_origin', 'zero')]
+    elif name == 'controller_node':
+        params.append(('sync_setpoints', 'true' if cfg.sync else 'false'))
+        if cfg.sync:      # generous wall-clock waits: a loaded machine must not break sync
+            params.append(('sync_timeout_s', _ros_float(SYNC_TIMEOUT_S)))
+    elif name == 'plant_node':
+        # the plant starts once the controller, the monitor (and the kinematics node unless
+        # estimate_pose is off) hear leg_state, and the trajectory node and the three sim-time
+        # clocks hear /clock
+        n_state = 2 + _flag(cfg, 'kinematics_node', 'estimate_pose')
+        n_clock = sum(_flag(cfg, n, 'use_sim_time') for n in NODE_NAMES[:3]) + \
+            _flag(cfg, 'trajectory_node', 'use_sim_time')
+        if cfg.sync and cfg.mode == 'lockstep':
+            params.append(('command_timeout_s', _ros_float(SYNC_COMMAND_TIMEOUT_S)))
+        params += [('mode', cfg.mode), ('max_samples', str(max_samples(cfg, period_s))),
+                   ('start_delay_s', _ros_float(cfg.start_delay_s)),
+                   ('wait_for_subscribers', str(n_state)),
+                   ('wait_for_clock_subscribers', str(n_clock))]
+    params += list(cfg.extra_params.get(name, ()))
+    for key, value in params:
+        args += ['-p', f'{key}:={value}']
+    return args
+
+
+def pose_source(cfg, platform):
+    """The trajectory node's :class:`PoseSource` for ``cfg`` (the desired poses)."""
+    from stewart_control.trajectory_node import PoseSource
+    return PoseSource('sine', platform.geometry.home_pose, axis=cfg.axis,
+                      amplitude=cfg.amplitude, frequency_hz=cfg.frequency_hz, phase_rad=0.0,
+                      smooth_start_s=0.0)
+
+
+def reference_setpoints(cfg, platform, k_total):
+    """Setpoints (K, 6) [m] of the kinematics node for samples ``0..K-1`` (with ``sync``).
+
+    ``leg_lengths(geometry, roundtrip_pose(source.pose_at(k T_ns 1e-9)))``: exactly what the
+    trajectory and kinematics nodes compute for sample ``k``.
+    """
+    from . import ros_io
+    from .kinematics import leg_lengths
+    src = pose_source(cfg, platform)
+    period_ns = int(round(platform.control.sample_period * 1e9))
+    return np.array([leg_lengths(platform.geometry, ros_io.roundtrip_pose(
+        src.pose_at(k * period_ns * 1e-9))) for k in range(k_total)])
+
+
+def desired_lengths(cfg, platform, t_s):
+    """Leg lengths (K, 6) [m] of the desired pose at times ``t_s`` (K,) [s]."""
+    from .kinematics import leg_lengths
+    src = pose_source(cfg, platform)
+    return np.array([leg_lengths(platform.geometry, src.pose_at(t)) for t in t_s])
+
+
+class Monitor:
+    """A node in a private context that records a platform's topics.
+
+    :param namespace: the platform's namespace (``''``: none).
+    :param executor: ``'single'`` or ``'events'``.
+    :param raw: the run's result keeps the ``leg_state`` wire bytes too.
+
+    ``leg_state`` and ``valve_command`` are kept as the bytes on the wire (``raw=True``
+    subscriptions) and decoded after the run: the monitor costs the loop little CPU.
+    """
+
+    def __init__(self, namespace='', executor='events', raw=False):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import Float64MultiArray
+
+        from . import qos, ros_io
+        self._rclpy = rclpy
+        self._ros_io = ros_io
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        ns = namespace.strip('/')
+        self.ns = f'/{ns}' if ns else ''
+        self.node = rclpy.create_node(
+            'stewart_run_monitor', namespace=self.ns or '/', context=self.context,
+            cli_args=['--ros-args', '-r', f'/clock:={clock_topic(ns)}'])
+        self.executor = qos.make_executor(executor, self.context)
+        self.executor.add_node(self.node)
+        self.raw = raw
+        self.leg_state = []            # wire bytes
+        self.valve_command = []        # wire bytes
+        self.leg_state_wall = []       # arrival wall time [s]
+        self.pose = []                 # (stamp ns, x, y, z)
+        self.plant_diag = {}
+        self.plant_diag_level = None
+        node = self.node
+        # a deep reader history: the monitor is not paced by the loop and may lag behind it
+        deep = qos.reliable(MONITOR_DEPTH)
+        node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
+                                 raw=True)
+        node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, deep)
+        node.create_subscription(Float64MultiArray, 'valve_command',
+                                 self.valve_command.append, deep, raw=True)
+        node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.DIAGNOSTICS)
+
+    def topic(self, name):
+        """Fully qualified name of the platform's relative topic ``name``."""
+        return f'{self.ns}/{name}'
+
+    def _on_leg_state(self, msg):
+        self.leg_state_wall.append(time.monotonic())
+        self.leg_state.append(msg)
+
+    def _on_pose(self, msg):
+        p = msg.pose.position
+        self.pose.append((self._ros_io.stamp_to_ns(msg.header.stamp), p.x, p.y, p.z))
+
+    def _on_diag(self, msg):
+        for st in msg.status:
+            if st.name.endswith(': plant'):
+                self.plant_diag = {kv.key: kv.value for kv in st.values}
+                self.plant_diag_level = int.from_bytes(st.level, 'little') \
+                    if isinstance(st.level, bytes) else int(st.level)
+                self.plant_diag['message'] = st.message
+
+    def leg_state_arrays(self):
+        """Recorded ``leg_state`` as (K, 6, 3) [m, m/s, Pa]."""
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+        return np.array([self._ros_io.read_leg_state(
+            deserialize_message(b, Float64MultiArray), allow_nonfinite=True)
+            for b in self.leg_state]).reshape(-1, 6, 3)
+
+    def valve_command_arrays(self):
+        """Recorded ``valve_command`` values, a list of arrays (any length, as sent)."""
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+        return [np.asarray(deserialize_message(b, Float64MultiArray).data, dtype=np.float64)
+                for b in self.valve_command]
+
+    def count(self, topic, publishers):
+        """Publishers (or subscriptions) of the platform's relative ``topic`` in the graph."""
+        name = self.topic(topic) if not topic.startswith('/') else topic
+        return self.node.count_publishers(name) if publishers else \
+            self.node.count_subscribers(name)
+
+    def spin_for(self, seconds, step=0.01):
+        """Spin the monitor for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while True:
+            self.executor.spin_once(timeout_sec=step)
+            if time.monotonic() >= end:
+                return
+
+    def close(self):
+        """Destroy the node and shut the context down (the recordings stay)."""
+        if self.node is None:
+            return
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+        self._rclpy.try_shutdown(context=self.context)
+        self.node = None
+
+
+def stop_process(proc, timeout_s=5.0, sigint_sent=False):
+    """SIGINT to ``proc``'s process group, then SIGTERM and SIGKILL after ``timeout_s`` each.
+
+    :param sigint_sent: the SIGINT was already sent: only wait, then escalate.
+    :returns: the exit status.
+    """
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            break
+        try:
+            if not (sig == signal.SIGINT and sigint_sent):
+                os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.wait()
+
+
+class Bringup:
+    """The four node processes and the monitor of one platform (see the module docstring).
+
+    :param cfg: :class:`RunConfig`.
+    :param platform: the preset (:class:`~stewart_platform.preset.Platform`) of ``cfg``.
+    :param env: environment of the node processes (default ``os.environ``; discovery is kept on
+        the machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST``).
+    """
+
+    def __init__(self, cfg, platform, env=None):
+        self.cfg = cfg
+        self.platform = platform
+        self.period_s = float(platform.control.sample_period)
+        self.env = dict(os.environ if env is None else env)
+        self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.env.setdefault('PYTHONUNBUFFERED', '1')
+        self._tmp = None
+        if cfg.log_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='stewart_run_')
+            self.log_dir = Path(self._tmp.name)
+        else:
+            self.log_dir = Path(cfg.log_dir)
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs = {}
+        self.monitor = None
+        self.stop_requested = False
+        self.exit_codes = {}
+
+    # -- processes ----------------------------------------------------------------------------
+    def _spawn(self, name):
+        log = open(self.log_dir / f'{name}.log', 'wb')
+        try:
+            self.procs[name] = subprocess.Popen(
+                node_command(self.cfg, name, self.period_s), stdin=subprocess.DEVNULL,
+                stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        finally:
+            log.close()
+
+    def log_tail(self, name, lines=1):
+        """The last ``lines`` non-empty lines of node ``name``'s output."""
+        try:
+            text = (self.log_dir / f'{name}.log').read_text(errors='replace')
+        except OSError:
+            return ''
+        kept = [ln.strip() for ln in text.splitlines() if ln.strip()]
+        return ' | '.join(kept[-lines:])
+
+    def _check_alive(self, names):
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is not None:
+                raise NodeFailedError(f'{name} exited with status {proc.returncode}: '
+                                      f'{self.log_tail(name) or "(no output)"}')
+
+    def request_stop(self):
+        """Ask :meth:`run` to stop (safe from a signal handler)."""
+        self.stop_requested = True
+
+    def start(self):
+        """Start the monitor and the four nodes, and wait for the first ``leg_state``.
+
+        All four start at once: in lockstep the plant itself waits until the others are
+        matched (``wait_for_controller``, ``wait_for_subscribers``,
+        ``wait_for_clock_subscribers``). With ``sync`` the plant starts only once the graph
+        also shows the setpoint chain (``pose_command``, ``leg_length_setpoint``) connected.
+
+        :returns: ``False`` if a stop was requested meanwhile.
+        :raises NodeFailedError: a node exited, or no ``leg_state`` arrived within
+            ``start_timeout_s``.
+        """
+        cfg = self.cfg
+        self.monitor = Monitor(cfg.namespace, cfg.executor, cfg.raw)
+        end = time.monotonic() + cfg.start_timeout_s
+        if cfg.sync:
+            # the setpoint chain must be connected before sample 0 (the plant's gate sees only
+            # its own endpoints): start the plant once the graph shows it
+            for name in NODE_NAMES[:3]:
+                self._spawn(name)
+            m = self.monitor
+            chain = [('pose_command', True), ('pose_command', False),
+                     ('leg_length_setpoint', True), ('leg_length_setpoint', False)]
+            while not all(m.count(topic, pub) >= 1 for topic, pub in chain):
+                self._check_alive(NODE_NAMES[:3])
+                if self.stop_requested:
+                    return False
+                if time.monotonic() > end:
+                    raise NodeFailedError(f'the setpoint chain was not connected within '
+                                          f'{cfg.start_timeout_s:g} s of the start')
+                m.executor.spin_once(timeout_sec=0.02)
+            self._spawn('plant_node')
+        else:
+            for name in NODE_NAMES:
+                self._spawn(name)
+        while not self.monitor.leg_state:
+            self._check_alive(NODE_NAMES)
+            if self.stop_requested:
+                return False
+            if time.monotonic() > end:
+                raise NodeFailedError(f'no leg_state within {cfg.start_timeout_s:g} s of the '
+                                      'start (nodes not connected)')
+            self.monitor.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def loop(self, wall_timeout_s=None):
+        """Spin the monitor until the plant is done or a stop is requested.
+
+        :param wall_timeout_s: also stop after this much wall time [s] (``None``: no limit).
+        :raises NodeFailedError: a node died during the run.
+        """
+        plant = self.procs['plant_node']
+        end = math.inf if wall_timeout_s is None else time.monotonic() + wall_timeout_s
+        while not self.stop_requested and time.monotonic() < end:
+            self.monitor.executor.spin_once(timeout_sec=0.02)
+            if plant.poll() is not None:
+                if plant.returncode != 0:
+                    self._check_alive(['plant_node'])
+                self.monitor.spin_for(0.3)                # the last samples in flight
+                return
+            self._check_alive(NODE_NAMES[:3])
+
+    def shutdown(self):
+        """Stop every node process (SIGINT, SIGTERM, SIGKILL) and close the monitor."""
+        for name in reversed(NODE_NAMES):
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        for name in reversed(NODE_NAMES):
+            proc = self.procs.get(name)
+            if proc is not None:
+                self.exit_codes[name] = stop_process(proc, sigint_sent=True)
+        if self.monitor is not None:
+            self.monitor.close()
+
+    def close(self):
+        """Remove the temporary log directory."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    # -- results ------------------------------------------------------------------------------
+    def result(self):
+        """The :class:`RunResult` of what the monitor recorded."""
+        return RunResult.from_bringup(self)
+
+
+@dataclass
+class RunResult:
+    """What a run recorded, and the tracking figures.
+
+    :param leg_state: (K, 6, 3) recorded leg states, sample ``k`` at ``t_k = k T_s``.
+    :param leg_state_raw: the wire bytes of each (with ``raw``), else ``None``.
+    :param t: sample times (K,) [s].
+    :param error: ``l_d(t_k) - l(t_k)`` (K, 6) [m].
+    :param pose: (P, 4) platform_pose stamps [s] and x, y, z [m].
+    :param wall_s: wall time from the first to the last leg_state received [s].
+    :param plant_diag: the plant's last diagnostics key/values.
+    :param command_abs_max: largest |valve command| seen.
+    :param exit_codes: each node's exit status.
+    :param arrival_s: monotonic arrival time of each leg_state at the monitor (K,) [s].
+    """
+
+    leg_state: np.ndarray
+    leg_state_raw: list
+    t: np.ndarray
+    error: np.ndarray
+    pose: np.ndarray
+    x_error: np.ndarray
+    wall_s: float
+    period_s: float
+    plant_diag: dict
+    command_abs_max: float
+    commands: int
+    exit_codes: dict
+    cfg: RunConfig
+    arrival_s: np.ndarray = None
+
+    @classmethod
+    def from_bringup(cls, b):
+        """The result of what ``b``'s monitor recorded."""
+        m = b.monitor
+        empty = np.zeros((0, 6, 3))
+        if m is None:
+            return cls(empty, None, np.zeros(0), np.zeros((0, 6)), np.zeros((0, 4)),
+                       np.zeros(0), 0.0, b.period_s, {}, 0.0, 0, dict(b.exit_codes), b.cfg,
+                       np.zeros(0))
+        ys = m.leg_state_arrays() if m.leg_state else empty
+        t = np.arange(len(ys)) * b.period_s
+        error = desired_lengths(b.cfg, b.platform, t) - ys[:, :, 0] if len(ys) else \
+            np.zeros((0, 6))
+        pose = np.array(m.pose, dtype=np.float64).reshape(-1, 4)
+        if len(pose):
+            pose[:, 0] = pose[:, 0] * 1e-9
+        axis = 'xyz'.index(b.cfg.axis) if b.cfg.axis in 'xyz' else None
+        x_error = np.zeros(0)
+        if axis is not None and len(pose):
+            src = pose_source(b.cfg, b.platform)
+            x_d = np.array([src.pose_at(ts)[axis] for ts in pose[:, 0]])
+            x_error = x_d - pose[:, 1 + axis]
+        cmds = m.valve_command_arrays()
+        cmd_max = max((float(np.max(np.abs(c))) for c in cmds if c.size), default=0.0)
+        w = m.leg_state_wall
+        wall = w[-1] - w[0] if len(w) > 1 else 0.0
+        return cls(ys, list(m.leg_state) if m.raw else None, t, error, pose, x_error, wall,
+                   b.period_s, dict(m.plant_diag), cmd_max, len(cmds),
+                   dict(b.exit_codes), b.cfg, np.array(w))
+
+    @property
+    def samples(self):
+        """Number of leg_state samples recorded."""
+        return len(self.leg_state)
+
+    @property
+    def sim_s(self):
+        """Sim time covered [s]."""
+        return max(0, self.samples - 1) * self.period_s
+
+    @property
+    def wall_per_sample_s(self):
+        """Mean wall time per sample [s]."""
+        return self.wall_s / (self.samples - 1) if self.samples > 1 else math.nan
+
+    @property
+    def realtime_factor(self):
+        """Sim time over wall time (> 1: faster than real time)."""
+        return self.sim_s / self.wall_s if self.wall_s > 0 else math.nan
+
+    def figures(self):
+        """The tracking figures as a dict (SI units)."""
+        e = self.error
+        settle = self.t >= min(1.0 / self.cfg.frequency_hz, 0.5 * self.sim_s) \
+            if self.samples else np.zeros(0, bool)
+        xe = self.x_error
+        xs = self.pose[:, 0] >= min(1.0 / self.cfg.frequency_hz, 0.5 * self.sim_s) \
+            if len(self.pose) else np.zeros(0, bool)
+        out = {'samples': self.samples, 'sim_s': self.sim_s, 'wall_s': self.wall_s,
+               'wall_per_sample_s': self.wall_per_sample_s,
+               'realtime_factor': self.realtime_factor,
+               'leg_rms_error_m': (np.sqrt(np.mean(e ** 2, axis=0)).tolist()
+                                   if len(e) else []),
+               'leg_peak_error_m': np.max(np.abs(e), axis=0).tolist() if len(e) else [],
+               'x_error_amplitude_m': (float(0.5 * (xe[xs].max() - xe[xs].min()))
+                                       if np.any(xs) else math.nan),
+               'x_error_peak_m': float(np.max(np.abs(xe))) if len(xe) else math.nan,
+               'command_abs_max': self.command_abs_max, 'commands': self.commands,
+               'exit_codes': self.exit_codes}
+        for key in ('period median [s]', 'period p99 [s]', 'period max [s]', 'missed deadlines',
+                    'missed deadlines (run)', 'late commands', 'timeouts'):
+            if key in self.plant_diag:
+                out['plant ' + key] = self.plant_diag[key]
+        return out
+
+
+def format_figures(fig, mode):
+    """Text lines of :meth:`RunResult.figures`."""
+    lines = [f'{fig["samples"]} samples, {fig["sim_s"]:.3f} s sim time in {fig["wall_s"]:.2f} s '
+             f'wall ({mode}): {1e3 * fig["wall_per_sample_s"]:.3f} ms per sample, real-time '
+             f'factor {fig["realtime_factor"]:.2f}']
+    if fig['leg_rms_error_m']:
+        lines.append('leg      ' + ''.join(f'{c:>10}' for c in 'ABCDEF'))
+        lines.append('RMS [mm] ' + ''.join(f'{1e3 * v:10.4f}' for v in fig['leg_rms_error_m']))
+        lines.append('peak [mm]' + ''.join(f'{1e3 * v:10.4f}' for v in fig['leg_peak_error_m']))
+    lines.append(f'x error amplitude {1e3 * fig["x_error_amplitude_m"]:.4f} mm (after the first '
+                 f'period), peak {1e3 * fig["x_error_peak_m"]:.4f} mm')
+    lines.append(f'valve commands: {fig["commands"]}, max |u| = {fig["command_abs_max"]:.4f}')
+    stats = [f'{k[6:]} = {v}' for k, v in fig.items() if k.startswith('plant ')]
+    if stats:
+        lines.append('plant: ' + ', '.join(stats))
+    return lines
+
+
+def run(cfg, platform, env=None, on_started=None):
+    """Run one bring-up to the end (see :class:`Bringup`); returns the :class:`RunResult`.
+
+    SIGINT and SIGTERM to this process request a clean stop while it runs.
+
+    :param on_started: called with the :class:`Bringup` once every process is started.
+    """
+    b = Bringup(cfg, platform, env)
+    previous = {}
+
+    def handler(signum, frame):
+        b.request_stop()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        try:
+            if b.start():
+                if on_started is not None:
+                    on_started(b)
+                b.loop()
+        finally:
+            b.shutdown()
+        return b.result()
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        b.close()

@@ -1,0 +1,133 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""``stewart run``: the four nodes as processes, the figures, clean stops, no process left.
+
+Run as a user would (``python -m stewart_platform.cli run ...``), with the per-run
+``ROS_DOMAIN_ID`` of conftest.py, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a namespace of
+its own per test (so no two runs share a topic or a ``/clock``).
+"""
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+# Separate node processes on a shared 2-core machine: a rare scheduling stall is retried once
+# (pytest-rerunfailures); a real fault fails both runs.
+pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
+
+REPO = Path(__file__).resolve().parent.parent
+NODE_NAMES = ('trajectory_node', 'kinematics_node', 'controller_node', 'plant_node')
+_RUN = itertools.count()
+
+
+def _namespace():
+    return f'bringup{os.getpid()}_{next(_RUN)}'
+
+
+def _command(*args):
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [p for p in [env.get('PYTHONPATH')] if p])
+    return [sys.executable, '-m', 'stewart_platform.cli', 'run', *map(str, args)], env
+
+
+def _node_pids(namespace):
+    """PIDs of processes whose command line holds ``__ns:=/<namespace>``."""
+    needle = f'__ns:=/{namespace}'.encode()
+    pids = []
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / 'cmdline').read_bytes()
+        except OSError:
+            continue
+        if needle in cmdline.split(b'\0'):
+            pids.append(int(entry.name))
+    return pids
+
+
+def _no_node_left(namespace, timeout=5.0):
+    end = time.monotonic() + timeout
+    while _node_pids(namespace) and time.monotonic() < end:
+        time.sleep(0.1)
+    return _node_pids(namespace) == []
+
+
+def test_run_for_a_duration_prints_the_figures_and_leaves_no_process():
+    ns = _namespace()
+    # --sync: deterministic figures (the default set-up's tracking depends on machine load)
+    cmd, env = _command('--duration', 1, '--namespace', ns, '--json', '--sync')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    fig = json.loads(proc.stdout)
+    assert fig['samples'] == 1000 and fig['commands'] == 1000
+    assert fig['exit_codes'] == {name: 0 for name in NODE_NAMES}
+    assert len(fig['leg_rms_error_m']) == len(fig['leg_peak_error_m']) == 6
+    # tracking: the legs follow the 0.05 m x-sine to a small fraction of it
+    assert 0.0 < max(fig['leg_peak_error_m']) < 0.25 * 0.05
+    assert 0.0 < fig['x_error_amplitude_m'] < 0.5 * 0.05
+    assert 0.0 < fig['command_abs_max'] <= 1.0
+    assert fig['wall_per_sample_s'] > 0.0 and fig['realtime_factor'] > 0.0
+    assert _no_node_left(ns)
+
+
+def test_realtime_mode_reports_the_plant_period_statistics():
+    ns = _namespace()
+    cmd, env = _command('--duration', 1, '--namespace', ns, '--mode', 'realtime')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'samples' in proc.stdout and 'period median [s] =' in proc.stdout
+    assert 'RMS [mm]' in proc.stdout
+    assert _no_node_left(ns)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
+    ns = _namespace()
+    cmd, env = _command('--namespace', ns, '--log-dir', tmp_path)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=REPO, start_new_session=True)
+    try:
+        head = [proc.stdout.readline() for _ in range(2)]     # blocks until the loop runs
+        assert head[1].startswith('stewart run: running'), head
+        assert len(_node_pids(ns)) == 4
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 0, err
+    samples = int(out.split(' samples,', 1)[0].split()[-1])
+    assert samples > 100
+    assert 'RMS [mm]' in out
+    assert _no_node_left(ns)
+    for name in NODE_NAMES:
+        assert 'Traceback' not in (tmp_path / f'{name}.log').read_text()
+
+
+def test_a_node_that_fails_to_start_gives_one_line_and_status_1():
+    ns = _namespace()
+    cmd, env = _command('--duration', 1, '--namespace', ns, '--param', 'plant_node:legs:=bogus')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=120)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('stewart: error: plant_node exited')
+    assert 'legs' in lines[0]
+    assert _no_node_left(ns)
+
+
+def test_bad_param_syntax_is_a_usage_error():
+    cmd, env = _command('--param', 'nobody:x:=1')
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.count('\n') == 1
