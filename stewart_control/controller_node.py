@@ -53,10 +53,8 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
@@ -308,21 +306,7 @@ class ControllerNode(Node):
 
 def main(args=None):
     """Run the controller node until shutdown; exit status 2 on a bad parameter."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ControllerNode()
-        qos.spin_node(node, node.executor_kind)
-    except ParameterError as exc:
-        print(f'controller_node: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return qos.run_node(ControllerNode, 'controller_node', args)
 
 
 if __name__ == '__main__':

@@ -34,11 +34,9 @@ import collections
 import sys
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -246,21 +244,7 @@ class TrajectoryNode(Node):
 
 def main(args=None):
     """Run the trajectory node until shutdown; exit status 2 on a bad parameter."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = TrajectoryNode()
-        qos.spin_node(node, node.executor_kind)
-    except ParameterError as exc:
-        print(f'trajectory_node: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return qos.run_node(TrajectoryNode, 'trajectory_node', args)
 
 
 if __name__ == '__main__':

@@ -56,11 +56,9 @@ import math
 import sys
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
@@ -349,21 +347,7 @@ class KinematicsNode(Node):
 
 def main(args=None):
     """Run the kinematics node until shutdown; exit status 2 on a bad parameter."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = KinematicsNode()
-        qos.spin_node(node, node.executor_kind)
-    except ParameterError as exc:
-        print(f'kinematics_node: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return qos.run_node(KinematicsNode, 'kinematics_node', args)
 
 
 if __name__ == '__main__':

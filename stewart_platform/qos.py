@@ -100,3 +100,39 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
         exe.remove_node(node)
         if isinstance(executor, str):
             exe.shutdown(timeout_sec=1.0)
+
+
+def run_node(node_class, name, args=None, until=None):
+    """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down.
+
+    Jazzy has no ``with rclpy.init()``: ``try/except (KeyboardInterrupt,
+    ExternalShutdownException)/finally: rclpy.try_shutdown()``, as in ros2/demos.
+
+    :param node_class: the node's class (its constructor takes no arguments here).
+    :param name: executable name, for the one-line error.
+    :param until: optional ``until(node) -> bool`` that ends the spin (e.g. the plant's
+        ``max_samples``).
+    :returns: exit status: 0, or 2 on a bad parameter (one line on stderr).
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from .node_params import ParameterError
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        spin_node(node, node.executor_kind,
+                  until=None if until is None else (lambda: until(node)))
+    except ParameterError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -61,11 +61,9 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64MultiArray
@@ -401,21 +399,7 @@ class PlantNode(Node):
 
 def main(args=None):
     """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad parameter."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlantNode()
-        qos.spin_node(node, node.executor_kind, until=lambda: node.done)
-    except ParameterError as exc:
-        print(f'plant_node: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return qos.run_node(PlantNode, 'plant_node', args, until=lambda node: node.done)
 
 
 if __name__ == '__main__':
