@@ -580,9 +580,10 @@ def build_parser():
 
     demo = sub.add_parser(
         'demo', parents=[common], help='write the demo report (report.md, summary.json)',
-        description='Write DIR/report.md (home pose, leg lengths, cond(J), workspace, Figure 4 '
-                    'with its plot) and DIR/summary.json. Existing files of the same names are '
-                    'replaced; nothing else in DIR is touched.', epilog=_EPILOG)
+        description='Run every experiment and write DIR/report.md (the paper\'s claims measured, '
+                    'home pose, leg lengths, cond(J), workspace, each experiment with its plots) '
+                    'and DIR/summary.json, as `stewart experiment all`. Existing files of the '
+                    'same names are replaced; nothing else in DIR is touched.', epilog=_EPILOG)
     demo.add_argument('--out', required=True, metavar='DIR', help='output directory')
     demo.set_defaults(handler=cmd_demo)
 

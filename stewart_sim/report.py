@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stewart_platform.kinematics import LEG_NAMES
+
 
 def ensure_out_dir(path):
     """Create ``path`` (and its parents) if needed and return it as a :class:`Path`.
@@ -125,3 +127,14 @@ def save_figure(fig, path, dpi=120):
     path = Path(path)
     fig.savefig(path, dpi=dpi, format='png')
     return path
+
+
+def style_leg_axis(ax, leg, ylabel):
+    """Title, grid and labels of one panel of a 3 x 2 grid of legs A..F (left column: y label;
+    bottom row: time label)."""
+    ax.set_title(f'leg {LEG_NAMES[leg]}', fontsize=10)
+    ax.grid(True, alpha=0.3)
+    if leg % 2 == 0:
+        ax.set_ylabel(ylabel)
+    if leg >= 4:
+        ax.set_xlabel('time [s]')

@@ -314,12 +314,7 @@ def _plot(path, platform, trajectory, forces):
             ax.plot(t, forces[model][:, leg], label=label, **style)
         ax.axvline(t0, color='0.6', lw=0.8)
         ax.axhline(0.0, color='0.8', lw=0.6)
-        ax.set_title(f'leg {LEG_NAMES[leg]}', fontsize=10)
-        ax.grid(True, alpha=0.3)
-        if leg % 2 == 0:
-            ax.set_ylabel('force [N]')
-        if leg >= 4:
-            ax.set_xlabel('time [s]')
+        report.style_leg_axis(ax, leg, 'force [N]')
     axes[0].legend(fontsize=8, loc='best')
     d = trajectory.definition
     fig.suptitle(

@@ -448,12 +448,7 @@ def _plot_legs(path, platform, sim):
                 label='desired')
         ax.plot(t, 1e3 * (res.length[:, leg] - home[leg]), color='tab:red', lw=1.2,
                 label='actual (pressure feedback)')
-        ax.set_title(f'leg {LEG_NAMES[leg]}', fontsize=10)
-        ax.grid(True, alpha=0.3)
-        if leg % 2 == 0:
-            ax.set_ylabel('l - l_home [mm]')
-        if leg >= 4:
-            ax.set_xlabel('time [s]')
+        report.style_leg_axis(ax, leg, 'l - l_home [mm]')
     axes[0].legend(fontsize=8, loc='best')
     kv = sim['cases']['pressure_feedback']['kp'] * sim['k_q']
     fig.suptitle(f'Actuator lengths, sine along x (Figure 8), preset {platform.name}: '
@@ -514,12 +509,7 @@ def _plot_errors(path, platform, sim):
         for name in CASES:
             err = sim['cases'][name]['result'].error[:, leg]
             ax.plot(t, 1e3 * err, label=CASE_LABELS[name], **CASE_STYLES[name])
-        ax.set_title(f'leg {LEG_NAMES[leg]}', fontsize=10)
-        ax.grid(True, alpha=0.3)
-        if leg % 2 == 0:
-            ax.set_ylabel('l_d - l [mm]')
-        if leg >= 4:
-            ax.set_xlabel('time [s]')
+        report.style_leg_axis(ax, leg, 'l_d - l [mm]')
     axes[0].legend(fontsize=7, loc='best')
     fig.suptitle(f'Leg tracking errors, sine along x, preset {platform.name}', fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
