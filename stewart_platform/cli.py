@@ -11,6 +11,11 @@ Subcommands::
     stewart demo --out DIR                   report.md + summary.json
     stewart run [--mode lockstep|realtime] [--duration S] [--namespace NS] [--executor E]
                                              the four ROS nodes as processes, x-sine, figures
+    stewart bag info BAG                     topics, types, counts, QoS of a rosbag2 bag
+    stewart bag record OUT [--topics ...] [--storage mcap|sqlite3]
+    stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
+    stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
+    stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -488,6 +493,70 @@ def cmd_run(args):
     return 0
 
 
+def cmd_bag_info(args):
+    """``stewart bag info BAG``."""
+    from .bag import bagio
+    with bagio.open_bag(args.bag) as bag:
+        d = bagio.info(bag)
+    if args.json:
+        _print_json(d)
+    else:
+        print('\n'.join(bagio.format_info(d)))
+    return 0
+
+
+def _bag_module(name):
+    """The module of ``stewart bag NAME`` (imported only when that subcommand runs)."""
+    import importlib
+    return importlib.import_module(f'.bag.{BAG_MODULES[name]}', __package__)
+
+
+def cmd_bag(args):
+    """``stewart bag record|play|analyze|identify``: delegated to the module's command()."""
+    module = _bag_module(args.bag_command)
+    if args.bag_command in BAG_WITH_PRESET:
+        return module.command(args, _load_platform(args))
+    return module.command(args)
+
+
+#: ``stewart bag`` subcommands run by a module of :mod:`stewart_platform.bag` (its
+#: ``configure_parser(parser)`` and ``command(args[, platform])``), and their help.
+BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify'}
+BAG_HELP = {
+    'record': 'record the project\'s topics into a rosbag2 bag (mcap or sqlite3) until Ctrl-C',
+    'play': 'republish a bag\'s topics with their original timing (and /clock)',
+    'analyze': 'tracking, pressures, spool usage and events of a bag: report.md, PNGs, '
+               'summary.json',
+    'identify': 'identify the hydraulics (valve and cylinder) from valve_command and '
+                'leg_state in a bag'}
+BAG_WITH_PRESET = ('analyze', 'identify')
+
+
+def _add_bag_parser(sub, common, argv=None):
+    """Add ``stewart bag``; only the subcommand ``argv`` selects imports its module (the
+    recorder and the player import rclpy, which the other subcommands must not pay for)."""
+    bag = sub.add_parser('bag', help='rosbag2 bags: record, play, info, analyze, identify',
+                         description='rosbag2 bags of the platform\'s topics, compatible with '
+                                     '"ros2 bag" (written and read with the rosbags library).')
+    bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True,
+                                 parser_class=_Parser)
+    info = bag_sub.add_parser('info', parents=[common], help='topics, types, counts, QoS and '
+                              'duration of a bag (also bags written by ros2 bag)')
+    info.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
+    info.set_defaults(handler=cmd_bag_info)
+    for name, text in BAG_HELP.items():
+        p = bag_sub.add_parser(name, parents=[common], help=text, description=text)
+        p.set_defaults(handler=cmd_bag)
+        if _selects(argv, 'bag', name):
+            _bag_module(name).configure_parser(p)
+
+
+def _selects(argv, *words):
+    """Whether the positional words of ``argv`` start with ``words``."""
+    positional = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith('-')]
+    return positional[:len(words)] == list(words)
+
+
 # --- parser ----------------------------------------------------------------------------------
 
 def _common_options():
@@ -515,8 +584,12 @@ _DESCRIPTION = ('Hydraulic Stewart platform (Li and Salcudean 1997): kinematics,
                 'the platform in the base frame {b}, absolute; legs are A..F.')
 
 
-def build_parser():
-    """The argparse parser of ``stewart`` (ik, fk, workspace, experiment, demo, run)."""
+def build_parser(argv=None):
+    """The argparse parser of ``stewart`` (ik, fk, workspace, experiment, demo, run, bag).
+
+    :param argv: the command line it will parse (default ``sys.argv[1:]``): selects which
+        ``stewart bag`` subcommand gets its full options.
+    """
     from stewart_sim.experiments import EXPERIMENTS
     from .kinematics import FK_MAX_ITER, FK_TOL
     common = _common_options()
@@ -620,6 +693,7 @@ def build_parser():
     run.add_argument('--log-dir', default=None, metavar='DIR',
                      help='keep each node\'s output in DIR/<node>.log (default: discarded)')
     run.set_defaults(handler=cmd_run)
+    _add_bag_parser(sub, common, argv)
     return parser
 
 
@@ -629,7 +703,7 @@ def main(argv=None):
     :param argv: arguments without the program name (default ``sys.argv[1:]``).
     :returns: exit status (0, 1 or 2, see the module docstring).
     """
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)

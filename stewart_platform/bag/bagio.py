@@ -352,13 +352,27 @@ def _align(pos, n):
 
 
 def _array_prefix(msg):
-    """(bytes of the layout up to and including the data length, start of the data)."""
-    pos = 8                                          # header + dim count
+    """(mask of the layout bytes that carry data, start of the data) of a Float64MultiArray.
+
+    The mask covers everything up to and including the data length, except alignment padding
+    (Fast CDR leaves padding uninitialised: it differs between messages of one layout).
+    """
+    spans = [(0, 8)]                                 # encapsulation header, dim count
+    pos = 8
     for d in msg.layout.dim:
-        pos = _align(pos, 4) + 4 + len(d.label.encode()) + 1
-        pos = _align(pos, 4) + 8
-    pos = _align(pos, 4) + 8                         # data_offset, data length
-    return pos, _align(pos, 8)
+        pos = _align(pos, 4)
+        end = pos + 4 + len(d.label.encode()) + 1
+        spans.append((pos, end))
+        pos = _align(end, 4)
+        spans.append((pos, pos + 8))                 # size, stride
+        pos += 8
+    pos = _align(pos, 4)
+    spans.append((pos, pos + 8))                     # data_offset, data length
+    pos += 8
+    mask = np.zeros(pos, dtype=bool)
+    for a, b in spans:
+        mask[a:b] = True
+    return mask, _align(pos, 8)
 
 
 def _groups(datas):
@@ -393,16 +407,16 @@ def float64_arrays(datas, shape=None, topic='messages'):
     n = math.prod(shape)
     if len(first.data) != n:
         raise BagError(f'{topic}: {len(first.data)} values, expected {n} {shape}')
-    prefix_end, data_start = _array_prefix(first)
+    mask, data_start = _array_prefix(first)
     size = data_start + 8 * n
-    ref = np.frombuffer(bytes(datas[0][:prefix_end]), dtype=np.uint8)
+    ref = np.frombuffer(bytes(datas[0][:mask.size]), dtype=np.uint8)[mask]
     out = np.empty((len(datas), n))
     for length, idx in _groups(datas).items():
         if length != size:
             raise BagError(f'{topic}: message {idx[0]} is {length} bytes, not the {size} of '
                            f'{n} values in the layout of the first')
         block = _stack(datas, idx, size)
-        bad = np.flatnonzero(np.any(block[:, :prefix_end] != ref, axis=1))
+        bad = np.flatnonzero(np.any(block[:, :mask.size][:, mask] != ref, axis=1))
         if bad.size:
             raise BagError(f'{topic}: message {idx[bad[0]]} has another layout than the first')
         out[idx] = np.ascontiguousarray(block[:, data_start:]).view('<f8')
