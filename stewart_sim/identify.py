@@ -502,3 +502,88 @@ def band_stats(f, coherence, fmin, fmax):
     c = c[sel] if c.ndim == 1 else c[sel].reshape(np.count_nonzero(sel), -1)
     return {'min': float(np.min(c)), 'mean': float(np.mean(c)),
             'band_hz': [float(fmin), float(fmax)]}
+
+
+# -- the whole chain: command to length (no spool measurement) --------------------------------
+class ValveCylinderFit:
+    """Eq. 30 times eq. 31 fitted to a command-to-length response (the spool not measured):
+    ``l / u = K / (s (s^2/w_e^2 + 2 xi_e s/w_e + 1) (s^2/w_h^2 + 2 xi_h s/w_h + 1))``.
+
+    ``gain``: K = X_max K_q / A [m/s per unit of u]; ``omega_e``, ``xi_e``: the valve;
+    ``omega_h``, ``xi_h``: the cylinder; ``rms_log_error``, ``band_hz``, ``success`` as in
+    :class:`ValveFit`.
+    """
+
+    def __init__(self, gain, omega_e, xi_e, omega_h, xi_h, rms_log_error, band_hz, success):
+        self.gain, self.omega_e, self.xi_e = float(gain), float(omega_e), float(xi_e)
+        self.omega_h, self.xi_h = float(omega_h), float(xi_h)
+        self.rms_log_error, self.band_hz, self.success = float(rms_log_error), band_hz, success
+
+    @property
+    def valve_frequency_hz(self):
+        """omega_e / 2 pi [Hz]."""
+        return self.omega_e / (2.0 * math.pi)
+
+    @property
+    def cylinder_frequency_hz(self):
+        """omega_h / 2 pi [Hz]."""
+        return self.omega_h / (2.0 * math.pi)
+
+    def response(self, f, hold_s=0.0, delay_s=0.0):
+        """The fitted model at ``f`` (F,) [Hz], complex, with the given hold and delay."""
+        return valve_cylinder_response(f, self.gain, self.omega_e, self.xi_e, self.omega_h,
+                                       self.xi_h, hold_s, delay_s)
+
+
+def valve_cylinder_response(f, gain, omega_e, xi_e, omega_h, xi_h, hold_s=0.0, delay_s=0.0):
+    """``K / (s E(s) C(s))`` at ``f`` (F,) [Hz]: the valve's (eq. 30) and the cylinder's (eq. 31)
+    second orders, an integrator, and an optional zero-order hold and delay [s]."""
+    s = 2j * math.pi * np.asarray(f, dtype=np.float64)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return (gain / s * _second_order(s, omega_e, xi_e) * _second_order(s, omega_h, xi_h)
+                * _hold_delay(s, hold_s, delay_s))
+
+
+def fit_valve_cylinder(f, H, coherence, fmin, fmax, hold_s=0.0, delay_s=0.0, guesses=()):
+    """Fit :func:`valve_cylinder_response` to a measured command-to-length response.
+
+    Same weighted log least squares as :func:`fit_valve` and :func:`fit_cylinder`. Starts: a
+    closed-form guess (gain and ``omega_h`` from the peak of ``|s H|``, ``omega_e`` from the
+    remaining phase lag) and every ``(gain, omega_e, xi_e, omega_h, xi_h)`` of ``guesses`` (e.g.
+    a model's values); the fit of least weighted error wins, with ``omega_e > omega_h`` (the two
+    second orders are otherwise interchangeable).
+
+    :param f, H, coherence: (F,) [Hz], complex [m per unit of u], [0, 1].
+    :param fmin, fmax: fitted band [Hz]: include the resonance and the valve's corner.
+    :param hold_s, delay_s: known zero-order hold and delay of the command [s].
+    :returns: :class:`ValveCylinderFit`.
+    :raises InputError: on mismatched shapes or fewer than 6 usable bins in the band.
+    """
+    hold_s, delay_s = float(hold_s), float(delay_s)
+    fs, hs, w = _band(f, H, coherence, fmin, fmax)
+    s = 2j * math.pi * fs
+    sh = hs * s / _hold_delay(s, hold_s, delay_s)
+    gain0 = float(np.abs(sh[0]))
+    k = int(np.argmax(np.abs(sh)))
+    omega_h0 = 2.0 * math.pi * fs[k]
+    xi_h0 = _damping_guess(np.abs(sh[k]) / gain0)
+    # the valve's lag: phase left after the cylinder's guess, -90 deg at omega_e
+    rest = np.unwrap(np.angle(sh / _second_order(s, omega_h0, xi_h0)))
+    j = int(np.argmin(np.abs(rest + 0.5 * math.pi)))
+    omega_e0 = 2.0 * math.pi * fs[j] if j > 0 else 4.0 * omega_h0
+    starts = [(gain0, max(omega_e0, 1.5 * omega_h0), 0.7, omega_h0, xi_h0)]
+    starts += [tuple(float(x) for x in g) for g in guesses]
+
+    def model(ff, gain, omega_e, xi_e, omega_h, xi_h):
+        return valve_cylinder_response(ff, gain, omega_e, xi_e, omega_h, xi_h, hold_s, delay_s)
+
+    best = None
+    for p0 in starts:
+        params, rms, ok = _fit_log(fs, hs, w, model, list(p0))
+        gain, we, xe, wh, xh = params
+        if we < wh:                                    # name the faster one the valve
+            we, xe, wh, xh = wh, xh, we, xe
+        if best is None or rms < best[1]:
+            best = ((gain, we, xe, wh, xh), rms, ok)
+    (gain, we, xe, wh, xh), rms, ok = best
+    return ValveCylinderFit(gain, we, xe, wh, xh, rms, (float(fmin), float(fmax)), ok)

@@ -25,6 +25,7 @@ off the wire (the recorder subscribes with ``raw=True``) or as :func:`encode` se
 """
 
 import math
+import os
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +50,8 @@ PROJECT_TOPICS = (
     ('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
     ('/clock', 'rosgraph_msgs/msg/Clock'),
 )
+#: ``{name: type}`` of :data:`PROJECT_TOPICS`.
+PROJECT_TYPES = dict(PROJECT_TOPICS)
 FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
@@ -58,6 +61,10 @@ _TYPESTORE = None
 
 class BagError(StewartError, ValueError):
     """A bag cannot be read or written as asked; the message is one line naming the problem."""
+
+
+class TopicTypeError(BagError):
+    """A project topic recorded with another message type than the tools need."""
 
 
 def typestore():
@@ -214,26 +221,36 @@ class Bag:
         """The bag's topic for ``name``: absolute as given, or relative in ``namespace``.
 
         A relative name without a namespace also matches one topic ``/<any ns>/<name>`` if it
-        is the only one.
+        is the only one. A topic of :data:`PROJECT_TOPICS` must have its type there.
 
-        :raises BagError: no such topic, or several candidates.
+        :raises BagError: no such topic, several candidates, or a project topic of another
+            type (an unknown one included).
         """
         if name.startswith('/'):
             if name in self.topics:
-                return name
+                return self._typed(name, name)
             raise BagError(f'bag {self.path}: no topic {name} (it has: {self._listing()})')
         ns = namespace.strip('/')
         full = f'/{ns}/{name}' if ns else f'/{name}'
         if full in self.topics:
-            return full
+            return self._typed(full, name)
         if not ns:
             matches = [t for t in self.topics if t.endswith('/' + name)]
             if len(matches) == 1:
-                return matches[0]
+                return self._typed(matches[0], name)
             if len(matches) > 1:
                 raise BagError(f'bag {self.path}: {name} is ambiguous ({", ".join(matches)}); '
                                'give --namespace')
         raise BagError(f'bag {self.path}: no topic {full} (it has: {self._listing()})')
+
+    def _typed(self, full, name):
+        expected = PROJECT_TYPES.get(name)
+        got = self.topics[full].msgtype
+        if expected is not None and got != expected:
+            known = '' if self.topics[full].known else ', a type this install does not know'
+            raise TopicTypeError(f'bag {self.path}: {full} has type {got}{known}; the tools need '
+                           f'{expected}')
+        return full
 
     def _listing(self):
         return ', '.join(self.topics) or 'no topics'
@@ -244,6 +261,8 @@ class Bag:
         for name in names:
             try:
                 found[name] = self.resolve(name, namespace)
+            except TopicTypeError:
+                raise
             except BagError:
                 missing.append(name)
         if missing:
@@ -273,13 +292,61 @@ class Bag:
             raise BagError(f'bag {self.path}: cannot read its messages '
                            f'(truncated or corrupt?): {_one_line(exc)}') from None
 
+    def _storage_files(self):
+        if self.path.is_file():
+            return [self.path]
+        return sorted(self.path.glob('*.mcap'))
+
+    def read(self, topics):
+        """All messages of ``topics`` (full names): ``{topic: (t_ns (N,) int64, [bytes])}``,
+        each in log-time order.
+
+        mcap storage is read through the files' chunk and message indexes, with numpy (several
+        times faster than rosbags' reader, which walks every record of every chunk once per
+        pass); sqlite3, an mcap file without indexes, or indexes that do not account for every
+        message go through :meth:`messages`.
+        """
+        topics = list(topics)
+        result = None
+        if self.storage == 'mcap':
+            try:
+                result = {t: ([], []) for t in topics}
+                for path in self._storage_files():
+                    part = _mcap_file_messages(path, set(topics))
+                    for t in topics:
+                        result[t][0].extend(part[t][0])
+                        result[t][1].extend(part[t][1])
+                got = {t: sum(len(x) for x in result[t][0]) for t in topics}
+                if any(got[t] != self.topics[t].count for t in topics):
+                    result = None                # the indexes do not cover every message
+            except (_NoFastPath, OSError, ValueError, IndexError):
+                result = None
+        out = {}
+        if result is not None:
+            for t in topics:
+                times = np.concatenate(result[t][0]) if result[t][0] else np.zeros(0, np.int64)
+                datas = result[t][1]
+                if times.size > 1 and np.any(np.diff(times) < 0):
+                    order = np.argsort(times, kind='stable')
+                    times = times[order]
+                    datas = [datas[i] for i in order.tolist()]
+                out[t] = (times, datas)
+            return out
+        times = {t: [] for t in topics}
+        datas = {t: [] for t in topics}
+        for topic, _, t_ns, data in self.messages(topics):
+            times[topic].append(t_ns)
+            datas[topic].append(data)
+        for t in topics:
+            tt = np.asarray(times[t], dtype=np.int64)
+            order = np.argsort(tt, kind='stable')
+            out[t] = (tt[order], [datas[t][i] for i in order.tolist()])
+        return out
+
     def raw(self, topic):
-        """All messages of ``topic``: times (N,) int64 [ns] and a list of N ``bytes``."""
-        times, datas = [], []
-        for _, _, t_ns, data in self.messages([topic]):
-            times.append(t_ns)
-            datas.append(data)
-        return np.array(times, dtype=np.int64), datas
+        """All messages of ``topic``: times (N,) int64 [ns] and a list of N ``bytes``
+        (:meth:`read` of one topic)."""
+        return self.read([topic])[topic]
 
     def decode(self, topic):
         """All messages of ``topic`` decoded (rosbags message objects); times (N,) [ns]."""
@@ -288,6 +355,118 @@ class Bag:
             raise BagError(f'bag {self.path}: unknown message type {info.msgtype} on {topic}')
         times, datas = self.raw(topic)
         return times, [decode(info.msgtype, d) for d in datas]
+
+
+# -- fast reading of mcap storage ----------------------------------------------------------
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+class _NoFastPath(Exception):
+    """The mcap file lacks what the fast path needs (summary, chunk and message indexes)."""
+
+
+def _u64(buf, pos):
+    return int.from_bytes(buf[pos:pos + 8], 'little')
+
+
+def _u32(buf, pos):
+    return int.from_bytes(buf[pos:pos + 4], 'little')
+
+
+def _string(buf, pos):
+    n = _u32(buf, pos)
+    return buf[pos + 4:pos + 4 + n].decode(), pos + 4 + n
+
+
+def _mcap_file_messages(path, topics):
+    """``{topic: (log_ns list-like, [bytes])}`` of one mcap file, through its chunk and message
+    indexes (the records of unwanted channels are never looked at).
+
+    :raises _NoFastPath: no summary, no chunk index, no message indexes, or anything
+        unexpected (the caller falls back to :meth:`Bag.messages`).
+    """
+    import mmap
+    with open(path, 'rb') as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size < 8 + 29 + 8:
+            raise _NoFastPath('too short')
+        # mapped, not read: messages are sliced out of it (closed when the last view goes)
+        data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    if data[:8] != _MCAP_MAGIC or data[-8:] != _MCAP_MAGIC:
+        raise _NoFastPath('magic')
+    footer = len(data) - 8 - 29
+    if data[footer] != 0x02:
+        raise _NoFastPath('footer')
+    summary_start = _u64(data, footer + 9)
+    if not summary_start:
+        raise _NoFastPath('no summary')
+    channels, chunks = {}, []
+    pos = summary_start
+    while pos < footer:
+        op, length = data[pos], _u64(data, pos + 1)
+        body = pos + 9
+        if op == 0x04:                                          # Channel
+            cid = int.from_bytes(data[body:body + 2], 'little')
+            topic, _ = _string(data, body + 4)
+            channels[cid] = topic
+        elif op == 0x08:                                        # Chunk Index
+            start = _u64(data, body + 16)
+            map_len = _u32(data, body + 32)
+            entries = np.frombuffer(data, dtype=np.uint8, count=map_len, offset=body + 36)
+            entries = entries.reshape(-1, 10)
+            cids = entries[:, :2].copy().view('<u2')[:, 0]
+            offs = entries[:, 2:].copy().view('<u8')[:, 0]
+            q = body + 36 + map_len + 8
+            compression, q = _string(data, q)
+            chunks.append((start, dict(zip(cids.tolist(), offs.tolist())), compression,
+                           _u64(data, q), _u64(data, q + 8)))
+        pos = body + length
+    if not chunks:
+        raise _NoFastPath('no chunk index')
+    wanted = {cid: t for cid, t in channels.items() if t in topics}
+    out = {t: ([], []) for t in topics}
+    decompress = None
+    for start, index, compression, csize, usize in chunks:
+        if data[start] != 0x06:
+            raise _NoFastPath('chunk offset')
+        body = start + 9
+        comp, q = _string(data, body + 28)
+        rec_len = _u64(data, q)
+        q += 8
+        if comp:
+            if decompress is None:
+                try:
+                    from rosbags.rosbag2.storage_mcap import decompress
+                except ImportError:
+                    raise _NoFastPath('compression') from None
+            crc = _u32(data, body + 24)
+            recs = decompress(data[q:q + rec_len], comp, _u64(data, body + 16), crc)
+        else:
+            recs = data[q:q + rec_len]
+        arr = np.frombuffer(recs, dtype=np.uint8)
+        for cid, topic in wanted.items():
+            at = index.get(cid)
+            if at is None:
+                continue
+            if data[at] != 0x07:
+                raise _NoFastPath('message index')
+            n_bytes = _u32(data, at + 11)
+            entries = np.frombuffer(data, dtype='<u8', count=n_bytes // 8,
+                                    offset=at + 15).reshape(-1, 2)
+            if entries.shape[0] == 0:
+                continue
+            offs = entries[:, 1].astype(np.int64)
+            if np.any(offs + 31 > arr.size) or np.any(arr[offs] != 0x05) or \
+                    np.any(arr[offs + 9] + 256 * arr[offs + 10].astype(np.int64) != cid):
+                raise _NoFastPath('message offsets')
+            lengths = arr[offs[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0]
+            ends = offs + 9 + lengths.astype(np.int64)
+            if np.any(ends > arr.size):
+                raise _NoFastPath('message length')
+            out[topic][0].append(entries[:, 0].astype(np.int64))
+            out[topic][1].extend([recs[a:b] for a, b in zip((offs + 31).tolist(),
+                                                            ends.tolist())])
+    return out
 
 
 def open_bag(path):

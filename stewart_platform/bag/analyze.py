@@ -1,0 +1,759 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""``stewart bag analyze``: tracking, pressures, spool usage and events of a recorded run.
+
+ROS-free: reads the bag with :mod:`stewart_platform.bag.bagio` (the ``rosbags`` library).
+
+What is computed (``msg_docs/`` for every topic):
+
+* **Sample times** of ``leg_state`` (it has no stamp): when the bag holds as many ``/clock``
+  messages as ``leg_state`` messages (lockstep: one ``/clock`` right after each sample), sample i
+  is at ``/clock`` i, exactly; otherwise at its log time.
+* **Leg tracking**: the setpoint as the controller saw it (the latest ``leg_length_setpoint``
+  logged at or before the sample) minus the measured length: RMS and peak per leg. And the
+  desired lengths from the inverse kinematics of ``pose_command``, interpolated by its header
+  stamps at the sample times (position linearly, orientation by slerp; samples outside the
+  stamps' span are left out), minus the measured length.
+* **Cartesian**: forward kinematics (Newton, batched and warm-started:
+  :func:`stewart_platform.kinematics.forward_kinematics`) of the measured lengths against
+  ``pose_command`` and, when recorded, against ``platform_pose`` (the simulator's ground truth,
+  stamped with the sample time): per-axis RMS and peak errors (angles wrapped to [-pi, pi)).
+* **Pressures**: blind-end ``P_c`` per leg, min / max / mean against the preset's supply and tank
+  pressures (samples at or beyond them are counted).
+* **Spool usage**: ``|u|`` of ``valve_command`` per leg (percentiles, histogram, RMS) and the
+  fraction saturated, ``|u| >= 0.999``.
+* **Events**: every change of a ``diagnostics`` status to WARN / ERROR / STALE (or of its message
+  while not OK), with its time and message, and the final values of the counters (``timeouts``,
+  ``late commands``, ``rejected ...``, ``holds``, ``missed deadlines`` ...).
+
+Files: ``report.md`` (with the plots), ``summary.json`` (every number, also returned),
+``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``. Long runs
+are decimated for plotting only (min / max envelopes); every number uses every sample.
+
+A bag without ``leg_state`` is a :class:`~stewart_platform.bag.bagio.BagError`; missing optional
+topics are listed in the report, not errors.
+"""
+
+import math
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..kinematics import LEG_NAMES, forward_kinematics, leg_lengths
+from . import bagio
+from .synthetic import poses_of_pose7
+
+#: ``|u|`` at or above this counts as saturated.
+SATURATION = 0.999
+#: Most points per plotted curve (longer series are shown as min / max envelopes).
+PLOT_POINTS = 2000
+AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
+AXIS_UNITS = ('m', 'm', 'm', 'rad', 'rad', 'rad')
+FILES = {'report': 'report.md', 'data': 'summary.json', 'legs_plot': 'legs.png',
+         'errors_plot': 'leg_errors.png', 'cartesian_plot': 'cartesian.png',
+         'pressure_plot': 'pressures.png', 'spool_plot': 'spool.png'}
+OPTIONAL = ('leg_length_setpoint', 'pose_command', 'platform_pose', 'valve_command',
+            'diagnostics')
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+#: Diagnostic keys reported as counters (their final values).
+COUNTER_RE = re.compile(r'timeout|late|reject|hold|missed|limit|fault|no feed|sync|skipp|drop',
+                        re.IGNORECASE)
+#: Most events kept in the summary (all are counted).
+MAX_EVENTS = 500
+
+
+# -- output directory --------------------------------------------------------------------------
+def prepare_out_dir(out_dir, force=False, bag_path=None, create=True):
+    """Create ``out_dir``; refuse an existing non-empty one unless ``force``.
+
+    With ``force`` the files of the same names are replaced; nothing else is deleted.
+
+    :param create: create it (``False``: only check, before a long computation).
+    :raises BagError: one line naming the directory.
+    """
+    out = Path(out_dir)
+    if bag_path is not None and out.exists() and \
+            out.resolve() == Path(bag_path).resolve():
+        raise bagio.BagError(f'--out {out_dir} is the bag itself')
+    if out.exists() and not out.is_dir():
+        raise bagio.BagError(f'--out {out_dir} exists and is not a directory')
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise bagio.BagError(f'--out {out_dir} exists and is not empty (use --force to write '
+                             'over its files)')
+    if not create:
+        return out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise bagio.BagError(f'cannot create --out {out_dir}: {exc.strerror or exc}') from None
+    return out
+
+
+# -- reading -----------------------------------------------------------------------------------
+def _clock_topic(bag, namespace):
+    ns = namespace.strip('/')
+    if ns and f'/{ns}/clock' in bag.topics:      # the remap of two platforms side by side
+        return f'/{ns}/clock'
+    return '/clock' if '/clock' in bag.topics else None
+
+
+def read_run(bag, namespace='', topics=OPTIONAL):
+    """One pass over the bag: the run's topics as arrays.
+
+    :returns: dict with ``topics`` ({relative name: full name}), ``missing`` (optional topics
+        absent), ``leg_state`` (N, 6, 3), ``log_ns`` (N,), ``t_ns`` (N,) sample times,
+        ``time_source`` ('clock' or 'log'), and for each present topic its arrays:
+        ``setpoint`` (log_ns, (M, 6)), ``pose_command`` / ``platform_pose`` (stamp_ns, pose7,
+        log_ns), ``valve_command`` (log_ns, (M, 6)), ``diagnostics`` (log_ns, datas).
+    :raises BagError: no ``leg_state``; a message of a wrong layout.
+    """
+    names = bag.require(['leg_state'], namespace)
+    missing = []
+    for name in topics:
+        try:
+            names[name] = bag.resolve(name, namespace)
+        except bagio.BagError:
+            missing.append(name)
+    clock = _clock_topic(bag, namespace)
+    if clock is not None:
+        names['/clock'] = clock
+    else:
+        missing.append('/clock')
+    raw = bag.read(list(names.values()))
+    times = {k: raw[v][0] for k, v in names.items()}
+    datas = {k: raw[v][1] for k, v in names.items()}
+    run = {'topics': names, 'missing': missing,
+           'counts': {k: int(len(v)) for k, v in datas.items()}}
+    if not datas['leg_state']:
+        raise bagio.BagError(f'bag {bag.path}: {names["leg_state"]} has no messages')
+    ls, _ = bagio.float64_arrays(datas.pop('leg_state'), (6, 3), names['leg_state'])
+    run['leg_state'], run['log_ns'] = ls, times['leg_state']
+    run['time_source'] = 'log'
+    run['t_ns'] = run['log_ns']
+    if '/clock' in datas:
+        clk = bagio.clock_ns(datas.pop('/clock'))
+        if clk.size == ls.shape[0]:
+            run['t_ns'] = np.sort(clk)
+            run['time_source'] = 'clock'
+    for key, field, shape in (('leg_length_setpoint', 'setpoint', (6,)),
+                              ('valve_command', 'valve_command', (6,))):
+        if key in datas and datas[key]:
+            v, _ = bagio.float64_arrays(datas.pop(key), shape, names[key])
+            run[field] = (times[key], v)
+    for key in ('pose_command', 'platform_pose'):
+        if key in datas and datas[key]:
+            stamps, pose7, frames = bagio.pose_arrays(datas.pop(key), names[key])
+            run[key] = (stamps, pose7, times[key])
+            run[key + '_frames'] = sorted(frames)
+    if 'diagnostics' in datas and datas['diagnostics']:
+        run['diagnostics'] = (times['diagnostics'], datas.pop('diagnostics'))
+    for key in list(run['counts']):
+        if run['counts'][key] == 0 and key != 'leg_state' and key not in run['missing']:
+            run['missing'].append(f'{key} (no messages)')
+    return run
+
+
+# -- arithmetic --------------------------------------------------------------------------------
+def latest_at_or_before(log_ns, at_ns):
+    """Index of the latest of ``log_ns`` (sorted) at or before each of ``at_ns``; -1: none."""
+    return np.searchsorted(log_ns, at_ns, side='right') - 1
+
+
+def interpolate_poses(stamp_ns, pose7, t_ns):
+    """Poses (N, 6) of stamped pose7 at the times ``t_ns``: position linear, orientation slerp.
+
+    Stamps are sorted and duplicates dropped (the last kept). Times outside the stamps' span
+    are NaN.
+
+    :returns: ``(poses (N, 6), valid (N,) bool)``.
+    """
+    from scipy.spatial.transform import Rotation, Slerp
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    out = np.full((t_ns.size, 6), np.nan)
+    if len(stamp_ns) == 0:
+        return out, np.zeros(t_ns.size, dtype=bool)
+    o = np.argsort(stamp_ns, kind='stable')
+    s, p = np.asarray(stamp_ns)[o], np.asarray(pose7)[o]
+    keep = np.append(s[1:] != s[:-1], True)
+    s, p = s[keep], p[keep]
+    valid = (t_ns >= s[0]) & (t_ns <= s[-1])
+    if not np.any(valid):
+        return out, valid
+    t0 = s[0]
+    ts = (s - t0).astype(np.float64)
+    tv = (t_ns[valid] - t0).astype(np.float64)
+    if s.size == 1:
+        out[valid] = poses_of_pose7(p)[0]
+        return out, valid
+    # exact where the sample time is a stamp (the lockstep case): no interpolation noise
+    idx = np.clip(np.searchsorted(s, t_ns[valid]), 0, s.size - 1)
+    exact = s[idx] == t_ns[valid]
+    pos = np.column_stack([np.interp(tv, ts, p[:, i]) for i in range(3)])
+    quat = p[:, 3:7] / np.linalg.norm(p[:, 3:7], axis=1, keepdims=True)
+    q = np.empty((tv.size, 4))
+    if np.any(exact):
+        q[exact] = quat[idx[exact]]
+        pos[exact] = p[idx[exact], :3]
+    if not np.all(exact):
+        q[~exact] = Slerp(ts, Rotation.from_quat(quat))(tv[~exact]).as_quat()
+    out[valid] = poses_of_pose7(np.column_stack([pos, q]))
+    return out, valid
+
+
+def pose_error(a, b):
+    """``a - b`` of (N, 6) poses with the angle differences wrapped to [-pi, pi)."""
+    d = np.asarray(a) - np.asarray(b)
+    d[:, 3:] = (d[:, 3:] + np.pi) % (2.0 * np.pi) - np.pi
+    return d
+
+
+def error_stats(err):
+    """RMS and peak (largest |e|) per column of ``err`` (N, m), NaN rows ignored."""
+    err = np.asarray(err, dtype=np.float64)
+    ok = np.all(np.isfinite(err), axis=1)
+    e = err[ok]
+    if e.shape[0] == 0:
+        m = err.shape[1]
+        return {'samples': 0, 'rms': [None] * m, 'peak': [None] * m, 'mean': [None] * m}
+    return {'samples': int(e.shape[0]), 'rms': np.sqrt(np.mean(e * e, axis=0)).tolist(),
+            'peak': np.max(np.abs(e), axis=0).tolist(), 'mean': np.mean(e, axis=0).tolist()}
+
+
+def _leg_stats(err):
+    st = error_stats(err)
+    if st['samples']:
+        e = err[np.all(np.isfinite(err), axis=1)]
+        st['rms_all'] = float(np.sqrt(np.mean(e * e)))
+        st['peak_all'] = float(np.max(np.abs(e)))
+        st['peak_leg'] = LEG_NAMES[int(np.argmax(st['peak']))]
+    return st
+
+
+def spool_usage(u, saturation=SATURATION, bins=20):
+    """``|u|`` statistics per leg of commands ``u`` (M, 6)."""
+    a = np.abs(np.asarray(u, dtype=np.float64))
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    hist = [np.histogram(np.clip(a[:, i], 0.0, 1.0), bins=edges)[0].tolist() for i in range(6)]
+    pct = np.percentile(a, [50.0, 90.0, 99.0], axis=0)
+    return {'samples': int(a.shape[0]), 'saturation_threshold': saturation,
+            'saturated_fraction': np.mean(a >= saturation, axis=0).tolist(),
+            'saturated_fraction_any_leg': float(np.mean(np.any(a >= saturation, axis=1))),
+            'max_abs': np.max(a, axis=0).tolist(), 'rms': np.sqrt(np.mean(a * a, axis=0)).tolist(),
+            'p50_abs': pct[0].tolist(), 'p90_abs': pct[1].tolist(), 'p99_abs': pct[2].tolist(),
+            'histogram': {'edges': edges.tolist(), 'counts': hist}}
+
+
+def pressure_stats(p_c, supply, tank):
+    """Blind-end pressure (N, 6) [Pa] per leg against supply and tank."""
+    p = np.asarray(p_c, dtype=np.float64)
+    fin = np.where(np.isfinite(p), p, np.nan)
+    return {'supply_pa': float(supply), 'tank_pa': float(tank),
+            'min_pa': np.nanmin(fin, axis=0).tolist(), 'max_pa': np.nanmax(fin, axis=0).tolist(),
+            'mean_pa': np.nanmean(fin, axis=0).tolist(),
+            'min_margin_to_tank_pa': float(np.nanmin(fin) - tank),
+            'min_margin_to_supply_pa': float(supply - np.nanmax(fin)),
+            'samples_at_or_below_tank': np.sum(p <= tank, axis=0).tolist(),
+            'samples_at_or_above_supply': np.sum(p >= supply, axis=0).tolist()}
+
+
+def _number(text):
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        return text
+    return int(v) if v.is_integer() and 'e' not in str(text).lower() and '.' not in str(text) \
+        else v
+
+
+def diagnostics_events(log_ns, datas, t0_ns=0, max_events=MAX_EVENTS):
+    """Events (WARN / ERROR / STALE statuses) and final counters of ``diagnostics`` messages.
+
+    An event is a status entering a non-OK level, or changing its message while non-OK;
+    repeats of the same (level, message) are counted on the event, not listed again.
+    """
+    events, last, counters, final = [], {}, {}, {}
+    total = 0
+    for t_log, data in zip(np.asarray(log_ns).tolist(), datas):
+        msg = bagio.decode('diagnostic_msgs/msg/DiagnosticArray', data)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        for st in msg.status:
+            level = int(st.level) if not isinstance(st.level, bytes) else st.level[0]
+            key = (level, st.message)
+            values = {kv.key: kv.value for kv in st.values}
+            final[st.name] = {'level': LEVEL_NAMES.get(level, str(level)),
+                              'message': st.message}
+            cnt = {k: _number(v) for k, v in values.items() if COUNTER_RE.search(k)}
+            if cnt:
+                counters[st.name] = cnt
+            prev = last.get(st.name)
+            if level != 0 and (prev is None or prev[0] != key):
+                total += 1
+                if len(events) < max_events:
+                    events.append({'time_s': (t_log - t0_ns) * 1e-9,
+                                   'stamp_s': stamp * 1e-9, 'status': st.name,
+                                   'level': LEVEL_NAMES.get(level, str(level)),
+                                   'message': st.message, 'repeats': 1,
+                                   'values': values})
+                    last[st.name] = (key, events[-1])
+                else:
+                    last[st.name] = (key, None)
+            elif level != 0:
+                if prev[1] is not None:
+                    prev[1]['repeats'] += 1
+            else:
+                last[st.name] = (key, None)
+    return {'messages': len(datas), 'events': events, 'events_total': total,
+            'events_listed': len(events), 'counters': counters, 'final': final}
+
+
+# -- the analysis ------------------------------------------------------------------------------
+def compute(run, platform):
+    """Every number of the analysis from :func:`read_run`'s arrays (a dict; plot data under
+    ``'_plot'``)."""
+    geo, act = platform.geometry, platform.actuator
+    ls = run['leg_state']
+    n = ls.shape[0]
+    t_ns = run['t_ns']
+    t0 = int(t_ns[0])
+    t = (t_ns - t0) * 1e-9
+    length = ls[:, :, 0]
+    out = {'samples': n, 'time_source': run['time_source'],
+           'start_ns': t0, 'duration_s': float(t[-1]) if n else 0.0,
+           'period_s_median': float(np.median(np.diff(t))) if n > 1 else None}
+    plot = {'t': t, 'length': length, 'pressure': ls[:, :, 2]}
+    notes = []
+
+    # legs against the setpoint as the controller saw it
+    legs = {}
+    if 'setpoint' in run:
+        sp_log, sp = run['setpoint']
+        idx = latest_at_or_before(sp_log, run['log_ns'])
+        seen = np.full((n, 6), np.nan)
+        ok = idx >= 0
+        seen[ok] = sp[idx[ok]]
+        err = seen - length
+        legs['vs_setpoint'] = _leg_stats(err)
+        legs['vs_setpoint']['samples_before_first_setpoint'] = int(np.count_nonzero(~ok))
+        plot['setpoint'], plot['setpoint_error'] = seen, err
+    else:
+        notes.append('no leg_length_setpoint: leg errors against the setpoint not computed')
+
+    cart = {}
+    # desired lengths and poses from pose_command
+    cmd_pose = None
+    if 'pose_command' in run:
+        stamps, pose7, pc_log = run['pose_command']
+        if stamps.size and np.all(stamps == 0):
+            stamps = pc_log
+            notes.append('pose_command stamps are all zero ("now"): its log times used')
+        cmd_pose, valid = interpolate_poses(stamps, pose7, t_ns)
+        if not np.any(valid):
+            notes.append('pose_command stamps do not overlap the sample times (another time '
+                         'base?): no desired lengths or Cartesian errors against it')
+        desired = np.full((n, 6), np.nan)
+        if np.any(valid):
+            desired[valid] = leg_lengths(geo, cmd_pose[valid])
+        err = desired - length
+        legs['vs_pose_command_ik'] = _leg_stats(err)
+        legs['vs_pose_command_ik']['samples_outside_stamps'] = int(np.count_nonzero(~valid))
+        plot['desired'], plot['desired_error'] = desired, err
+        cart['pose_command_frames'] = run.get('pose_command_frames', [])
+    else:
+        notes.append('no pose_command: desired lengths and Cartesian errors against the '
+                     'command not computed')
+
+    # forward kinematics of the measured lengths
+    fin = np.all(np.isfinite(length) & (length > 0.0), axis=1)
+    fk_pose = np.full((n, 6), np.nan)
+    if np.any(fin):
+        fk = forward_kinematics(geo, np.ascontiguousarray(length[fin]))
+        conv = np.asarray(fk.converged)
+        rows = np.flatnonzero(fin)
+        fk_pose[rows[conv]] = fk.pose[conv]
+        cart['fk'] = {'samples': int(np.count_nonzero(fin)),
+                      'converged_fraction': float(np.mean(conv)),
+                      'max_residual_m': float(np.max(fk.residual)),
+                      'mean_iterations': float(np.mean(fk.iterations))}
+    else:
+        cart['fk'] = {'samples': 0, 'converged_fraction': None}
+    if not np.all(fin):
+        notes.append(f'{int(np.count_nonzero(~fin))} leg_state samples with non-finite lengths '
+                     'left out of forward kinematics')
+    plot['fk_pose'] = fk_pose
+    cart['axes'] = list(AXES)
+    cart['units'] = list(AXIS_UNITS)
+    if cmd_pose is not None:
+        e = pose_error(fk_pose, cmd_pose)
+        cart['vs_pose_command'] = error_stats(e)
+        plot['cart_error_cmd'] = e
+        plot['cmd_pose'] = cmd_pose
+    if 'platform_pose' in run:
+        stamps, pose7, _ = run['platform_pose']
+        truth, _ = interpolate_poses(stamps, pose7, t_ns)
+        e = pose_error(fk_pose, truth)
+        cart['vs_platform_pose'] = error_stats(e)
+        plot['cart_error_truth'] = e
+        if cmd_pose is not None:
+            cart['platform_pose_vs_pose_command'] = error_stats(pose_error(truth, cmd_pose))
+    else:
+        notes.append('no platform_pose (ground truth): FK not compared with it')
+    out['legs'] = legs
+    out['cartesian'] = cart
+
+    out['pressures'] = pressure_stats(ls[:, :, 2], act.supply_pressure, act.tank_pressure)
+    if 'valve_command' in run:
+        _, u = run['valve_command']
+        out['spool'] = spool_usage(u)
+        plot['u'] = u
+    else:
+        notes.append('no valve_command: spool usage not computed')
+    if 'diagnostics' in run:
+        out['diagnostics'] = diagnostics_events(*run['diagnostics'], t0_ns=t0)
+    else:
+        notes.append('no diagnostics: no events or counters')
+    out['notes'] = notes
+    out['_plot'] = plot
+    return out
+
+
+# -- plots -------------------------------------------------------------------------------------
+def envelope(t, y, max_points=PLOT_POINTS):
+    """``(t, lo, hi)``: min / max of ``y`` (N,) over blocks, at most ``max_points`` blocks."""
+    t, y = np.asarray(t), np.asarray(y)
+    n = y.shape[0]
+    if n <= max_points:
+        return t, y, y
+    k = int(math.ceil(n / max_points))
+    m = n // k * k
+    yb = y[:m].reshape(-1, k)
+    with np.errstate(all='ignore'):
+        lo, hi = np.nanmin(yb, axis=1), np.nanmax(yb, axis=1)
+    return t[:m:k], lo, hi
+
+
+def _plot_series(ax, t, y, color, label=None, lw=0.8):
+    tt, lo, hi = envelope(t, y)
+    if lo is hi:
+        ax.plot(tt, y if len(y) == len(tt) else lo, color=color, lw=lw, label=label)
+    else:
+        ax.fill_between(tt, lo, hi, color=color, lw=0.0, alpha=0.6, label=label)
+
+
+#: Fixed margins of the 3 x 2 grids (``tight_layout`` costs more than the drawing).
+_GRID = dict(left=0.08, right=0.98, bottom=0.07, top=0.92, wspace=0.22, hspace=0.3)
+
+
+def _leg_grid(path, t, series, ylabel, title, hlines=()):
+    from stewart_sim import report
+    fig = report.new_figure((10.0, 8.0))
+    axes = fig.subplots(3, 2, sharex=True)
+    for i in range(6):
+        ax = axes[i // 2, i % 2]
+        for label, y, color in series:
+            if y is not None:
+                _plot_series(ax, t, y[:, i], color, label)
+        for value, style in hlines:
+            ax.axhline(value, color='0.3', ls=style, lw=0.7)
+        report.style_leg_axis(ax, i, ylabel)
+    axes[0, 0].legend(fontsize=7, loc='best')
+    fig.suptitle(title, fontsize=10)
+    fig.subplots_adjust(**_GRID)
+    report.save_figure(fig, path)
+
+
+def write_plots(out, result):
+    """The PNGs of :data:`FILES` into ``out`` (those the bag has data for); their names."""
+    from stewart_sim import report
+    p = result['_plot']
+    t = p['t']
+    written = {}
+    _leg_grid(out / FILES['legs_plot'], t,
+              [('measured', p['length'], 'C0'), ('setpoint (as seen)', p.get('setpoint'), 'C1'),
+               ('IK of pose_command', p.get('desired'), 'C2')],
+              'length [m]', 'Leg lengths: measured, setpoint, IK of pose_command')
+    written['legs_plot'] = FILES['legs_plot']
+    if 'setpoint_error' in p or 'desired_error' in p:
+        _leg_grid(out / FILES['errors_plot'], t,
+                  [('setpoint - measured', None if 'setpoint_error' not in p
+                    else 1e3 * p['setpoint_error'], 'C1'),
+                   ('IK(pose_command) - measured', None if 'desired_error' not in p
+                    else 1e3 * p['desired_error'], 'C2')],
+                  'error [mm]', 'Leg tracking errors')
+        written['errors_plot'] = FILES['errors_plot']
+    if 'cart_error_cmd' in p or 'cart_error_truth' in p:
+        fig = report.new_figure((10.0, 8.0))
+        axes = fig.subplots(3, 2, sharex=True)
+        for j in range(6):
+            ax = axes[j % 3, j // 3]
+            scale, unit = (1e3, 'mm') if j < 3 else (1e3, 'mrad')
+            if 'cart_error_cmd' in p:
+                _plot_series(ax, t, scale * p['cart_error_cmd'][:, j], 'C0',
+                             'FK - pose_command')
+            if 'cart_error_truth' in p:
+                _plot_series(ax, t, scale * p['cart_error_truth'][:, j], 'C3',
+                             'FK - platform_pose')
+            ax.set_ylabel(f'{AXES[j]} [{unit}]')
+            ax.grid(True, alpha=0.3)
+            if j % 3 == 2:
+                ax.set_xlabel('time [s]')
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle('Cartesian errors of the forward kinematics of the measured lengths',
+                     fontsize=10)
+        fig.subplots_adjust(**_GRID)
+        report.save_figure(fig, out / FILES['cartesian_plot'])
+        written['cartesian_plot'] = FILES['cartesian_plot']
+    pr = result['pressures']
+    _leg_grid(out / FILES['pressure_plot'], t, [('P_c', 1e-6 * p['pressure'], 'C0')],
+              'P_c [MPa]', 'Blind-end pressures (dashed: supply, dotted: tank)',
+              hlines=((1e-6 * pr['supply_pa'], '--'), (1e-6 * pr['tank_pa'], ':')))
+    written['pressure_plot'] = FILES['pressure_plot']
+    if 'u' in p:
+        sp = result['spool']
+        fig = report.new_figure((10.0, 4.5))
+        ax, axs = fig.subplots(1, 2, gridspec_kw={'width_ratios': [3, 1]})
+        edges = np.asarray(sp['histogram']['edges'])
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        for i in range(6):
+            counts = np.asarray(sp['histogram']['counts'][i], dtype=float)
+            ax.semilogy(centres, np.maximum(counts / max(1, sp['samples']), 1e-9), '.-',
+                        lw=0.8, label=f'leg {LEG_NAMES[i]}')
+        ax.axvline(SATURATION, color='r', lw=0.6, ls=':')
+        ax.set_xlabel('|u|')
+        ax.set_ylabel('fraction of samples')
+        ax.set_ylim(bottom=max(1e-7, 0.5 / max(1, sp['samples'])))
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        axs.bar(list(LEG_NAMES), 100.0 * np.asarray(sp['saturated_fraction']), color='C3')
+        axs.set_ylim(0.0, max(1.0, 110.0 * max(sp['saturated_fraction'])))
+        axs.set_ylabel(f'saturated (|u| >= {SATURATION}) [%]')
+        fig.suptitle('Spool command usage (valve_command)', fontsize=10)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.9, wspace=0.3)
+        report.save_figure(fig, out / FILES['spool_plot'])
+        written['spool_plot'] = FILES['spool_plot']
+    return written
+
+
+# -- report ------------------------------------------------------------------------------------
+def _f(x, spec='.4g', scale=1.0):
+    from stewart_sim.report import fmt
+    return fmt(None if x is None else x * scale, spec)
+
+
+def _leg_table(stats, scale=1e3):
+    from stewart_sim.report import markdown_table
+    rows = [[LEG_NAMES[i], _f(stats['rms'][i], '.4g', scale), _f(stats['peak'][i], '.4g', scale)]
+            for i in range(6)]
+    rows.append(['all', _f(stats.get('rms_all'), '.4g', scale),
+                 _f(stats.get('peak_all'), '.4g', scale)])
+    return markdown_table(['leg', 'RMS [mm]', 'peak [mm]'], rows)
+
+
+def _axis_table(stats):
+    from stewart_sim.report import markdown_table
+    rows = []
+    for j, ax in enumerate(AXES):
+        unit = 'mm' if j < 3 else 'mrad'
+        rows.append([f'{ax} [{unit}]', _f(stats['rms'][j], '.4g', 1e3),
+                     _f(stats['peak'][j], '.4g', 1e3)])
+    return markdown_table(['axis', 'RMS', 'peak'], rows)
+
+
+def report_markdown(summary):
+    """The text of ``report.md``."""
+    from stewart_sim.report import markdown_table
+    s = summary
+    files = s['files']
+    lines = [f'# Bag analysis: {s["bag"]}', '',
+             f'Preset `{s["preset"]}`; namespace `{s["namespace"] or "/"}`; '
+             f'{s["samples"]} leg_state samples over {s["duration_s"]:.3f} s (sample times from '
+             f'{"/clock, one per sample" if s["time_source"] == "clock" else "log times"}; median '
+             f'period {_f(s["period_s_median"], ".6g")} s).', '',
+             '## Topics', '',
+             markdown_table(['topic', 'messages'],
+                            [[name, s['counts'].get(rel, '-')]
+                             for rel, name in s['topics'].items()]), '']
+    if s['missing']:
+        lines += ['Missing (optional): ' + ', '.join(f'`{m}`' for m in s['missing']) + '.', '']
+    for note in s['notes']:
+        lines.append(f'- {note}')
+    if s['notes']:
+        lines.append('')
+    legs = s['legs']
+    lines += ['## Leg tracking', '']
+    if 'vs_setpoint' in legs:
+        lines += ['Setpoint as the controller saw it (latest `leg_length_setpoint` at or before '
+                  'the sample) minus the measured length:', '', _leg_table(legs['vs_setpoint']),
+                  '']
+    if 'vs_pose_command_ik' in legs:
+        v = legs['vs_pose_command_ik']
+        lines += [f'IK of `pose_command` (interpolated by its stamps at the sample times; '
+                  f'{v.get("samples_outside_stamps", 0)} samples outside its span left out) minus '
+                  'the measured length:', '', _leg_table(v), '']
+    if 'legs_plot' in files:
+        lines += [f'![legs]({files["legs_plot"]})', '']
+    if 'errors_plot' in files:
+        lines += [f'![leg errors]({files["errors_plot"]})', '']
+    c = s['cartesian']
+    lines += ['## Cartesian (forward kinematics of the measured lengths)', '']
+    fk = c.get('fk', {})
+    lines += [f'FK: {fk.get("samples", 0)} samples, converged fraction '
+              f'{_f(fk.get("converged_fraction"))}, max residual '
+              f'{_f(fk.get("max_residual_m"), ".3g")} m.', '']
+    if 'vs_pose_command' in c:
+        lines += ['Against `pose_command`:', '', _axis_table(c['vs_pose_command']), '']
+    if 'vs_platform_pose' in c:
+        lines += ['Against `platform_pose` (ground truth):', '',
+                  _axis_table(c['vs_platform_pose']), '']
+    if 'cartesian_plot' in files:
+        lines += [f'![cartesian]({files["cartesian_plot"]})', '']
+    p = s['pressures']
+    lines += ['## Pressures', '',
+              f'Supply {p["supply_pa"] * 1e-6:.4g} MPa, tank {p["tank_pa"] * 1e-6:.4g} MPa.', '',
+              markdown_table(['leg', 'min [MPa]', 'max [MPa]', 'mean [MPa]', 'at/below tank',
+                              'at/above supply'],
+                             [[LEG_NAMES[i], _f(p['min_pa'][i], '.4g', 1e-6),
+                               _f(p['max_pa'][i], '.4g', 1e-6), _f(p['mean_pa'][i], '.4g', 1e-6),
+                               p['samples_at_or_below_tank'][i],
+                               p['samples_at_or_above_supply'][i]] for i in range(6)]), '']
+    if 'pressure_plot' in files:
+        lines += [f'![pressures]({files["pressure_plot"]})', '']
+    if 'spool' in s:
+        u = s['spool']
+        lines += ['## Spool usage', '',
+                  markdown_table(['leg', 'RMS |u|', 'p99 |u|', 'max |u|',
+                                  f'saturated (>= {SATURATION}) [%]'],
+                                 [[LEG_NAMES[i], _f(u['rms'][i]), _f(u['p99_abs'][i]),
+                                   _f(u['max_abs'][i]),
+                                   _f(100.0 * u['saturated_fraction'][i], '.3g')]
+                                  for i in range(6)]), '']
+        if 'spool_plot' in files:
+            lines += [f'![spool]({files["spool_plot"]})', '']
+    if 'diagnostics' in s:
+        d = s['diagnostics']
+        lines += ['## Events (diagnostics)', '',
+                  f'{d["messages"]} diagnostics messages; {d["events_total"]} WARN / ERROR / '
+                  f'STALE events' + (f' (first {d["events_listed"]} listed)'
+                                     if d['events_listed'] < d['events_total'] else '') + '.', '']
+        if d['events']:
+            lines += [markdown_table(['time [s]', 'status', 'level', 'message', 'repeats'],
+                                     [[f'{e["time_s"]:.3f}', e['status'], e['level'],
+                                       e['message'], e['repeats']] for e in d['events']]), '']
+        if d['counters']:
+            rows = [[name, key, value] for name, cnt in d['counters'].items()
+                    for key, value in cnt.items()]
+            lines += ['Counters (final values):', '',
+                      markdown_table(['status', 'counter', 'value'], rows, align='llr'), '']
+        if d['final']:
+            lines += ['Final status:', '',
+                      markdown_table(['status', 'level', 'message'],
+                                     [[k, v['level'], v['message']]
+                                      for k, v in d['final'].items()], align='lll'), '']
+    lines += [f'Timing: read {s["timing_s"]["read"]:.2f} s, compute '
+              f'{s["timing_s"]["compute"]:.2f} s, plots {s["timing_s"]["plots"]:.2f} s.', '']
+    return '\n'.join(lines)
+
+
+def analyze(bag_path, out_dir, platform, namespace='', force=False, plots=True):
+    """Analyse the run recorded in ``bag_path``; write ``report.md``, ``summary.json`` and the
+    PNGs into ``out_dir``.
+
+    :param platform: :class:`stewart_platform.preset.Platform` (geometry for IK / FK, supply and
+        tank pressures).
+    :param namespace: namespace of the relative topic names (default: the root, or the only
+        namespace holding ``leg_state``).
+    :param force: write into an existing non-empty ``out_dir`` (replacing files of the same
+        names).
+    :param plots: write the PNGs (and link them).
+    :returns: the summary dict (as written to ``summary.json``).
+    :raises BagError: an unreadable bag, no ``leg_state``, an existing output without ``force``.
+    """
+    from stewart_sim import report
+    prepare_out_dir(out_dir, force, bag_path, create=False)
+    t_start = time.perf_counter()
+    with bagio.open_bag(bag_path) as bag:
+        run = read_run(bag, namespace)
+    t_read = time.perf_counter()
+    result = compute(run, platform)
+    t_compute = time.perf_counter()
+    out = prepare_out_dir(out_dir, force, bag_path)
+    files = {'report': FILES['report'], 'data': FILES['data']}
+    if plots:
+        files.update(write_plots(out, result))
+    t_plots = time.perf_counter()
+    summary = {'bag': str(bag_path), 'namespace': namespace, 'preset': platform.name,
+               'topics': run['topics'], 'counts': run['counts'], 'missing': run['missing']}
+    summary.update({k: v for k, v in result.items() if not k.startswith('_')})
+    summary['files'] = files
+    summary['timing_s'] = {'read': t_read - t_start, 'compute': t_compute - t_read,
+                           'plots': t_plots - t_compute}
+    summary = report.json_safe(summary)
+    (out / FILES['report']).write_text(report_markdown(summary))
+    report.write_json(out / FILES['data'], summary)
+    return summary
+
+
+# -- CLI ---------------------------------------------------------------------------------------
+def configure_parser(parser):
+    """Add the options of ``stewart bag analyze`` to ``parser``."""
+    parser.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
+    parser.add_argument('--out', required=True, metavar='DIR',
+                        help='output directory for report.md, summary.json and the PNGs '
+                             '(must not exist or be empty, unless --force)')
+    parser.add_argument('--force', action='store_true',
+                        help='write into an existing non-empty --out (files of the same names '
+                             'are replaced)')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='namespace of the topics (default: the root namespace)')
+    parser.add_argument('--no-plots', dest='plots', action='store_false',
+                        help='skip the PNGs (numbers only)')
+
+
+def text_summary(s):
+    """A few terminal lines of the summary."""
+    lines = [f'bag {s["bag"]}: {s["samples"]} samples, {s["duration_s"]:.3f} s, preset '
+             f'{s["preset"]}']
+    for key, what in (('vs_setpoint', 'setpoint'), ('vs_pose_command_ik', 'IK(pose_command)')):
+        v = s['legs'].get(key)
+        if v and v.get('samples'):
+            lines.append(f'  legs vs {what}: RMS {1e3 * v["rms_all"]:.4g} mm, peak '
+                         f'{1e3 * v["peak_all"]:.4g} mm (leg {v["peak_leg"]})')
+    for key, what in (('vs_pose_command', 'pose_command'), ('vs_platform_pose', 'platform_pose')):
+        v = s['cartesian'].get(key)
+        if v and v.get('samples'):
+            lines.append(f'  FK vs {what}: RMS ' + ', '.join(
+                f'{a} {_f(r, ".3g", 1e3)}' for a, r in zip(AXES, v['rms'])) + ' [mm, mrad]')
+    p = s['pressures']
+    lines.append(f'  P_c {min(p["min_pa"]) * 1e-6:.4g} .. {max(p["max_pa"]) * 1e-6:.4g} MPa '
+                 f'(tank {p["tank_pa"] * 1e-6:.3g}, supply {p["supply_pa"] * 1e-6:.3g})')
+    if 'spool' in s:
+        lines.append(f'  |u| max {max(s["spool"]["max_abs"]):.4g}, saturated '
+                     f'{100.0 * s["spool"]["saturated_fraction_any_leg"]:.3g} % of samples')
+    if 'diagnostics' in s:
+        lines.append(f'  diagnostics: {s["diagnostics"]["events_total"]} events')
+    if s['missing']:
+        lines.append('  missing: ' + ', '.join(s['missing']))
+    lines.append(f'  wrote {s.get("out", "")}')
+    return '\n'.join(lines)
+
+
+def command(args, platform):
+    """``stewart bag analyze BAG --out DIR [--force] [--namespace NS]``; returns 0.
+
+    :raises BagError / StewartError: one line (the CLI prints it and exits 2).
+    """
+    import json
+    summary = analyze(args.bag, args.out, platform, namespace=args.namespace or '',
+                      force=bool(args.force), plots=getattr(args, 'plots', True))
+    summary['out'] = str(args.out)
+    if getattr(args, 'json', False):
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        print(text_summary(summary))
+    return 0
+
+
+__all__ = ['analyze', 'command', 'configure_parser', 'read_run', 'compute', 'interpolate_poses',
+           'spool_usage', 'pressure_stats', 'diagnostics_events', 'prepare_out_dir',
+           ]
