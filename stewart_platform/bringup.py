@@ -18,6 +18,21 @@ Every node runs with ``use_sim_time`` (the plant's ``/clock``, in both modes); w
   states then equal :func:`stewart_sim.closed_loop.run_closed_loop` bit for bit
   (:func:`reference_setpoints`).
 
+Bags (:mod:`stewart_platform.bag`):
+
+* ``record=BAG``: the recorder (``python -m stewart_platform.bag.record BAG --use-sim-time
+  --wait-for ...``) starts first. It subscribes the run's ``/clock`` only once its readers hear
+  every publisher of the run (:func:`expected_publishers`), and the plant's start gate counts
+  that subscription (and its leg_state one), so sample 0 is recorded. After the plant is done
+  and the other nodes are stopped, it gets SIGINT: it writes what its readers still hold, closes
+  the bag and prints one line of counts (:attr:`RunResult.record_summary`); its exit status is
+  ``exit_codes['bag_record']``.
+* ``replay=BAG``: ``python -m stewart_platform.bag.play BAG --topics pose_command
+  --follow-clock`` takes the trajectory node's place: it publishes the recorded poses on each
+  ``/clock`` by header stamp, exactly as the trajectory node does, so with ``sync`` the leg
+  states of a replayed ``sync`` recording equal the recorded ones bit for bit. The figures
+  still compare against the sine of ``cfg``.
+
 The tracking error is ``l_d(t_k) - l(t_k)`` with ``l_d`` the inverse kinematics of the desired
 pose at the sample time (the trajectory node's :class:`~stewart_control.trajectory_node.PoseSource`
 with the same parameters), ``l`` the measured lengths of ``leg_state``.
@@ -51,6 +66,45 @@ SYNC_TIMEOUT_S = 2.0
 SYNC_COMMAND_TIMEOUT_S = 5.0
 #: Exit status of ``stewart run`` when a node fails to start or dies.
 EXIT_NODE_FAILED = 1
+#: Process name of the recorder (with ``RunConfig.record``).
+RECORDER = 'bag_record'
+#: Wall time the recorder may take after its SIGINT to write what it already received [s].
+RECORDER_DRAIN_S = 60.0
+#: Fast DDS profile of the node processes (``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the
+#: environment sets one): shared-memory segments of 8 MB and port queues of 16384 messages
+#: instead of 512 KB and 512, and UDP on 127.0.0.1 only (used only with the LOCALHOST discovery
+#: range). Measured: a reader stalled for 0.3 s at 2 kHz (SIGSTOP) loses about 360 of 630
+#: samples per topic with the defaults (the queues of a node that is not scheduled overflow;
+#: KEEP_LAST 10 writers cannot repair that), none with this profile on both ends. A loaded
+#: 2-core machine stalls processes that long.
+FASTDDS_PROFILE = '''<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>stewart_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>8388608</segment_size>
+        <port_queue_capacity>16384</port_queue_capacity>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>stewart_udp</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="stewart_run" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>stewart_shm</transport_id>
+          <transport_id>stewart_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+'''
 
 
 class NodeFailedError(StewartError, RuntimeError):
@@ -76,6 +130,15 @@ class RunConfig:
     :param raw: the monitor keeps ``leg_state`` as the bytes on the wire (else decoded).
     :param start_timeout_s: wall time for the nodes to come up [s].
     :param log_dir: where each node's output goes (default: a temporary directory).
+    :param record: record the run into this rosbag2 bag (``python -m
+        stewart_platform.bag.record ... --use-sim-time``, started first and counted by the
+        plant's start gate, stopped with SIGINT after the other nodes).
+    :param record_storage: ``'mcap'`` or ``'sqlite3'``.
+    :param record_force: replace an existing ``record`` bag.
+    :param record_topics: topics to record (default: every project topic).
+    :param replay: a bag whose ``pose_command`` replaces ``trajectory_node`` (``python -m
+        stewart_platform.bag.play BAG --topics pose_command --follow-clock``): published on
+        each ``/clock`` by header stamp, as the trajectory node does.
     """
 
     preset_file: str
@@ -93,6 +156,11 @@ class RunConfig:
     raw: bool = False
     start_timeout_s: float = 30.0
     log_dir: str = None
+    record: str = None
+    record_storage: str = 'mcap'
+    record_force: bool = False
+    record_topics: list = None
+    replay: str = None
 
 
 def _ros_float(value):
@@ -136,6 +204,8 @@ def node_command(cfg, name, period_s):
 
     :param period_s: the preset's control period [s].
     """
+    if name == 'trajectory_node' and cfg.replay:
+        return player_command(cfg)
     module = dict(NODES)[name]
     args = [sys.executable, '-m', module] + ros_args(cfg)
     params = []
@@ -156,8 +226,15 @@ def node_command(cfg, name, period_s):
         # estimate_pose is off) hear leg_state, and the trajectory node and the three sim-time
         # clocks hear /clock
         n_state = 2 + _flag(cfg, 'kinematics_node', 'estimate_pose')
-        n_clock = sum(_flag(cfg, n, 'use_sim_time') for n in NODE_NAMES[:3]) + \
-            _flag(cfg, 'trajectory_node', 'use_sim_time')
+        if cfg.replay:      # the player: one /clock subscription of its own, no sim time
+            n_clock = sum(_flag(cfg, n, 'use_sim_time') for n in NODE_NAMES[1:3]) + 1
+        else:
+            n_clock = sum(_flag(cfg, n, 'use_sim_time') for n in NODE_NAMES[:3]) + \
+                _flag(cfg, 'trajectory_node', 'use_sim_time')
+        if cfg.record:      # the recorder's subscriptions, and its use_sim_time clock
+            recorded = recorded_topics(cfg)
+            n_state += resolve_topic('leg_state', cfg.namespace) in recorded
+            n_clock += 1 + (clock_topic(cfg.namespace) in recorded)
         if cfg.sync and cfg.mode == 'lockstep':
             params.append(('command_timeout_s', _ros_float(SYNC_COMMAND_TIMEOUT_S)))
         params += [('mode', cfg.mode), ('max_samples', str(max_samples(cfg, period_s))),
@@ -167,6 +244,65 @@ def node_command(cfg, name, period_s):
     params += list(cfg.extra_params.get(name, ()))
     for key, value in params:
         args += ['-p', f'{key}:={value}']
+    return args
+
+
+def resolve_topic(name, namespace):
+    """Fully qualified name of a platform topic (``/clock`` moves into the namespace)."""
+    from .bag.record import resolve_topic as resolve
+    return resolve(name, namespace)
+
+
+def recorded_topics(cfg):
+    """Fully qualified names the recorder of ``cfg`` records."""
+    from .bag.bagio import PROJECT_TOPICS
+    names = cfg.record_topics or [n for n, _ in PROJECT_TOPICS]
+    return {resolve_topic(n, cfg.namespace) for n in names}
+
+
+def recorder_command(cfg):
+    """The command line of the recorder for ``cfg.record`` (sim time, the run's namespace)."""
+    args = [sys.executable, '-m', 'stewart_platform.bag.record', str(cfg.record),
+            '--storage', cfg.record_storage, '--use-sim-time', '--executor', cfg.executor,
+            '--drain', _ros_float(RECORDER_DRAIN_S)]
+    if cfg.namespace.strip('/'):
+        args += ['--namespace', cfg.namespace]
+    if cfg.record_force:
+        args.append('--force')
+    if cfg.record_topics:
+        args += ['--topics', *cfg.record_topics]
+    wait = expected_publishers(cfg)
+    if clock_topic(cfg.namespace) in recorded_topics(cfg) and wait:
+        args += ['--wait-for', *(f'{t}={n}' for t, n in wait.items())]
+    return args
+
+
+def expected_publishers(cfg):
+    """``{recorded topic: publishers}`` of the run's nodes (the recorder's ``--wait-for``).
+
+    The recorder subscribes the run's ``/clock`` only once it hears all of them, and the
+    plant's start gate counts that subscription: a reader that matches a writer late misses
+    its first samples for good (KEEP_LAST 10 writers), so this is what makes "no sample
+    missed" hold.
+    """
+    publish = {'pose_command': 1, 'leg_length_setpoint': 1, 'valve_command': 1,
+               'leg_state': 1,
+               'platform_pose': int(_flag(cfg, 'plant_node', 'publish_pose')),
+               'platform_pose_estimate': int(_flag(cfg, 'kinematics_node', 'estimate_pose')),
+               'leg_force_feedforward': int(_flag(cfg, 'kinematics_node', 'publish_feedforward',
+                                                  False)),
+               'diagnostics': 3 if cfg.replay else 4}
+    recorded = recorded_topics(cfg)
+    return {name: n for name, n in publish.items()
+            if n > 0 and resolve_topic(name, cfg.namespace) in recorded}
+
+
+def player_command(cfg):
+    """The command line of the player that replaces ``trajectory_node`` for ``cfg.replay``."""
+    args = [sys.executable, '-m', 'stewart_platform.bag.play', str(cfg.replay),
+            '--topics', 'pose_command', '--follow-clock', '--executor', cfg.executor]
+    if cfg.namespace.strip('/'):
+        args += ['--namespace', cfg.namespace]
     return args
 
 
@@ -307,6 +443,32 @@ class Monitor:
         self.node = None
 
 
+def use_fastdds_profile(env):
+    """Point ``env`` (a dict, or ``os.environ`` before the process's first participant) at
+    :data:`FASTDDS_PROFILE`, with the LOCALHOST discovery range, Fast DDS, and no profile of
+    the user's; returns the profile's path, or ``None`` when ``env`` is left alone.
+
+    The file is written once per content (``<tmp>/stewart_fastdds_<hash>.xml``) and kept: a
+    process reads it when it creates its first participant.
+    """
+    import hashlib
+    if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST' or \
+            env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp' or \
+            env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
+        return None
+    digest = hashlib.sha256(FASTDDS_PROFILE.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f'stewart_fastdds_{digest}.xml'
+    try:
+        if not path.is_file() or path.read_text() != FASTDDS_PROFILE:
+            tmp = path.with_name(f'{path.name}.{os.getpid()}.tmp')
+            tmp.write_text(FASTDDS_PROFILE)
+            os.replace(tmp, path)
+    except OSError:
+        return None
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
+    return str(path)
+
+
 def stop_process(proc, timeout_s=5.0, sigint_sent=False):
     """SIGINT to ``proc``'s process group, then SIGTERM and SIGKILL after ``timeout_s`` each.
 
@@ -345,6 +507,7 @@ class Bringup:
         self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self._tmp = None
+        use_fastdds_profile(self.env)
         if cfg.log_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix='stewart_run_')
             self.log_dir = Path(self._tmp.name)
@@ -355,16 +518,30 @@ class Bringup:
         self.monitor = None
         self.stop_requested = False
         self.exit_codes = {}
+        self.record_summary = None
 
     # -- processes ----------------------------------------------------------------------------
     def _spawn(self, name):
         log = open(self.log_dir / f'{name}.log', 'wb')
+        command = recorder_command(self.cfg) if name == RECORDER else \
+            node_command(self.cfg, name, self.period_s)
         try:
             self.procs[name] = subprocess.Popen(
-                node_command(self.cfg, name, self.period_s), stdin=subprocess.DEVNULL,
+                command, stdin=subprocess.DEVNULL,
                 stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
         finally:
             log.close()
+
+    def label(self, name):
+        """How errors name process ``name`` (the player stands in for trajectory_node)."""
+        if name == 'trajectory_node' and self.cfg.replay:
+            return 'bag_play (replacing trajectory_node)'
+        return name
+
+    @property
+    def process_names(self):
+        """The node names, and the recorder's with ``record``."""
+        return NODE_NAMES + ((RECORDER,) if self.cfg.record else ())
 
     def log_tail(self, name, lines=1):
         """The last ``lines`` non-empty lines of node ``name``'s output."""
@@ -379,7 +556,8 @@ class Bringup:
         for name in names:
             proc = self.procs.get(name)
             if proc is not None and proc.poll() is not None:
-                raise NodeFailedError(f'{name} exited with status {proc.returncode}: '
+                raise NodeFailedError(f'{self.label(name)} exited with status '
+                                      f'{proc.returncode}: '
                                       f'{self.log_tail(name) or "(no output)"}')
 
     def request_stop(self):
@@ -399,8 +577,12 @@ class Bringup:
             ``start_timeout_s``.
         """
         cfg = self.cfg
+        self._check_bags()
         self.monitor = Monitor(cfg.namespace, cfg.executor, cfg.raw)
         end = time.monotonic() + cfg.start_timeout_s
+        if cfg.record:
+            # first: the plant's start gate counts its leg_state and /clock subscriptions
+            self._spawn(RECORDER)
         if cfg.sync:
             # the setpoint chain must be connected before sample 0 (the plant's gate sees only
             # its own endpoints): start the plant once the graph shows it
@@ -410,7 +592,7 @@ class Bringup:
             chain = [('pose_command', True), ('pose_command', False),
                      ('leg_length_setpoint', True), ('leg_length_setpoint', False)]
             while not all(m.count(topic, pub) >= 1 for topic, pub in chain):
-                self._check_alive(NODE_NAMES[:3])
+                self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
                 if self.stop_requested:
                     return False
                 if time.monotonic() > end:
@@ -422,7 +604,7 @@ class Bringup:
             for name in NODE_NAMES:
                 self._spawn(name)
         while not self.monitor.leg_state:
-            self._check_alive(NODE_NAMES)
+            self._check_alive(self.process_names)
             if self.stop_requested:
                 return False
             if time.monotonic() > end:
@@ -446,10 +628,38 @@ class Bringup:
                     self._check_alive(['plant_node'])
                 self.monitor.spin_for(0.3)                # the last samples in flight
                 return
-            self._check_alive(NODE_NAMES[:3])
+            self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
+
+    def _check_bags(self):
+        """Bad ``record`` / ``replay`` bags fail before anything starts (one-line BagError)."""
+        cfg = self.cfg
+        if cfg.record:
+            from .bag.bagio import STORAGES, BagError
+            from .bag.record import _check_output
+            if cfg.record_storage not in STORAGES:
+                raise BagError(f'storage {cfg.record_storage!r} is not one of '
+                               f'{", ".join(STORAGES)}')
+            _check_output(cfg.record, cfg.record_force)
+            if cfg.replay and os.path.abspath(cfg.replay) == os.path.abspath(cfg.record):
+                raise BagError(f'--record {cfg.record} would replace the --replay bag')
+        if cfg.replay:
+            from .bag.bagio import open_bag
+            from .bag.play import plan
+            with open_bag(cfg.replay) as bag:     # what the player will play, or BagError
+                plan(bag, ['pose_command'], namespace=cfg.namespace, follow_clock=True)
+
+    def _stop_recorder(self):
+        """SIGINT to the recorder once the nodes are stopped: it writes what it received, closes
+        the bag and prints its summary (kept in :attr:`record_summary`)."""
+        proc = self.procs.get(RECORDER)
+        if proc is None:
+            return
+        self.exit_codes[RECORDER] = stop_process(proc, timeout_s=RECORDER_DRAIN_S + 10.0)
+        self.record_summary = self.log_tail(RECORDER)
 
     def shutdown(self):
-        """Stop every node process (SIGINT, SIGTERM, SIGKILL) and close the monitor."""
+        """Stop every node process (SIGINT, SIGTERM, SIGKILL), then the recorder, and close the
+        monitor."""
         for name in reversed(NODE_NAMES):
             proc = self.procs.get(name)
             if proc is not None and proc.poll() is None:
@@ -461,6 +671,7 @@ class Bringup:
             proc = self.procs.get(name)
             if proc is not None:
                 self.exit_codes[name] = stop_process(proc, sigint_sent=True)
+        self._stop_recorder()
         if self.monitor is not None:
             self.monitor.close()
 
@@ -490,6 +701,8 @@ class RunResult:
     :param command_abs_max: largest |valve command| seen.
     :param exit_codes: each node's exit status.
     :param arrival_s: monotonic arrival time of each leg_state at the monitor (K,) [s].
+    :param record_summary: the recorder's last line (with ``record``), else ``None``.
+    :param valve_command_raw: the wire bytes of each valve_command (with ``raw``), else ``None``.
     """
 
     leg_state: np.ndarray
@@ -506,6 +719,8 @@ class RunResult:
     exit_codes: dict
     cfg: RunConfig
     arrival_s: np.ndarray = None
+    record_summary: str = None
+    valve_command_raw: list = None
 
     @classmethod
     def from_bringup(cls, b):
@@ -515,7 +730,7 @@ class RunResult:
         if m is None:
             return cls(empty, None, np.zeros(0), np.zeros((0, 6)), np.zeros((0, 4)),
                        np.zeros(0), 0.0, b.period_s, {}, 0.0, 0, dict(b.exit_codes), b.cfg,
-                       np.zeros(0))
+                       np.zeros(0), b.record_summary, None)
         ys = m.leg_state_arrays() if m.leg_state else empty
         t = np.arange(len(ys)) * b.period_s
         error = desired_lengths(b.cfg, b.platform, t) - ys[:, :, 0] if len(ys) else \
@@ -535,7 +750,8 @@ class RunResult:
         wall = w[-1] - w[0] if len(w) > 1 else 0.0
         return cls(ys, list(m.leg_state) if m.raw else None, t, error, pose, x_error, wall,
                    b.period_s, dict(m.plant_diag), cmd_max, len(cmds),
-                   dict(b.exit_codes), b.cfg, np.array(w))
+                   dict(b.exit_codes), b.cfg, np.array(w), b.record_summary,
+                   list(m.valve_command) if m.raw else None)
 
     @property
     def samples(self):
@@ -580,6 +796,12 @@ class RunResult:
                     'missed deadlines (run)', 'late commands', 'timeouts'):
             if key in self.plant_diag:
                 out['plant ' + key] = self.plant_diag[key]
+        if self.cfg.record:
+            out['record'] = {'bag': str(self.cfg.record), 'storage': self.cfg.record_storage,
+                             'exit_code': self.exit_codes.get(RECORDER),
+                             'summary': self.record_summary}
+        if self.cfg.replay:
+            out['replay'] = str(self.cfg.replay)
         return out
 
 
@@ -598,6 +820,13 @@ def format_figures(fig, mode):
     stats = [f'{k[6:]} = {v}' for k, v in fig.items() if k.startswith('plant ')]
     if stats:
         lines.append('plant: ' + ', '.join(stats))
+    if fig.get('replay'):
+        lines.append(f'pose_command replayed from {fig["replay"]}')
+    rec = fig.get('record')
+    if rec:
+        lines.append(rec['summary'] or f'recorder exited with status {rec["exit_code"]}')
+        if rec['exit_code'] != 0:
+            lines.append(f'recorder exited with status {rec["exit_code"]}')
     return lines
 
 

@@ -426,7 +426,18 @@ def cmd_demo(args):
     from stewart_sim.experiments.demo import run_demo
     platform = _load_platform(args)
     source = f'file {args.config}' if args.config is not None else 'shipped preset'
-    summary = run_demo(platform, args.out, source=source)
+    pipeline = None
+    if not args.no_pipeline:
+        from .pipeline_demo import SUBDIR, report_section, run_pipeline
+        if not args.json:
+            print('the ROS pipeline: four node processes and the recorder, lockstep x-sine ...',
+                  flush=True)
+        run = run_pipeline(platform, Path(args.out) / SUBDIR, preset_file=args.config)
+        pipeline = (run, report_section(run, f'{SUBDIR}/'))
+        if not args.json:
+            print('\n'.join(run['text']), flush=True)
+            print('the experiments of the paper ...', flush=True)
+    summary = run_demo(platform, args.out, source=source, pipeline=pipeline)
     report_path = Path(args.out) / summary['files']['report']
     if args.json:
         _print_json(dict(summary, out=args.out, report=str(report_path)))
@@ -470,7 +481,10 @@ def cmd_run(args):
         preset_file=str(preset_file), mode=args.mode, duration_s=args.duration,
         namespace=args.namespace, executor=args.executor, axis='x', amplitude=args.amplitude,
         frequency_hz=args.frequency, sync=args.sync, trajectory_rate_hz=args.trajectory_rate,
-        extra_params=extra, log_dir=args.log_dir)
+        extra_params=extra, log_dir=args.log_dir, record=args.record,
+        record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay)
+    if args.record is None and (args.storage is not None or args.force):
+        raise CommandError('--storage and --force go with --record BAG')
     if not args.json:
         until = f'{args.duration:g} s of sim time' if args.duration > 0 else 'Ctrl-C'
         print(f'stewart run: preset {platform.name}, mode {args.mode}, executor '
@@ -480,6 +494,11 @@ def cmd_run(args):
         if not args.json:
             print('stewart run: running (Ctrl-C to stop)', flush=True)
 
+    # the monitor of this process too (before its first participant): the larger Fast DDS
+    # buffers of the node processes
+    import os
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    bringup.use_fastdds_profile(os.environ)
     try:
         result = bringup.run(cfg, platform, on_started=started)
     except bringup.NodeFailedError as exc:
@@ -545,7 +564,8 @@ def _add_bag_parser(sub, common, argv=None):
     info.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
     info.set_defaults(handler=cmd_bag_info)
     for name, text in BAG_HELP.items():
-        p = bag_sub.add_parser(name, parents=[common], help=text, description=text)
+        p = bag_sub.add_parser(name, parents=[common] if name in BAG_WITH_PRESET else [],
+                               help=text, description=text)
         p.set_defaults(handler=cmd_bag)
         if _selects(argv, 'bag', name):
             _bag_module(name).configure_parser(p)
@@ -653,11 +673,16 @@ def build_parser(argv=None):
 
     demo = sub.add_parser(
         'demo', parents=[common], help='write the demo report (report.md, summary.json)',
-        description='Run every experiment and write DIR/report.md (the paper\'s claims measured, '
-                    'home pose, leg lengths, cond(J), workspace, each experiment with its plots) '
-                    'and DIR/summary.json, as `stewart experiment all`. Existing files of the '
-                    'same names are replaced; nothing else in DIR is touched.', epilog=_EPILOG)
+        description='The main job. Run the ROS pipeline (the four nodes as processes, lockstep, '
+                    'the x-sine) with the recorder into DIR/pipeline/run_bag, analyse the bag '
+                    'into DIR/pipeline/analysis, then every experiment, and write DIR/report.md '
+                    '(the paper\'s claims measured, the pipeline run, home pose, leg lengths, '
+                    'cond(J), workspace, each experiment with its plots) and DIR/summary.json. '
+                    'Existing files of the same names are replaced; nothing else in DIR is '
+                    'touched.', epilog=_EPILOG)
     demo.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    demo.add_argument('--no-pipeline', action='store_true',
+                      help='only the model and the experiments: no ROS pipeline run, no bag')
     demo.set_defaults(handler=cmd_demo)
 
     run = sub.add_parser(
@@ -692,6 +717,15 @@ def build_parser(argv=None):
                           'controller_node:kp_per_m2:=40.0')
     run.add_argument('--log-dir', default=None, metavar='DIR',
                      help='keep each node\'s output in DIR/<node>.log (default: discarded)')
+    run.add_argument('--record', default=None, metavar='BAG',
+                     help='record every topic of the run into the rosbag2 bag BAG (no sample '
+                          'missed: the plant waits for the recorder)')
+    run.add_argument('--storage', choices=('mcap', 'sqlite3'), default=None,
+                     help='storage of the --record bag (default mcap)')
+    run.add_argument('--force', action='store_true', help='replace an existing --record bag')
+    run.add_argument('--replay', default=None, metavar='BAG',
+                     help='replay the pose_command of BAG in lockstep with the plant\'s /clock '
+                          'instead of the trajectory node (bit-exact with a --sync recording)')
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)
     return parser

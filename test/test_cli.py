@@ -213,6 +213,18 @@ def test_demo_writes_report_and_summary(tmp_path):
     assert summary['experiments']['leg-dynamics']['experiment'] == 'leg-dynamics'
     assert len(summary['workspace']) == 6
     assert (out / 'keep.txt').read_text() == 'not ours'
+    # the main job: the ROS pipeline, recorded as a bag and analysed from it
+    assert 'The ROS 2 pipeline, recorded and analysed' in text
+    pipe = summary['pipeline']
+    assert pipe['offline']['bit_identical'] and pipe['offline']['samples'] == 5000
+    assert pipe['analysis']['samples'] == 5000 and pipe['analysis']['time_source'] == 'clock'
+    x_rms = pipe['analysis']['cartesian']['vs_pose_command']['rms'][0]
+    assert 1e-3 < x_rms < 0.01                # the x-sine tracks within a few mm, not exactly
+    assert (out / 'pipeline' / 'analysis' / 'report.md').is_file()
+    info = stewart('bag', 'info', out / 'pipeline' / 'run_bag', '--json')
+    counts = {t['name']: t['count'] for t in json.loads(info.stdout)['topics']}
+    assert counts['/leg_state'] == counts['/valve_command'] == counts['/clock'] == 5000
+
     # the main job: every experiment, and the paper's claims with a figure each
     assert "The paper's claims, measured" in text
     ids = {row['id'] for row in summary['claims']}

@@ -37,6 +37,7 @@ topics are listed in the report, not errors.
 import math
 import re
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -428,7 +429,8 @@ def envelope(t, y, max_points=PLOT_POINTS):
     k = int(math.ceil(n / max_points))
     m = n // k * k
     yb = y[:m].reshape(-1, k)
-    with np.errstate(all='ignore'):
+    with warnings.catch_warnings():          # an all-NaN block (no data yet) stays NaN
+        warnings.simplefilter('ignore', RuntimeWarning)
         lo, hi = np.nanmin(yb, axis=1), np.nanmax(yb, axis=1)
     return t[:m:k], lo, hi
 

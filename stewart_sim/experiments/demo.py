@@ -5,7 +5,8 @@
 Writes into ``DIR``:
 
 * ``report.md``: the paper's claims against the measured numbers (a table with links to the
-  figures), the preset's home pose, home leg lengths and cond(J), the static leg forces, the
+  figures), the ROS pipeline run recorded as a bag and analysed from it (when given), the
+  preset's home pose, home leg lengths and cond(J), the static leg forces, the
   single-axis workspace extents, and every registered experiment's section with its plots;
 * ``summary.json``: the same numbers (keys ``preset``, ``source``, ``home``,
   ``static_home_force_n``, ``workspace``, ``claims``, ``experiments``, ``files``), SI units,
@@ -94,7 +95,7 @@ def _workspace_section(geo, workspace):
     return lines + ['']
 
 
-def run_demo(platform, out_dir, args=None, *, source=None):
+def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
     """Write the demo report and return its summary (as written to ``summary.json``).
 
     :param platform: :class:`stewart_platform.preset.Platform`.
@@ -102,6 +103,9 @@ def run_demo(platform, out_dir, args=None, *, source=None):
     :param args: argparse namespace passed on to the experiments, or ``None`` (defaults).
     :param source: where the preset came from, for the report (e.g. ``'file my.yaml'``); default
         ``'shipped preset'``.
+    :param pipeline: ``(summary, section lines)`` of the ROS pipeline run (made by
+        :mod:`stewart_platform.pipeline_demo`, which needs rclpy), or ``None``: the report then
+        holds the model only.
     :raises OSError: if the directory cannot be created or written.
     """
     out = report.ensure_out_dir(out_dir)
@@ -129,6 +133,8 @@ def run_demo(platform, out_dir, args=None, *, source=None):
               'compares it with the paper\'s claim (or the linear analysis of the project\'s '
               'parameters.md) as the experiment states; "-" marks a measurement beyond the paper.',
               '', claims_markdown(claims), '']
+    if pipeline is not None:
+        lines += pipeline[1]
     lines += _home_section(platform, home)
     lines += _static_section(static)
     lines += _workspace_section(geo, workspace)
@@ -143,6 +149,7 @@ def run_demo(platform, out_dir, args=None, *, source=None):
         'workspace': workspace,
         'claims': claims,
         'experiments': experiments,
+        'pipeline': None if pipeline is None else pipeline[0],
         'files': dict(FILES, **{name: EXPERIMENTS[name].dir_name + '/' for name in names}),
     }
     (Path(out) / FILES['report']).write_text('\n'.join(lines).rstrip() + '\n')
