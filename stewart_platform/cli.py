@@ -8,8 +8,10 @@ Subcommands::
     stewart fk L1 L2 L3 L4 L5 L6 [--guess X Y Z ROLL PITCH YAW] [--tol T] [--max-iter N]
     stewart workspace [--margin M]           single-axis extents from home
     stewart experiment NAME --out DIR        e.g. leg-dynamics (Figure 4); 'all' runs every one
-    stewart demo --out DIR                   report.md + summary.json
+    stewart demo --out DIR [--no-pipeline]   the main job: pipeline, bag, analysis,
+                                             experiments; report.md + summary.json
     stewart run [--mode lockstep|realtime] [--duration S] [--namespace NS] [--executor E]
+                [--record BAG] [--replay BAG]
                                              the four ROS nodes as processes, x-sine, figures
     stewart bag info BAG                     topics, types, counts, QoS of a rosbag2 bag
     stewart bag record OUT [--topics ...] [--storage mcap|sqlite3]
