@@ -35,6 +35,8 @@ import re
 import sys
 from pathlib import Path
 
+from .argtypes import (EXIT_USAGE, finite_float, nonnegative_float, nonnegative_int,
+                       positive_float)
 from .errors import StewartError
 
 AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
@@ -44,8 +46,6 @@ LEG_NAMES = 'ABCDEF'
 
 #: Exit status of a valid question with a negative answer (leg outside stroke, FK not converged).
 EXIT_NEGATIVE = 1
-#: Exit status of bad input.
-EXIT_USAGE = 2
 
 
 class CommandError(ValueError):
@@ -91,39 +91,10 @@ def _numbers(names, texts, what):
     return [_number(n, t) for n, t in zip(names, texts)]
 
 
-def _finite_float(text):
-    """Argparse type: a finite float."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f'{text} is not finite')
-    return value
-
-
-def _positive_float(text):
-    value = _finite_float(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f'{text} must be > 0')
-    return value
-
-
-def _nonnegative_float(text):
-    value = _finite_float(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
-    return value
-
-
-def _nonnegative_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
-    return value
+_finite_float = finite_float
+_positive_float = positive_float
+_nonnegative_float = nonnegative_float
+_nonnegative_int = nonnegative_int
 
 
 # --- conversions and formatting --------------------------------------------------------------

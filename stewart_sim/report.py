@@ -138,3 +138,21 @@ def style_leg_axis(ax, leg, ylabel):
         ax.set_ylabel(ylabel)
     if leg >= 4:
         ax.set_xlabel('time [s]')
+
+
+def finish_bode_axes(axes, f, coherence, band, ylabel, coherence_min, fmax=300.0):
+    """Coherence panel, analysis band, grids and labels of a magnitude / phase / coherence
+    figure (``axes``: the three panels, shared frequency axis [Hz])."""
+    sel = f > 0
+    axes[2].semilogx(f[sel], coherence[sel], color='0.2', lw=1.0)
+    axes[2].axhline(coherence_min, color='r', lw=0.6, ls=':')
+    for ax in axes:
+        ax.axvspan(*band, color='0.93', zorder=0)
+        ax.grid(True, which='both', lw=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[1].set_ylabel('phase [deg]')
+    axes[2].set_ylabel('coherence')
+    axes[2].set_ylim(0.0, 1.05)
+    axes[2].set_xlabel('frequency [Hz]')
+    axes[2].set_xlim(0.5, fmax)
+    axes[0].legend(loc='lower left', fontsize=8)

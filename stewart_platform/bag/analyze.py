@@ -697,17 +697,25 @@ def analyze(bag_path, out_dir, platform, namespace='', force=False, plots=True):
 
 
 # -- CLI ---------------------------------------------------------------------------------------
-def configure_parser(parser):
-    """Add the options of ``stewart bag analyze`` to ``parser``."""
+def add_bag_out_options(parser, files):
+    """BAG, ``--out``, ``--force`` and ``--namespace``: the options of every bag report tool.
+
+    :param files: what ``--out`` receives, for the help text.
+    """
     parser.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
     parser.add_argument('--out', required=True, metavar='DIR',
-                        help='output directory for report.md, summary.json and the PNGs '
-                             '(must not exist or be empty, unless --force)')
+                        help=f'output directory for {files} (must not exist or be empty, '
+                             'unless --force)')
     parser.add_argument('--force', action='store_true',
                         help='write into an existing non-empty --out (files of the same names '
                              'are replaced)')
     parser.add_argument('--namespace', default='', metavar='NS',
                         help='namespace of the topics (default: the root namespace)')
+
+
+def configure_parser(parser):
+    """Add the options of ``stewart bag analyze`` to ``parser``."""
+    add_bag_out_options(parser, 'report.md, summary.json and the PNGs')
     parser.add_argument('--no-plots', dest='plots', action='store_false',
                         help='skip the PNGs (numbers only)')
 

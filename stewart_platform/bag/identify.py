@@ -41,10 +41,11 @@ import time
 
 import numpy as np
 
+from ..argtypes import positive_float
 from ..errors import StewartError
 from ..kinematics import LEG_NAMES
 from . import bagio
-from .analyze import latest_at_or_before, prepare_out_dir, read_run
+from .analyze import add_bag_out_options, latest_at_or_before, prepare_out_dir, read_run
 
 #: Fitted band [Hz] (the resonance and the valve's corner), and the coherence band.
 BAND_HZ = (1.0, 150.0)
@@ -237,6 +238,8 @@ def identify_run(platform, t_ns, log_ns, leg_state, vc_log_ns, vc, *, delay=None
 
 # -- plots -------------------------------------------------------------------------------------
 def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1.0):
+    from stewart_sim import report
+    from stewart_sim.experiments.identify import COHERENCE_MIN
     axes = fig.subplots(3, 1, sharex=True)
     sel = (f > 0) & np.isfinite(measured)
     fm = f[sel]
@@ -255,18 +258,8 @@ def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1
         lo = min(np.degrees(np.unwrap(np.angle(h[sel]))).min() for _, h, _ in curves)
         hi = max(np.degrees(np.unwrap(np.angle(h[sel]))).max() for _, h, _ in curves)
         axes[1].set_ylim(60.0 * math.floor(lo / 60.0) - 60.0, 60.0 * math.ceil(hi / 60.0) + 60.0)
-    axes[2].semilogx(fm, coherence[sel], color='0.2', lw=1.0)
-    axes[2].axhline(0.9, color='r', lw=0.6, ls=':')
-    for ax in axes:
-        ax.axvspan(*band, color='0.93', zorder=0)
-        ax.grid(True, which='both', lw=0.3)
-    axes[0].set_ylabel(ylabel)
-    axes[1].set_ylabel('phase [deg]')
-    axes[2].set_ylabel('coherence')
-    axes[2].set_ylim(0.0, 1.05)
-    axes[2].set_xlabel('frequency [Hz]')
-    axes[2].set_xlim(0.5, min(300.0, float(f[-1])))
-    axes[0].legend(loc='lower left', fontsize=8)
+    report.finish_bode_axes(axes, f, np.where(sel, coherence, np.nan), band, ylabel,
+                            COHERENCE_MIN, fmax=min(300.0, float(f[-1])))
     axes[0].set_title(title, fontsize=10)
 
 
@@ -390,31 +383,12 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
 
 
 # -- CLI ---------------------------------------------------------------------------------------
-def _positive(text):
-    import argparse
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise argparse.ArgumentTypeError(f'{text!r} must be finite and positive')
-    return v
-
-
 def configure_parser(parser):
     """Add the options of ``stewart bag identify`` to ``parser``."""
-    parser.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
-    parser.add_argument('--out', required=True, metavar='DIR',
-                        help='output directory for identify.json, report.md and the PNGs '
-                             '(must not exist or be empty, unless --force)')
-    parser.add_argument('--force', action='store_true',
-                        help='write into an existing non-empty --out (files of the same names '
-                             'are replaced)')
-    parser.add_argument('--namespace', default='', metavar='NS',
-                        help='namespace of the topics (default: the root namespace)')
-    parser.add_argument('--fmin', type=_positive, default=BAND_HZ[0], metavar='HZ',
+    add_bag_out_options(parser, 'identify.json, report.md and the PNGs')
+    parser.add_argument('--fmin', type=positive_float, default=BAND_HZ[0], metavar='HZ',
                         help=f'lower edge of the fitted band (default {BAND_HZ[0]:g} Hz)')
-    parser.add_argument('--fmax', type=_positive, default=BAND_HZ[1], metavar='HZ',
+    parser.add_argument('--fmax', type=positive_float, default=BAND_HZ[1], metavar='HZ',
                         help=f'upper edge of the fitted band (default {BAND_HZ[1]:g} Hz)')
     parser.add_argument('--nperseg', type=int, default=NPERSEG, metavar='N',
                         help=f'Welch segment length in samples (default {NPERSEG})')

@@ -49,7 +49,7 @@ import signal
 import sys
 import time
 
-from ..errors import StewartError
+from ..argtypes import nonnegative_float, positive_float, standalone_main
 from . import bagio
 from .bagio import BagError
 from .record import _use_profile, message_class, resolve_topic
@@ -61,10 +61,10 @@ _PROJECT_RELATIVE = tuple(n for n, _ in bagio.PROJECT_TOPICS if not n.startswith
 def configure_parser(parser):
     """Add the player's arguments to ``parser`` (an argparse (sub)parser)."""
     parser.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
-    parser.add_argument('--rate', type=_positive, default=1.0, metavar='R',
+    parser.add_argument('--rate', type=positive_float, default=1.0, metavar='R',
                         help='play R times as fast as recorded (default 1)')
     parser.add_argument('--loop', action='store_true', help='start over at the end')
-    parser.add_argument('--start-offset', type=_nonnegative, default=0.0, metavar='S',
+    parser.add_argument('--start-offset', type=nonnegative_float, default=0.0, metavar='S',
                         help='start S seconds into the bag (default 0)')
     parser.add_argument('--topics', nargs='+', metavar='T', default=None,
                         help='topics to play (default: all)')
@@ -72,49 +72,25 @@ def configure_parser(parser):
                         type=_remap, help='publish topic A as B')
     parser.add_argument('--no-clock', action='store_true',
                         help='publish no /clock (the recorded /clock is then played if selected)')
-    parser.add_argument('--clock-rate', type=_positive, default=100.0, metavar='HZ',
+    parser.add_argument('--clock-rate', type=positive_float, default=100.0, metavar='HZ',
                         help='/clock publications per wall second (default 100)')
     parser.add_argument('--follow-clock', action='store_true',
                         help='lockstep: publish on each /clock of a running pipeline the '
                              'messages stamped up to it')
     parser.add_argument('--namespace', default='', metavar='NS',
                         help='namespace to play into (relative topics and /clock)')
-    parser.add_argument('--delay', type=_nonnegative, default=0.0, metavar='S',
+    parser.add_argument('--delay', type=nonnegative_float, default=0.0, metavar='S',
                         help='wait S wall seconds after creating the publishers (discovery)')
     parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                         help='before playing, wait until the publishers have N matched '
                              'subscriptions in all (default 0: do not wait; discovery of a new '
                              'process takes 0.5-4 s here)')
-    parser.add_argument('--ack-timeout', type=_nonnegative, default=2.0, metavar='S',
+    parser.add_argument('--ack-timeout', type=nonnegative_float, default=2.0, metavar='S',
                         help='at the end, wait up to S seconds until every RELIABLE subscriber '
                              'acknowledged every message (default 2)')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='executor with --follow-clock (default events)')
     return parser
-
-
-def _number(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if value != value or value in (float('inf'), float('-inf')):
-        raise argparse.ArgumentTypeError(f'{text!r} is not finite')
-    return value
-
-
-def _positive(text):
-    value = _number(text)
-    if value <= 0.0:
-        raise argparse.ArgumentTypeError(f'{text!r} is not > 0')
-    return value
-
-
-def _nonnegative(text):
-    value = _number(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f'{text!r} is not >= 0')
-    return value
 
 
 def _remap(text):
@@ -452,29 +428,12 @@ def command(args):
     return play(args)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f'{PROG}: error: {message}\n')
-
-
-def build_parser():
-    """The standalone parser (``python -m stewart_platform.bag.play``)."""
-    parser = _Parser(prog='python -m stewart_platform.bag.play',
-                     description='Republish a rosbag2 bag (see stewart bag play).')
-    return configure_parser(parser)
-
-
 def main(argv=None):
-    """Standalone entry point: one line ``stewart bag play: error: ...`` and status 2 on bad
-    input."""
-    args = build_parser().parse_args(argv)
-    try:
-        return command(args)
-    except (StewartError, ValueError, OSError) as exc:
-        print(f'{PROG}: error: {bagio._one_line(exc)}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    """Standalone entry point (``python -m stewart_platform.bag.play``): one line
+    ``stewart bag play: error: ...`` and status 2 on bad input."""
+    return standalone_main(PROG, 'python -m stewart_platform.bag.play',
+                           'Republish a rosbag2 bag (see stewart bag play).',
+                           configure_parser, command, argv)
 
 
 if __name__ == '__main__':

@@ -43,7 +43,7 @@ import signal
 import sys
 import time
 
-from ..errors import StewartError
+from ..argtypes import nonnegative_float, standalone_main
 from . import bagio
 from .bagio import BagError
 
@@ -75,11 +75,11 @@ def configure_parser(parser):
     parser.add_argument('--force', action='store_true', help='replace OUT if it exists')
     parser.add_argument('--use-sim-time', action='store_true',
                         help='log time from the ROS clock (/clock) instead of the system clock')
-    parser.add_argument('--duration', type=_nonnegative, default=0.0, metavar='S',
+    parser.add_argument('--duration', type=nonnegative_float, default=0.0, metavar='S',
                         help='stop after S seconds of wall time (default 0: until Ctrl-C)')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='executor (default events: the EventsExecutor, spun with timeouts)')
-    parser.add_argument('--discovery-timeout', type=_nonnegative, default=10.0, metavar='S',
+    parser.add_argument('--discovery-timeout', type=nonnegative_float, default=10.0, metavar='S',
                         help='wait this long for a publisher of a topic outside the project\'s '
                              'list, to learn its type (default 10)')
     parser.add_argument('--wait-for', nargs='+', type=_wait_for, default=None,
@@ -88,20 +88,10 @@ def configure_parser(parser):
                              '1) matched publishers, as the reader sees them (a lockstep '
                              'plant that counts its /clock subscribers then starts only once '
                              'the recorder hears every publisher: no sample missed)')
-    parser.add_argument('--drain', type=_nonnegative, default=1.0, metavar='S',
+    parser.add_argument('--drain', type=nonnegative_float, default=1.0, metavar='S',
                         help='after a stop request, keep writing what the reader already '
                              'received for at most S seconds (default 1)')
     return parser
-
-
-def _nonnegative(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not value >= 0.0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'{text!r} is not a finite number >= 0')
-    return value
 
 
 def _wait_for(text):
@@ -399,29 +389,12 @@ def command(args):
     return record(args)
 
 
-def build_parser():
-    """The standalone parser (``python -m stewart_platform.bag.record``)."""
-    parser = _Parser(prog='python -m stewart_platform.bag.record',
-                     description='Record topics into a rosbag2 bag (see stewart bag record).')
-    return configure_parser(parser)
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f'{PROG}: error: {message}\n')
-
-
 def main(argv=None):
-    """Standalone entry point: one line ``stewart bag record: error: ...`` and status 2 on bad
-    input."""
-    args = build_parser().parse_args(argv)
-    try:
-        return command(args)
-    except (StewartError, ValueError, OSError) as exc:
-        print(f'{PROG}: error: {bagio._one_line(exc)}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    """Standalone entry point (``python -m stewart_platform.bag.record``): one line
+    ``stewart bag record: error: ...`` and status 2 on bad input."""
+    return standalone_main(PROG, 'python -m stewart_platform.bag.record',
+                           'Record topics into a rosbag2 bag (see stewart bag record).',
+                           configure_parser, command, argv)
 
 
 if __name__ == '__main__':

@@ -385,18 +385,7 @@ def _bode(fig, f, measured, coherence, curves, title, ylabel, band):
         axes[1].semilogx(f[sel], _phase_deg(h[sel]), style, lw=1.4)
     axes[1].set_ylim(-330.0, 30.0)
     axes[1].set_yticks(np.arange(-300.0, 31.0, 60.0))
-    axes[2].semilogx(f[sel], coherence[sel], color='0.2', lw=1.0)
-    axes[2].axhline(COHERENCE_MIN, color='r', lw=0.6, ls=':')
-    for ax in axes:
-        ax.axvspan(*band, color='0.93', zorder=0)
-        ax.grid(True, which='both', lw=0.3)
-    axes[0].set_ylabel(ylabel)
-    axes[1].set_ylabel('phase [deg]')
-    axes[2].set_ylabel('coherence')
-    axes[2].set_ylim(0.0, 1.05)
-    axes[2].set_xlabel('frequency [Hz]')
-    axes[2].set_xlim(0.5, 300.0)
-    axes[0].legend(loc='lower left', fontsize=8)
+    report.finish_bode_axes(axes, f, coherence, band, ylabel, COHERENCE_MIN)
     axes[0].set_title(title)
 
 

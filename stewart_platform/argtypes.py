@@ -1,0 +1,93 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""Command-line pieces shared by ``stewart`` and the standalone bag tools (ROS-free).
+
+Argparse types that reject non-numbers and non-finite values with a message naming the text,
+a parser whose errors are one line, and :func:`standalone_main`, the entry point of a tool run
+as ``python -m <module>`` (one line ``<prog>: error: ...`` and status 2 on bad input, no
+traceback).
+"""
+
+import argparse
+import math
+import sys
+
+from .errors import StewartError
+
+#: Exit status of bad input.
+EXIT_USAGE = 2
+
+
+def finite_float(text):
+    """Argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'{text} is not finite')
+    return value
+
+
+def positive_float(text):
+    """Argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f'{text} must be > 0')
+    return value
+
+
+def nonnegative_float(text):
+    """Argparse type: a finite float >= 0."""
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
+    return value
+
+
+def nonnegative_int(text):
+    """Argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 0')
+    return value
+
+
+def one_line(exc):
+    """An exception (or text) as one line."""
+    return ' '.join(str(exc).split()) or type(exc).__name__
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line ``<label>: error: <message>``, status 2.
+
+    :param label: the tool's name in error lines (default ``prog``).
+    """
+
+    def __init__(self, *args, label=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.label = label or self.prog
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f'{self.label}: error: {message}\n')
+
+
+def standalone_main(label, prog, description, configure_parser, command, argv=None):
+    """Run ``command(args)`` of a tool started as ``python -m <module>``.
+
+    :param label: name in error lines, e.g. ``'stewart bag record'``.
+    :param configure_parser: adds the tool's arguments to a parser.
+    :returns: the exit status (``command``'s, 2 on bad input, 130 on Ctrl-C).
+    """
+    parser = OneLineParser(prog=prog, description=description, label=label)
+    args = configure_parser(parser).parse_args(argv)
+    try:
+        return command(args)
+    except (StewartError, ValueError, OSError) as exc:
+        print(f'{label}: error: {one_line(exc)}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
