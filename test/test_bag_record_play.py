@@ -334,6 +334,15 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
     assert len(datas) == n and 0.9 * sent <= n <= sent
     values, _ = bagio.float64_arrays(datas, (18,))
     assert np.all(np.diff(values[:, 0]) == 1.0)          # none lost in between
+    # and the tools read it: info, and analyze (leg_state alone is enough)
+    for args in (['info', bag, '--json'], ['analyze', bag, '--out', tmp_path / 'an',
+                                           '--namespace', ns, '--no-plots']):
+        done = subprocess.run([sys.executable, '-m', 'stewart_platform.cli', 'bag',
+                               *map(str, args)], capture_output=True, text=True, env=_env(),
+                              cwd=REPO, timeout=120)
+        assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / 'an' / 'summary.json').read_text())
+    assert summary['samples'] == n
 
 
 # -- the player ---------------------------------------------------------------------------
