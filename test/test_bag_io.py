@@ -2,13 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """Reading and writing rosbag2 bags (stewart_platform.bag.bagio) and ``stewart bag info``.
 
-The fixtures in ../shared/fixtures/rosbag2/ were written by a real ``ros2 bag record``; every
+The fixtures in test/fixtures/rosbag2/ were written by a real ``ros2 bag record``; every
 other bag here is written by :class:`BagWriter` and read back by an independent reader too
 (``mcap`` + ``mcap-ros2-support``; Python's sqlite3 with rclpy's deserialiser).
 """
 
 import json
-import os
 import shutil
 import sqlite3
 import subprocess
@@ -21,11 +20,9 @@ import yaml
 
 from stewart_platform.bag import bagio
 
-FIXTURES = Path(os.environ.get('STEWART_ROSBAG2_FIXTURES',
-                               Path(__file__).resolve().parents[2] / 'shared' / 'fixtures'
-                               / 'rosbag2'))
-if not FIXTURES.is_dir():
-    FIXTURES = Path('/work/shared/fixtures/rosbag2')
+#: Copies of ../shared/fixtures/rosbag2 (rosbag2's own test bags, Apache-2.0): the tests run
+#: from any clone.
+FIXTURES = Path(__file__).resolve().parent / 'fixtures' / 'rosbag2'
 TALKERS = ('talker_mcap', 'talker_sqlite3')
 
 # the leg_state layout of ros_io.LEG_STATE_DIMS, stated here too: a test of the wire format

@@ -34,7 +34,7 @@ from stewart_platform.preset import config_dir, load_preset  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
 
 REPO = Path(__file__).resolve().parent.parent
-FIXTURES = REPO.parent / 'shared' / 'fixtures' / 'rosbag2'
+from test_bag_io import FIXTURES  # noqa: E402  (one place that finds the fixtures)
 PLATFORM = load_preset()
 _RUN = itertools.count()
 

@@ -6,7 +6,7 @@ Reading (:func:`open_bag`): a bag directory (``metadata.yaml`` plus its storage 
 bare ``.mcap`` / ``.db3`` storage file. Messages are read through each storage file's **own**
 connections, not through ``metadata.yaml``: rosbags' ``Reader.messages()`` matches the two by
 their QoS profiles and silently yields nothing when they differ, which is the case for bags
-written by rosbag2 itself (``../shared/fixtures/rosbag2/``). Message counts come from
+written by rosbag2 itself (``test/fixtures/rosbag2/``). Message counts come from
 ``metadata.yaml`` when the bag has one.
 
 Every problem is a :class:`BagError` with a one-line message naming the path or the topic (a
