@@ -35,7 +35,9 @@ Feed-forward conversion (``model_based``): ``P_c,ff = static_pressures(f + F_fri
 ``sync_setpoints`` (default false), for lockstep determinism: a ``leg_state`` sample is answered
 only after a new setpoint (and, for ``model_based`` once a feed-forward has been seen, a new
 feed-forward) has arrived since the previous sample; the sample is kept pending and answered from
-the setpoint callback. If none arrives within ``sync_timeout_s`` (wall clock; sim time stands
+the setpoint callback. With ``sync_every_n`` = n > 1 (a trajectory at the plant rate / n) only
+samples 0, n, 2n, ... (counted from the first received) wait; the others are answered at once
+with the latest setpoint, which in lockstep is the one of the last grid sample. If none arrives within ``sync_timeout_s`` (wall clock; sim time stands
 still while the plant waits), the sample is answered with the latest setpoint (or the safe hold)
 and diagnostics say so; further samples are answered at once until setpoints arrive again. With
 a trajectory at the plant rate this makes a lockstep run equal bit for bit to
@@ -86,6 +88,10 @@ PARAMS = (
     NodeParam('sync_setpoints', 'bool', False, read_only=True,
               description='answer a leg_state sample only after a new setpoint arrived since '
                           'the previous sample (lockstep determinism)'),
+    NodeParam('sync_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+              description='with sync_setpoints, wait for a new setpoint only on every n-th '
+                          'leg_state sample (counted from the first): a trajectory at the plant '
+                          'rate / n; the samples between use the latest setpoint'),
     NodeParam('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
               description='wall-clock wait for a new setpoint with sync_setpoints before the '
                           'latest one is used (keep it below command_timeout_s of the plant)'),
@@ -125,6 +131,7 @@ class ControllerNode(Node):
             raise ParameterError(f'parameter law: {exc}', name='law') from None
         self.model_based = prm['law'] == 'model_based'
         self.sync = prm['sync_setpoints']
+        self.sync_every = prm['sync_every_n']
         self.setpoint = None               # (6,) [m]
         self.setpoint_ns = None            # ROS time of its arrival
         self.feedforward = None            # (6, 2): P_c,ff [Pa], l_dot_d [m/s]
@@ -205,12 +212,13 @@ class ControllerNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_state', exc)
             return
+        on_grid = self.counts['samples'] % self.sync_every == 0
         self.counts['samples'] += 1
         if self._pending is not None:
             # a new sample while one waits: answer the old one now with what there is
             self.counts['sync fallbacks'] += 1
             self._answer(self._pending)
-        if self.sync and not self._sync_lost and not self._inputs_new():
+        if self.sync and on_grid and not self._sync_lost and not self._inputs_new():
             self._pending, self._pending_wall = y, time.monotonic()
             return
         self._answer(y)

@@ -14,9 +14,11 @@ Every node runs with ``use_sim_time`` (the plant's ``/clock``, in both modes); w
 
 * default: the trajectory at ``trajectory_rate_hz`` (100 Hz) without ``sync_setpoints``: a
   lockstep sample needs only the plant -> controller -> plant round trip;
-* ``sync=True``: the trajectory at the plant rate and ``sync_setpoints``; in lockstep the leg
+* ``sync=True``: the trajectory at the plant rate / ``sync_every`` and ``sync_setpoints`` (the
+  controller waits for the new setpoint on every ``sync_every``-th sample); in lockstep the leg
   states then equal :func:`stewart_sim.closed_loop.run_closed_loop` bit for bit
-  (:func:`reference_setpoints`).
+  (:func:`reference_setpoints`). ``sync_every=10`` (poses at 100 Hz) is deterministic at about
+  the speed of the default (0.98 against 0.90 ms per sample, measured).
 
 Bags (:mod:`stewart_platform.bag`):
 
@@ -123,7 +125,9 @@ class RunConfig:
     :param axis: axis of the sine.
     :param amplitude: sine amplitude [m or rad].
     :param frequency_hz: sine frequency [Hz].
-    :param sync: trajectory at the plant rate plus ``sync_setpoints`` (deterministic).
+    :param sync: trajectory at the plant rate / ``sync_every`` plus ``sync_setpoints``
+        (deterministic).
+    :param sync_every: with ``sync``: plant samples per trajectory sample (1: every sample).
     :param trajectory_rate_hz: rate of ``pose_command`` without ``sync`` [Hz].
     :param start_delay_s: the plant's ``start_delay_s`` (lockstep) [s].
     :param extra_params: ``{node: [(name, value_text), ...]}`` extra ``-p name:=value``.
@@ -150,6 +154,7 @@ class RunConfig:
     amplitude: float = 0.05
     frequency_hz: float = 1.0
     sync: bool = False
+    sync_every: int = 1
     trajectory_rate_hz: float = 100.0
     start_delay_s: float = 0.5
     extra_params: dict = field(default_factory=dict)
@@ -212,7 +217,7 @@ def node_command(cfg, name, period_s):
     if name != 'plant_node' and 'use_sim_time' not in dict(cfg.extra_params.get(name, ())):
         params.append(('use_sim_time', 'true'))
     if name == 'trajectory_node':
-        rate = 1.0 / period_s if cfg.sync else cfg.trajectory_rate_hz
+        rate = 1.0 / (period_s * cfg.sync_every) if cfg.sync else cfg.trajectory_rate_hz
         params += [('generator', 'sine'), ('axis', cfg.axis),
                    ('amplitude', _ros_float(cfg.amplitude)),
                    ('frequency_hz', _ros_float(cfg.frequency_hz)),
@@ -220,7 +225,8 @@ def node_command(cfg, name, period_s):
     elif name == 'controller_node':
         params.append(('sync_setpoints', 'true' if cfg.sync else 'false'))
         if cfg.sync:      # generous wall-clock waits: a loaded machine must not break sync
-            params.append(('sync_timeout_s', _ros_float(SYNC_TIMEOUT_S)))
+            params += [('sync_timeout_s', _ros_float(SYNC_TIMEOUT_S)),
+                       ('sync_every_n', str(int(cfg.sync_every)))]
     elif name == 'plant_node':
         # the plant starts once the controller, the monitor (and the kinematics node unless
         # estimate_pose is off) hear leg_state, and the trajectory node and the three sim-time
@@ -315,17 +321,20 @@ def pose_source(cfg, platform):
 
 
 def reference_setpoints(cfg, platform, k_total):
-    """Setpoints (K, 6) [m] of the kinematics node for samples ``0..K-1`` (with ``sync``).
+    """Setpoints (K, 6) [m] the controller uses at samples ``0..K-1`` (with ``sync``).
 
-    ``leg_lengths(geometry, roundtrip_pose(source.pose_at(k T_ns 1e-9)))``: exactly what the
-    trajectory and kinematics nodes compute for sample ``k``.
+    ``leg_lengths(geometry, roundtrip_pose(source.pose_at(j T_ns 1e-9)))`` with ``j`` = ``k``
+    rounded down to a multiple of ``sync_every``: exactly what the trajectory and kinematics
+    nodes compute for the last grid sample, held in between.
     """
     from . import ros_io
     from .kinematics import leg_lengths
     src = pose_source(cfg, platform)
     period_ns = int(round(platform.control.sample_period * 1e9))
-    return np.array([leg_lengths(platform.geometry, ros_io.roundtrip_pose(
-        src.pose_at(k * period_ns * 1e-9))) for k in range(k_total)])
+    n = int(cfg.sync_every)
+    grid = [leg_lengths(platform.geometry, ros_io.roundtrip_pose(
+        src.pose_at(j * period_ns * 1e-9))) for j in range(0, k_total, n)]
+    return np.repeat(np.array(grid), n, axis=0)[:k_total]
 
 
 def desired_lengths(cfg, platform, t_s):

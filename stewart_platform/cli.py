@@ -97,6 +97,13 @@ _nonnegative_float = nonnegative_float
 _nonnegative_int = nonnegative_int
 
 
+def _positive_int(text):
+    value = nonnegative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 1')
+    return value
+
+
 # --- conversions and formatting --------------------------------------------------------------
 
 def _pose_in(values, degrees):
@@ -453,7 +460,8 @@ def cmd_run(args):
     cfg = bringup.RunConfig(
         preset_file=str(preset_file), mode=args.mode, duration_s=args.duration,
         namespace=args.namespace, executor=args.executor, axis='x', amplitude=args.amplitude,
-        frequency_hz=args.frequency, sync=args.sync, trajectory_rate_hz=args.trajectory_rate,
+        frequency_hz=args.frequency, sync=args.sync or args.sync_every is not None,
+        sync_every=args.sync_every or 1, trajectory_rate_hz=args.trajectory_rate,
         extra_params=extra, log_dir=args.log_dir, record=args.record,
         record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay)
     if args.record is None and (args.storage is not None or args.force):
@@ -683,6 +691,10 @@ def build_parser(argv=None):
     run.add_argument('--sync', action='store_true',
                      help='trajectory at the plant rate and sync_setpoints (bit-exact lockstep '
                           'against the offline harness; slower)')
+    run.add_argument('--sync-every', type=_positive_int, default=None, metavar='N',
+                     help='--sync with the trajectory at the plant rate / N (e.g. 10: poses at '
+                          '100 Hz, the controller waits on every 10th sample; deterministic '
+                          'and faster)')
     run.add_argument('--trajectory-rate', type=_positive_float, default=100.0, metavar='HZ',
                      help='pose_command rate without --sync [Hz] (default 100)')
     run.add_argument('--param', action='append', type=_node_param, metavar='NODE:NAME:=VALUE',

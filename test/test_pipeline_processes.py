@@ -92,3 +92,19 @@ def test_the_platform_follows_the_sine(runs, reference):
     assert fig['x_error_amplitude_m'] < 0.25 * amplitude
     swing = np.ptp(res.leg_state[:, :, 0], axis=0)
     assert np.all(swing > 0.5 * np.ptp(reference.setpoint, axis=0))
+
+
+def test_sync_every_10_equals_the_offline_loop_with_held_setpoints():
+    """Poses at 100 Hz, the controller waiting on every 10th sample: still the offline closed
+    loop bit for bit, with each grid sample's setpoint held for 10 samples."""
+    cfg = _config(sync_every=10, duration_s=1.0)
+    res = bringup.run(cfg, PLATFORM)
+    k_total = bringup.max_samples(cfg, PLATFORM.control.sample_period)
+    assert res.samples == k_total
+    setpoints = bringup.reference_setpoints(cfg, PLATFORM, k_total)
+    assert np.array_equal(setpoints[10:20], np.repeat(setpoints[10:11], 10, axis=0))
+    ref = run_closed_loop(Plant(PLATFORM), make_law('pressure_feedback', PLATFORM), setpoints)
+    assert np.array_equal(res.leg_state, ref.leg_state)
+    # the held setpoints are a different loop from the 1 kHz one
+    every = bringup.reference_setpoints(_config(duration_s=1.0), PLATFORM, k_total)
+    assert not np.array_equal(every, setpoints)
