@@ -243,6 +243,8 @@ def node_command(cfg, name, period_s):
             n_clock += 1 + (clock_topic(cfg.namespace) in recorded)
         if cfg.sync and cfg.mode == 'lockstep':
             params.append(('command_timeout_s', _ros_float(SYNC_COMMAND_TIMEOUT_S)))
+        if cfg.record:      # the recorder may lag: the plant's writers stay until it is done
+            params.append(('linger_s', _ros_float(RECORDER_DRAIN_S + 10.0)))
         params += [('mode', cfg.mode), ('max_samples', str(max_samples(cfg, period_s))),
                    ('start_delay_s', _ros_float(cfg.start_delay_s)),
                    ('wait_for_subscribers', str(n_state)),
@@ -526,6 +528,7 @@ class Bringup:
         self.procs = {}
         self.monitor = None
         self.stop_requested = False
+        self.plant_finished = False
         self.exit_codes = {}
         self.record_summary = None
 
@@ -632,10 +635,11 @@ class Bringup:
         end = math.inf if wall_timeout_s is None else time.monotonic() + wall_timeout_s
         while not self.stop_requested and time.monotonic() < end:
             self.monitor.executor.spin_once(timeout_sec=0.02)
-            if plant.poll() is not None:
-                if plant.returncode != 0:
+            if plant.poll() is not None or self._plant_done():
+                if plant.poll() is not None and plant.returncode != 0:
                     self._check_alive(['plant_node'])
                 self.monitor.spin_for(0.3)                # the last samples in flight
+                self.plant_finished = True
                 return
             self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
 
@@ -657,18 +661,29 @@ class Bringup:
             with open_bag(cfg.replay) as bag:     # what the player will play, or BagError
                 plan(bag, ['pose_command'], namespace=cfg.namespace, follow_clock=True)
 
+    def _plant_done(self):
+        """With ``record`` the plant lingers after its last sample: done is what the monitor
+        saw (every sample, or the plant's final diagnostics)."""
+        k = max_samples(self.cfg, self.period_s)
+        m = self.monitor
+        return bool(self.cfg.record and k and (len(m.leg_state) >= k or
+                                               m.plant_diag.get('message') == 'done'))
+
     def _stop_recorder(self):
         """SIGINT to the recorder once the nodes are stopped: it writes what it received, closes
         the bag and prints its summary (kept in :attr:`record_summary`)."""
         proc = self.procs.get(RECORDER)
-        if proc is None:
+        if proc is None or RECORDER in self.exit_codes:
             return
         self.exit_codes[RECORDER] = stop_process(proc, timeout_s=RECORDER_DRAIN_S + 10.0)
         self.record_summary = self.log_tail(RECORDER)
 
     def shutdown(self):
         """Stop every node process (SIGINT, SIGTERM, SIGKILL), then the recorder, and close the
-        monitor."""
+        monitor. A run that finished stops the recorder first, while the (lingering) plant's
+        writers still hold what the recorder has not taken yet."""
+        if self.plant_finished:
+            self._stop_recorder()
         for name in reversed(NODE_NAMES):
             proc = self.procs.get(name)
             if proc is not None and proc.poll() is None:

@@ -57,6 +57,7 @@ Start::
 """
 
 import collections
+import math
 import sys
 import time
 
@@ -109,6 +110,10 @@ PARAMS = (
     NodeParam('resync_quiet_s', 'float', 0.01, 's', 0.0, 10.0, read_only=True,
               description='lockstep: command-free wall time required before resuming after a '
                           'timeout'),
+    NodeParam('linger_s', 'float', 0.0, 's', 0.0, 3600.0, read_only=True,
+              description='after max_samples, stay alive this long (wall clock; SIGINT ends '
+                          'it earlier): a writer that exits takes the samples its readers have '
+                          'not yet taken with it, so a recorder that lags gets them all'),
     NodeParam('max_samples', 'int', 0, 'samples', 0, 2 ** 62, read_only=True,
               description='stop after this many control periods (0: run until shut down); '
                           'main() then exits with status 0'),
@@ -162,6 +167,7 @@ class PlantNode(Node):
         self.k = 0
         self.state = STARTING
         self.done = False
+        self.done_wall = math.inf         # monotonic time of max_samples reached
         self.max_samples = prm['max_samples']
         self._held = self.u0.copy()        # realtime: the command held when none arrives
         self._fresh = None                 # realtime: a command received since the last tick
@@ -240,6 +246,7 @@ class PlantNode(Node):
         if self.max_samples and self.k >= self.max_samples:
             self.state = DONE
             self.done = True
+            self.done_wall = time.monotonic()
             self._tick_timer.cancel()
             self.get_logger().info(f'plant_node: {self.k} samples done')
             self._publish_diag()                # the final counts
@@ -399,7 +406,11 @@ class PlantNode(Node):
 
 def main(args=None):
     """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad parameter."""
-    return qos.run_node(PlantNode, 'plant_node', args, until=lambda node: node.done)
+    return qos.run_node(PlantNode, 'plant_node', args, until=_finished)
+
+
+def _finished(node):
+    return node.done and time.monotonic() - node.done_wall >= node.params['linger_s']
 
 
 if __name__ == '__main__':
