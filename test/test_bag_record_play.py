@@ -347,14 +347,11 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
 
 # -- the player ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize('fixture', ['talker_mcap', 'talker_sqlite3'])
-def test_play_of_a_rosbag2_bag_republishes_the_strings(node, fixture):
-    from std_msgs.msg import String
-    got = []
-    node.node.create_subscription(String, '/topic', lambda m: got.append(m.data),
-                                  qos.reliable(10))
-    proc = subprocess.Popen(_module('play', FIXTURES / fixture, '--rate', 5, '--delay', 0.5,
-                                    '--wait-for-subscribers', 1, '--no-clock'),
+def _play(node, bag, *args):
+    """Run ``stewart bag play BAG ARGS`` (once ``node``'s subscription is matched) while
+    spinning ``node``; returns its (stdout, stderr), asserting exit status 0."""
+    proc = subprocess.Popen(_module('play', bag, '--delay', 0.5, '--wait-for-subscribers', 1,
+                                    *args),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=_env(), cwd=REPO)
     try:
@@ -366,6 +363,16 @@ def test_play_of_a_rosbag2_bag_republishes_the_strings(node, fixture):
             proc.kill()
             proc.wait()
     assert proc.returncode == 0, err
+    return out, err
+
+
+@pytest.mark.parametrize('fixture', ['talker_mcap', 'talker_sqlite3'])
+def test_play_of_a_rosbag2_bag_republishes_the_strings(node, fixture):
+    from std_msgs.msg import String
+    got = []
+    node.node.create_subscription(String, '/topic', lambda m: got.append(m.data),
+                                  qos.reliable(10))
+    out, err = _play(node, FIXTURES / fixture, '--rate', 5, '--no-clock')
     assert got == [f'Hello, world! {i}' for i in range(10)], (got, out, err)
     assert '/topic 10' in out.strip().splitlines()[-1]
 
@@ -389,19 +396,7 @@ def test_rate_2_halves_the_wall_time(node, tmp_path):
     node.node.create_subscription(Float64MultiArray, topic,
                                   lambda m: arrivals.append((time.monotonic(), m.data[0])),
                                   qos.reliable(100))
-    proc = subprocess.Popen(_module('play', tmp_path / 'probe', '--rate', 2, '--delay', 0.5,
-                                    '--wait-for-subscribers', 1, '--namespace', ns),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=_env(), cwd=REPO)
-    try:
-        node.spin_until(lambda: proc.poll() is not None, 30.0)
-        node.spin_for(0.2)
-        out, err = proc.communicate(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
+    out, err = _play(node, tmp_path / 'probe', '--rate', 2, '--namespace', ns)
     m = re.search(r'in ([0-9.]+) s wall for ([0-9.]+) s of bag time', out)
     assert m, out
     schedule = float(m.group(1)) / float(m.group(2))

@@ -753,14 +753,20 @@ def command(args, platform):
 
     :raises BagError / StewartError: one line (the CLI prints it and exits 2).
     """
-    import json
     summary = analyze(args.bag, args.out, platform, namespace=args.namespace or '',
                       force=bool(args.force), plots=getattr(args, 'plots', True))
+    return print_summary(summary, args, text_summary)
+
+
+def print_summary(summary, args, text):
+    """Print a bag tool's summary (one JSON object with ``--json``, else ``text(summary)``);
+    returns 0."""
+    import json
     summary['out'] = str(args.out)
     if getattr(args, 'json', False):
         print(json.dumps(summary, allow_nan=False))
     else:
-        print(text_summary(summary))
+        print(text(summary))
     return 0
 
 

@@ -45,7 +45,8 @@ from ..argtypes import positive_float
 from ..errors import StewartError
 from ..kinematics import LEG_NAMES
 from . import bagio
-from .analyze import add_bag_out_options, latest_at_or_before, prepare_out_dir, read_run
+from .analyze import (add_bag_out_options, latest_at_or_before, prepare_out_dir,
+                      print_summary, read_run)
 
 #: Fitted band [Hz] (the resonance and the valve's corner), and the coherence band.
 BAND_HZ = (1.0, 150.0)
@@ -422,7 +423,6 @@ def command(args, platform):
 
     :raises BagError / StewartError: one line (the CLI prints it and exits 2).
     """
-    import json
     fmin = getattr(args, 'fmin', BAND_HZ[0])
     fmax = getattr(args, 'fmax', BAND_HZ[1])
     if fmax <= fmin:
@@ -433,9 +433,4 @@ def command(args, platform):
     summary = identify_bag(args.bag, args.out, platform, namespace=args.namespace or '',
                            force=bool(args.force), fmin=fmin, fmax=fmax, nperseg=nperseg,
                            delay_samples=getattr(args, 'delay_samples', None))
-    summary['out'] = str(args.out)
-    if getattr(args, 'json', False):
-        print(json.dumps(summary, allow_nan=False))
-    else:
-        print(text_summary(summary))
-    return 0
+    return print_summary(summary, args, text_summary)
