@@ -102,7 +102,7 @@ def test_synthetic_bag_topics_and_layouts(closed_loop):
 
 
 def test_dims_match_ros_io():
-    ros_io = pytest.importorskip('stewart_platform.ros_io', exc_type=ImportError)
+    ros_io = pytest.importorskip('stewart_platform.ros_io')
     assert syn.DIMS['leg_state'] == ros_io.LEG_STATE_DIMS
     assert syn.DIMS['valve_command'] == ros_io.LEG_VECTOR_DIMS
     assert syn.DIMS['leg_length_setpoint'] == ros_io.LEG_VECTOR_DIMS
