@@ -56,6 +56,14 @@ def nonnegative_int(text):
     return value
 
 
+def positive_int(text):
+    """Argparse type: an integer >= 1."""
+    value = nonnegative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{text} must be >= 1')
+    return value
+
+
 def one_line(exc):
     """An exception (or text) as one line."""
     return ' '.join(str(exc).split()) or type(exc).__name__

@@ -36,7 +36,7 @@ import sys
 from pathlib import Path
 
 from .argtypes import (EXIT_USAGE, finite_float, nonnegative_float, nonnegative_int,
-                       positive_float)
+                       positive_float, positive_int)
 from .errors import StewartError
 
 AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
@@ -95,13 +95,7 @@ _finite_float = finite_float
 _positive_float = positive_float
 _nonnegative_float = nonnegative_float
 _nonnegative_int = nonnegative_int
-
-
-def _positive_int(text):
-    value = nonnegative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'{text} must be >= 1')
-    return value
+_positive_int = positive_int
 
 
 # --- conversions and formatting --------------------------------------------------------------

@@ -87,7 +87,8 @@ def _mm(v):
 
 def _text(run):
     fig, a = run['run'], run['analysis']
-    lines = bringup_lines(fig)
+    from .bringup import format_figures
+    lines = format_figures(fig, 'lockstep')      # stewart run's own text
     off = run['offline']
     lines.append(f'the recorded leg_state against the offline closed loop: max |l - l_offline| = '
                  f'{off["max_abs_length_diff_m"]:.3g} m over {off["samples"]} samples'
@@ -97,12 +98,6 @@ def _text(run):
         lines.append(f'from the bag ({a["samples"]} leg_state samples): FK x error RMS '
                      f'{_mm(x["rms"][0])} mm, peak {_mm(x["peak"][0])} mm')
     return lines
-
-
-def bringup_lines(fig):
-    """The bring-up's own tracking figures (``stewart run``'s text)."""
-    from .bringup import format_figures
-    return format_figures(fig, 'lockstep')
 
 
 def report_section(run, prefix):
@@ -137,24 +132,13 @@ def report_section(run, prefix):
              f'- Sample times from {a["time_source"]} '
              f'({"one /clock per leg_state: exact" if a["time_source"] == "clock" else "log times"}'
              ').', '']
-    legs = a['legs']
-    rows = []
-    for key, what in (('vs_setpoint', 'setpoint received - measured'),
-                      ('vs_pose_command_ik', 'IK(pose_command) - measured')):
-        v = legs.get(key)
-        if v and v.get('samples'):
-            rows.append([what, 'RMS'] + [_mm(r) for r in v['rms']])
-            rows.append(['', 'peak'] + [_mm(r) for r in v['peak']])
+    rows = _rms_peak_rows(a['legs'], (('vs_setpoint', 'setpoint received - measured'),
+                                      ('vs_pose_command_ik', 'IK(pose_command) - measured')))
     if rows:
         lines += ['Leg tracking [mm]:', '', _table(['', ''] + list(LEG_NAMES), rows), '']
-    cart = a['cartesian']
-    rows = []
-    for key, what in (('vs_pose_command', 'FK(measured lengths) - pose_command'),
-                      ('vs_platform_pose', 'FK(measured lengths) - platform_pose (truth)')):
-        v = cart.get(key)
-        if v and v.get('samples'):
-            rows.append([what, 'RMS'] + [_mm(r) for r in v['rms']])
-            rows.append(['', 'peak'] + [_mm(r) for r in v['peak']])
+    rows = _rms_peak_rows(a['cartesian'], (
+        ('vs_pose_command', 'FK(measured lengths) - pose_command'),
+        ('vs_platform_pose', 'FK(measured lengths) - platform_pose (truth)')))
     if rows:
         lines += ['Cartesian tracking (forward kinematics of the recorded leg lengths) [mm, '
                   'mrad]:', '', _table(['', ''] + list(AXES), rows), '']
@@ -176,6 +160,18 @@ def report_section(run, prefix):
         if name:
             lines += [f'![{key}]({prefix}{ANALYSIS_DIR}/{name})', '']
     return lines
+
+
+def _rms_peak_rows(stats, comparisons):
+    """Table rows (an RMS and a peak row [mm, mrad] per comparison) of analysis ``stats`` for
+    ``comparisons`` = ``((key, label), ...)``; comparisons without samples are left out."""
+    rows = []
+    for key, what in comparisons:
+        v = stats.get(key)
+        if v and v.get('samples'):
+            rows.append([what, 'RMS'] + [_mm(r) for r in v['rms']])
+            rows.append(['', 'peak'] + [_mm(r) for r in v['peak']])
+    return rows
 
 
 def _table(header, rows):
