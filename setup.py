@@ -14,8 +14,8 @@ PACKAGE_NAME = 'stewart_platform'
 # One place for every executable: add node executables here as
 # '<exe name>': '<module>:<function>'.
 EXECUTABLES = {
-    'stewart': 'stewart_platform.cli:main',
-    'kinematics_node': 'stewart_platform.kinematics_node:main',
+    'stewart': 'stewart_platform.app.cli:main',
+    'kinematics_node': 'stewart_control.kinematics_node:main',
     'controller_node': 'stewart_control.controller_node:main',
     'plant_node': 'stewart_sim.plant_node:main',
     'trajectory_node': 'stewart_control.trajectory_node:main',
@@ -28,7 +28,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml']),
-        ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.yaml') + glob('config/*.xml'))),
         ('share/' + PACKAGE_NAME + '/msg_docs', sorted(glob('msg_docs/*.md'))),
     ],
     install_requires=['setuptools'],

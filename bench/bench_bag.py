@@ -9,7 +9,7 @@
 
 Prints one JSON object per line (figure, value, unit, target, baseline, ratio):
 
-* ``write``: writing the bag (:func:`stewart_platform.bag.synthetic.write_run_bag`, mcap) of a
+* ``write``: writing the bag (:func:`stewart_platform.app.bag.synthetic.write_run_bag`, mcap) of a
   closed-loop x-sine run (:func:`stewart_sim.closed_loop.run_closed_loop`, pressure feedback;
   topics leg_state, /clock, valve_command, leg_length_setpoint, pose_command and platform_pose
   at 1 kHz, diagnostics at 2 Hz).
@@ -21,7 +21,7 @@ Prints one JSON object per line (figure, value, unit, target, baseline, ratio):
   baseline rate.
 * ``read_rate_one_pass``: the same messages read in one pass of rosbags' own storage reader
   (``Bag.messages``), then decoded: what the index reader saves.
-* ``analyze``: wall time of :func:`stewart_platform.bag.analyze.analyze` (report, plots,
+* ``analyze``: wall time of :func:`stewart_platform.app.bag.analyze.analyze` (report, plots,
   summary) on the bag; target <= 20 s for 10 minutes at 1 kHz. Ratio = wall time / the bag's
   duration.
 
@@ -43,9 +43,9 @@ except ImportError:  # a bare checkout: use the source tree
 
 import numpy as np  # noqa: E402
 
-from stewart_platform.bag import analyze as an  # noqa: E402
-from stewart_platform.bag import bagio  # noqa: E402
-from stewart_platform.bag import synthetic as syn  # noqa: E402
+from stewart_platform.app.bag import analyze as an  # noqa: E402
+from stewart_platform.app.bag import bagio  # noqa: E402
+from stewart_platform.app.bag import synthetic as syn  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
 
 READ_MIN_MSG_PER_S = 200_000.0

@@ -8,7 +8,7 @@
     python bench/bench_ros.py --realtime-duration 60   # the issue's 60 s realtime run at 1 kHz
     python bench/bench_ros.py --json out.json          # also write every figure as JSON
 
-Cases (each ``stewart_platform.bringup``, i.e. ``stewart run``, four node processes and a
+Cases (each ``stewart_platform.app.bringup``, i.e. ``stewart run``, four node processes and a
 monitor, x-sine 0.05 m at 1 Hz):
 
 * lockstep, per executor (``events``, ``single``), the default set-up (trajectory at 100 Hz, no
@@ -58,7 +58,7 @@ def _echo_main(namespace, executor):
     from rclpy.executors import ExternalShutdownException
     from std_msgs.msg import Float64MultiArray
 
-    from stewart_platform import qos
+    from stewart_platform.ros import qos
     rclpy.init(args=[])
     node = rclpy.create_node('echo', namespace=namespace)
     out = Float64MultiArray(data=[0.0] * COMMAND_VALUES)
@@ -70,7 +70,8 @@ def _echo_main(namespace, executor):
 
     node.create_subscription(Float64MultiArray, 'ping', on_ping, qos.LOOP)
     try:
-        qos.spin_node(node, executor)
+        from stewart_platform.ros import runtime
+        runtime.spin_node(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -84,15 +85,16 @@ def ping_pong(executor, n, namespace):
     import rclpy
     from std_msgs.msg import Float64MultiArray
 
-    from stewart_platform import qos
-    from stewart_platform.bringup import stop_process
+    from stewart_platform.ros import qos
+    from stewart_platform.app.bringup import stop_process
     child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), '--echo',
                               '--executor', executor, '--namespace', namespace],
                              start_new_session=True, stdin=subprocess.DEVNULL)
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx)
     node = rclpy.create_node('pinger', namespace=namespace, context=ctx)
-    exe = qos.make_executor(executor, ctx)
+    from stewart_platform.ros import runtime
+    exe = runtime.make_executor(executor, ctx)
     exe.add_node(node)
     got = []
     node.create_subscription(Float64MultiArray, 'pong', lambda m: got.append(m.data[0]),
@@ -130,7 +132,7 @@ def ping_pong(executor, n, namespace):
 def offline_per_sample(platform, k_total=1000):
     """Wall time per sample of the offline closed loop (in process, no ROS) [s]."""
     from stewart_control.laws import make_law
-    from stewart_platform.bringup import RunConfig, reference_setpoints
+    from stewart_platform.app.bringup import RunConfig, reference_setpoints
     from stewart_sim.closed_loop import run_closed_loop
     from stewart_sim.plant import Plant
     sp = reference_setpoints(RunConfig(preset_file=''), platform, k_total)
@@ -145,7 +147,7 @@ def offline_per_sample(platform, k_total=1000):
 
 def run_case(platform, preset_file, namespace, **cfg):
     """One bring-up run; returns its figures (and the arrival statistics of leg_state)."""
-    from stewart_platform import bringup
+    from stewart_platform.app import bringup
     config = bringup.RunConfig(preset_file=str(preset_file), namespace=namespace, **cfg)
     res = bringup.run(config, platform)
     fig = res.figures()

@@ -62,11 +62,14 @@ from std_msgs.msg import Float64MultiArray
 
 from stewart_control.feedforward import friction
 from stewart_control.laws import LAW_NAMES, make_law
-from stewart_platform import qos, ros_io
+from stewart_platform.ros import qos
+from stewart_platform.ros import runtime
+from stewart_platform.ros import messages as ros_io
+from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.dynamics import static_leg_forces
 from stewart_platform.errors import InputError
 from stewart_platform.hydraulics import operating_point, static_pressures
-from stewart_platform.node_params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
 
 #: Gain parameters and the law attribute each sets.
 GAIN_PARAMS = {'kp_per_m2': 'kp', 'kq_m2ps': 'kq', 'kff': 'kff'}
@@ -300,7 +303,7 @@ class ControllerNode(Node):
             level, text = ros_io.WARN, f'{self.rejects.total} rejected message(s)'
         values = {'law': self.law.name, 'kp [1/m^2]': self.law.kp,
                   'sync_setpoints': self.sync, 'holding': self.holding,
-                  'leg faults': ''.join('ABCDEF'[i] for i in np.flatnonzero(self.law.fault)),
+                  'leg faults': ''.join(LEG_NAMES[i] for i in np.flatnonzero(self.law.fault)),
                   'last command': self.command}
         if self.model_based:
             values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
@@ -314,7 +317,7 @@ class ControllerNode(Node):
 
 def main(args=None):
     """Run the controller node until shutdown; exit status 2 on a bad parameter."""
-    return qos.run_node(ControllerNode, 'controller_node', args)
+    return runtime.run_node(ControllerNode, 'controller_node', args)
 
 
 if __name__ == '__main__':

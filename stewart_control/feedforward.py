@@ -60,7 +60,7 @@ def pressure_feedforward(platform, poses, rates, accels, legs='none', payload_ma
     :param platform: :class:`stewart_platform.preset.Platform`.
     :param poses: desired poses (N, 6) or (6,) [m, rad].
     :param rates: their time derivatives, same shape [m/s, rad/s] (pose-coordinate rates, as
-        :mod:`stewart_sim.trajectories` returns them).
+        :mod:`stewart_control.trajectories` returns them).
     :param accels: second derivatives, same shape [m/s^2, rad/s^2].
     :param legs: inverse-dynamics leg model, ``'none'`` (eq. 14), ``'paper'`` (eq. 13) or
         ``'exact'``.

@@ -3,7 +3,7 @@
 r"""The trajectory node: a stand-in for motion cueing that publishes ``pose_command``.
 
 Publishes ``pose_command`` (PoseStamped in ``frame_id``, default ``stewart_base``) from a
-generator of :mod:`stewart_sim.trajectories` (``generator``: ``sine`` along one axis, ``step``,
+generator of :mod:`stewart_control.trajectories` (``generator``: ``sine`` along one axis, ``step``,
 ``chirp``, or ``csv``, a file of timestamped poses ``t, x, y, z, roll, pitch, yaw`` [s, m, rad],
 linearly interpolated and held at its ends), at ``rate_hz`` (default 100.0 Hz) in ROS time, and
 ``diagnostics``. Motion is about ``centre_pose`` (default the preset's home pose).
@@ -40,10 +40,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from stewart_platform import qos, ros_io
+from stewart_platform.ros import qos
+from stewart_platform.ros import runtime
+from stewart_platform.ros import messages as ros_io
 from stewart_platform.errors import InputError, StewartError
-from stewart_platform.node_params import NodeParam, NodeParameters, ParameterError
-from stewart_sim import trajectories
+from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_control import trajectories
 
 GENERATORS = ('sine', 'step', 'chirp', 'csv')
 #: Most grid points published for one clock message (a larger jump publishes the latest only).
@@ -244,7 +246,7 @@ class TrajectoryNode(Node):
 
 def main(args=None):
     """Run the trajectory node until shutdown; exit status 2 on a bad parameter."""
-    return qos.run_node(TrajectoryNode, 'trajectory_node', args)
+    return runtime.run_node(TrajectoryNode, 'trajectory_node', args)
 
 
 if __name__ == '__main__':

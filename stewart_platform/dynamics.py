@@ -23,9 +23,9 @@ Inverse dynamics solves it for ``f`` (eq. 13, 14); the plant's forward dynamics 
 
 import numpy as np
 
-from . import kernels
-from .errors import InputError
-from .kinematics import as_poses
+from stewart_platform import kernels
+from stewart_platform.errors import InputError
+from stewart_platform.kinematics import as_poses
 
 LEG_MODELS = {'none': kernels.LEGS_NONE, 'paper': kernels.LEGS_PAPER,
               'exact': kernels.LEGS_EXACT}
@@ -157,7 +157,7 @@ def energy(platform, poses, twists, *, legs='exact', payload_mass=0.0):
     check of the equations of motion through the power balance ``sum(f l_dot) = dE/dt``. With
     ``legs='none'`` the legs are massless.
     """
-    from .kinematics import inverse_kinematics, leg_velocity_jacobians, rotation_matrix
+    from stewart_platform.kinematics import inverse_kinematics, leg_velocity_jacobians, rotation_matrix
     _leg_model(legs)
     q, single = as_poses(poses)
     nu = _as_twists(twists, q.shape[0], 'twists')

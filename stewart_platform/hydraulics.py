@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .errors import InputError
+from stewart_platform.errors import InputError
 
 _OPTS = dict(cache=True, nogil=True)
 
@@ -311,7 +311,7 @@ def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_la
     length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
     area = act.bore_area
     if p_c is None:
-        from .dynamics import static_leg_forces
+        from stewart_platform.dynamics import static_leg_forces
         p_c = float(np.mean(static_pressures(platform, static_leg_forces(platform, legs='none'))))
     op = operating_point(platform, p_c, x_v)
     volume = area * (length - geo.l_min) + act.dead_volume

@@ -703,3 +703,18 @@ def inverse_dynamics_batch(b, p, params, legs_model, poses, twists, twist_dots, 
             lu_solve_transposed(lu, piv, q, forces_out[n])
         else:
             forces_out[n, :] = np.nan
+
+
+@njit(**_OPTS)
+def quat_to_matrix(x, i, out):
+    """Rotation matrix of the unit quaternion (x, y, z, w) stored at ``x[i:i + 4]``, into ``out``."""
+    qx, qy, qz, qw = x[i], x[i + 1], x[i + 2], x[i + 3]
+    out[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    out[0, 1] = 2.0 * (qx * qy - qz * qw)
+    out[0, 2] = 2.0 * (qx * qz + qy * qw)
+    out[1, 0] = 2.0 * (qx * qy + qz * qw)
+    out[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    out[1, 2] = 2.0 * (qy * qz - qx * qw)
+    out[2, 0] = 2.0 * (qx * qz - qy * qw)
+    out[2, 1] = 2.0 * (qy * qz + qx * qw)
+    out[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
-from .errors import InputError, WorkspaceError
-
-LEG_NAMES = 'ABCDEF'
+from stewart_platform import kernels
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.errors import InputError, WorkspaceError
+from stewart_platform.rotations import matrix_to_rpy, rotation_matrix  # noqa: F401 (re-exported)
 
 #: Default Newton tolerance on the leg-length residual [m].
 FK_TOL = 1e-11
@@ -46,26 +46,6 @@ def as_poses(poses, name='pose'):
         raise InputError(f'{name} holds a non-finite value {arr[tuple(bad)]!r} at index '
                          f'{tuple(int(i) for i in bad) if not single else int(bad[1])}')
     return np.ascontiguousarray(arr), single
-
-
-def rotation_matrix(rpy):
-    """``b_R_p`` of roll-pitch-yaw angles, (3,) -> (3, 3) or (N, 3) -> (N, 3, 3)."""
-    arr = np.asarray(rpy, dtype=np.float64)
-    flat = arr.reshape(-1, 3)
-    out = np.empty((flat.shape[0], 3, 3))
-    for n in range(flat.shape[0]):
-        kernels.rpy_to_matrix(flat[n, 0], flat[n, 1], flat[n, 2], out[n])
-    return out.reshape(arr.shape[:-1] + (3, 3))
-
-
-def matrix_to_rpy(rot):
-    """Roll-pitch-yaw of rotation matrices, (3, 3) -> (3,) or (N, 3, 3) -> (N, 3) [rad]."""
-    arr = np.asarray(rot, dtype=np.float64)
-    flat = arr.reshape(-1, 3, 3)
-    out = np.empty((flat.shape[0], 3))
-    for n in range(flat.shape[0]):
-        kernels.matrix_to_rpy(flat[n], out[n])
-    return out.reshape(arr.shape[:-2] + (3,))
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import PresetError
-from .schema import FIELDS_BY_NAME, PRESET_FIELDS
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.errors import PresetError
+from stewart_platform.schema import FIELDS_BY_NAME, PRESET_FIELDS
 
 DEFAULT_PRESET = 'ubc_1997'
 
@@ -378,7 +379,7 @@ def _check_platform(platform, source):
         if dist.min() < 1e-6:
             i, j = np.unravel_index(np.argmin(dist), dist.shape)
             raise PresetError(
-                f'{source}: geometry.{name}_joint_*: joints {"ABCDEF"[i]} and {"ABCDEF"[j]} '
+                f'{source}: geometry.{name}_joint_*: joints {LEG_NAMES[i]} and {LEG_NAMES[j]} '
                 'coincide (six distinct joints needed)', field=f'geometry.{name}_joint_x_m')
     home = geo.home_pose
     if home[2] >= 0.0:
@@ -387,13 +388,13 @@ def _check_platform(platform, source):
             'below the base)', field='geometry.home_pose', value=tuple(home),
             allowed='z < 0 m')
     # Imported here: kinematics imports this module for the type only.
-    from . import kinematics
+    from stewart_platform import kinematics
     lengths = kinematics.leg_lengths(geo, home)
     bad = np.flatnonzero((lengths < geo.l_min) | (lengths > geo.l_max))
     if bad.size:
         i = int(bad[0])
         raise PresetError(
-            f'{source}: geometry.home_pose puts leg {"ABCDEF"[i]} at {lengths[i]:.4f} m, outside '
+            f'{source}: geometry.home_pose puts leg {LEG_NAMES[i]} at {lengths[i]:.4f} m, outside '
             f'the stroke [{geo.l_min:g}, {geo.l_max:g}] m', field='geometry.home_pose',
             value=tuple(home), allowed=f'leg lengths in [{geo.l_min:g}, {geo.l_max:g}] m')
     cond = np.linalg.cond(kinematics.jacobian(geo, home))

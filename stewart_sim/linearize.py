@@ -43,11 +43,12 @@ import numpy as np
 
 from stewart_platform import dynamics
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import LEG_NAMES, jacobian
+from stewart_platform.conventions import AXES, LEG_NAMES
+from stewart_platform.kinematics import jacobian
+from stewart_platform.rotations import quaternion_exp, quaternion_multiply
 
-from . import plant as plant_mod
+from stewart_sim import plant as plant_mod
 
-POSE_AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 TANGENT_SIZE = 30
 TANGENT_STATE_NAMES = (
     ('dx', 'dy', 'dz', 'theta_x', 'theta_y', 'theta_z', 'vx', 'vy', 'vz', 'wx', 'wy', 'wz')
@@ -59,25 +60,6 @@ GROUPS = {'pose': slice(0, 6), 'twist': slice(6, 12), 'pressure': slice(12, 18),
 
 
 # -- SO(3) helpers -----------------------------------------------------------------------------
-def _quat_mul(a, b):
-    """Hamilton product of quaternions (x, y, z, w)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz])
-
-
-def _quat_exp(phi):
-    """Unit quaternion (x, y, z, w) of the rotation vector ``phi`` (3,) [rad]."""
-    angle = float(np.linalg.norm(phi))
-    if angle < 1e-12:
-        return np.array([0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2], 1.0])
-    axis = np.asarray(phi) / angle
-    return np.concatenate([math.sin(0.5 * angle) * axis, [math.cos(0.5 * angle)]])
-
-
 def _skew(v):
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
@@ -99,7 +81,7 @@ def retract(x0, dx):
     dx = np.asarray(dx, dtype=np.float64)
     x = np.empty(plant_mod.STATE_SIZE)
     x[0:3] = x0[0:3] + dx[0:3]
-    q = _quat_mul(_quat_exp(dx[3:6]), x0[3:7])
+    q = quaternion_multiply(quaternion_exp(dx[3:6]), x0[3:7])
     x[3:7] = q / np.linalg.norm(q)
     x[7:31] = x0[7:31] + dx[6:30]
     return x
@@ -112,7 +94,7 @@ def tangent_rate(x, xdot, dtheta):
     """
     q, qdot = x[3:7], xdot[3:7]
     conj = np.array([-q[0], -q[1], -q[2], q[3]])
-    omega = 2.0 * _quat_mul(qdot, conj)[:3]           # q_dot = 1/2 (omega, 0) (x) q
+    omega = 2.0 * quaternion_multiply(qdot, conj)[:3]           # q_dot = 1/2 (omega, 0) (x) q
     out = np.empty(TANGENT_SIZE)
     out[0:3] = xdot[0:3]
     out[3:6] = _inv_left_jacobian(dtheta) @ omega
@@ -225,7 +207,7 @@ def motion_shares(pose_vector, weights=None):
     e = (v * w) ** 2
     total = e.sum()
     e = e / total if total > 0 else e
-    return {axis: float(e[i]) for i, axis in enumerate(POSE_AXES)}
+    return {axis: float(e[i]) for i, axis in enumerate(AXES)}
 
 
 def modes(ss, pose_weights=None, include_real=True, cluster_rtol=1e-6):
@@ -286,7 +268,7 @@ def _cluster_order(mode_list, rtol):
         f0 = mode_list[k].frequency_hz
         while end < len(mode_list) and abs(mode_list[end].frequency_hz - f0) <= rtol * abs(f0):
             end += 1
-        out += sorted(mode_list[k:end], key=lambda m: (m.kind, POSE_AXES.index(m.motion)))
+        out += sorted(mode_list[k:end], key=lambda m: (m.kind, AXES.index(m.motion)))
         k = end
     return out
 
@@ -325,16 +307,16 @@ def label_motions(frequencies, pose_vectors, weights=None, rtol=1e-6):
             axis_share = np.sum(np.abs(u[:, :rank]) ** 2, axis=1)
             total = axis_share.sum()
             sub = {a: float(axis_share[i] / total) if total > 0 else 0.0
-                   for i, a in enumerate(POSE_AXES)}
+                   for i, a in enumerate(AXES)}
             free = list(np.argsort(-axis_share)[:len(members)])
             own = {j: motion_shares(vecs[j]) for j in members}
-            pairs = sorted(((own[j][POSE_AXES[i]], j, i) for j in members for i in free),
+            pairs = sorted(((own[j][AXES[i]], j, i) for j in members for i in free),
                            reverse=True)
             done = set()
             for _, j, i in pairs:
                 if j in done or i not in free:
                     continue
-                out[j] = (POSE_AXES[i], sub)
+                out[j] = (AXES[i], sub)
                 done.add(j)
                 free.remove(i)
             for j in members:            # more members than axes (e.g. 6 valves): own label

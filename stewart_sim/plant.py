@@ -31,9 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from stewart_platform import dynamics, hydraulics, kernels
+from stewart_platform import dynamics, hydraulics, kernels, rotations
 from stewart_platform.errors import InputError, StewartError
 from stewart_platform.kinematics import as_poses, leg_lengths
+from stewart_platform.rotations import poses_of_pose7
 
 STATE_SIZE = 31
 SL_POS, SL_QUAT, SL_VEL, SL_OMEGA = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
@@ -50,21 +51,6 @@ class StepSizeError(StewartError, ValueError):
 
 
 @njit(**_OPTS)
-def quat_to_matrix(x, i, out):
-    """Rotation matrix of the unit quaternion (x, y, z, w) stored at ``x[i:i + 4]``, into ``out``."""
-    qx, qy, qz, qw = x[i], x[i + 1], x[i + 2], x[i + 3]
-    out[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
-    out[0, 1] = 2.0 * (qx * qy - qz * qw)
-    out[0, 2] = 2.0 * (qx * qz + qy * qw)
-    out[1, 0] = 2.0 * (qx * qy + qz * qw)
-    out[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
-    out[1, 2] = 2.0 * (qy * qz - qx * qw)
-    out[2, 0] = 2.0 * (qx * qz - qy * qw)
-    out[2, 1] = 2.0 * (qy * qz + qx * qw)
-    out[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
-
-
-@njit(**_OPTS)
 def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
     """Right-hand side of one platform: writes ``xdot`` (31,) for state ``x`` and input ``u``.
 
@@ -75,7 +61,7 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
         d[k] = x[k]
     for k in range(6):
         nu[k] = x[7 + k]
-    quat_to_matrix(x, 3, rot)
+    kernels.quat_to_matrix(x, 3, rot)
     kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
     hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
                               ldot, hp, force)
@@ -206,7 +192,7 @@ def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, period, n_
 def outputs_kernel(x, b, p, length_out, ldot_out):
     """Leg lengths and rates (6,) of a state (eq. 1, 2)."""
     rot = np.empty((3, 3))
-    quat_to_matrix(x, 3, rot)
+    kernels.quat_to_matrix(x, 3, rot)
     r = np.empty((6, 3))
     a = np.empty((6, 3))
     jac = np.empty((6, 6))
@@ -235,23 +221,9 @@ class PlantParams:
     hp: np.ndarray
 
 
-def quaternion_from_rpy(rpy):
-    """Unit quaternion (x, y, z, w) of roll-pitch-yaw [rad] (R = Rz Ry Rx)."""
-    r, pch, y = 0.5 * np.asarray(rpy, dtype=np.float64)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(pch), np.sin(pch), np.cos(y), np.sin(y)
-    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
-
-
 def pose_of_state(x):
-    """Pose (x, y, z, roll, pitch, yaw) of a state (31,) or states (N, 31)."""
-    from stewart_platform.kinematics import matrix_to_rpy
-    xs = np.atleast_2d(x)
-    rot = np.empty((xs.shape[0], 3, 3))
-    for n in range(xs.shape[0]):
-        quat_to_matrix(np.ascontiguousarray(xs[n]), 3, rot[n])
-    pose = np.concatenate([xs[:, 0:3], matrix_to_rpy(rot)], axis=1)
-    return pose[0] if np.ndim(x) == 1 else pose
+    """Pose (x, y, z, roll, pitch, yaw) of a state (31,) or states (N, 31) (quaternion normalised)."""
+    return poses_of_pose7(np.asarray(x, dtype=np.float64)[..., :7])
 
 
 def _check_state(x, writable=False):
@@ -367,7 +339,7 @@ class Plant:
         x_v = np.array([hydraulics.null_spool(pc, self.params.hp) for pc in p_c])
         x0 = np.zeros(STATE_SIZE)
         x0[SL_POS] = q[0, :3]
-        x0[SL_QUAT] = quaternion_from_rpy(q[0, 3:])
+        x0[SL_QUAT] = rotations.quaternion_from_rpy(q[0, 3:])
         x0[SL_P] = p_c
         x0[SL_XV] = x_v
         return x0, x_v / act.spool_max

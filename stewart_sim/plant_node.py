@@ -69,9 +69,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64MultiArray
 
-from stewart_platform import qos, ros_io
+from stewart_platform.ros import qos
+from stewart_platform.ros import runtime
+from stewart_platform.ros import messages as ros_io
 from stewart_platform.errors import StewartError
-from stewart_platform.node_params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
 from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, make_backend
 
 MODES = ('lockstep', 'realtime')
@@ -406,7 +408,7 @@ class PlantNode(Node):
 
 def main(args=None):
     """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad parameter."""
-    return qos.run_node(PlantNode, 'plant_node', args, until=_finished)
+    return runtime.run_node(PlantNode, 'plant_node', args, until=_finished)
 
 
 def _finished(node):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart_platform.kinematics import LEG_NAMES
+from stewart_platform.conventions import LEG_NAMES
 
 
 def ensure_out_dir(path):

@@ -22,7 +22,7 @@ from numba import njit
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 
-from .plant import DEFAULT_STEP_S, STABILITY
+from stewart_sim.plant import DEFAULT_STEP_S, STABILITY
 
 _OPTS = dict(cache=True, nogil=True)
 

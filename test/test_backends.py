@@ -12,7 +12,7 @@ from stewart_platform.preset import load_preset
 from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, SimBackend, make_backend
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.plant import Plant
-from stewart_sim.trajectories import sine
+from stewart_control.trajectories import sine
 
 pytestmark = pytest.mark.model
 

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """``stewart bag analyze`` / ``identify`` on synthetic bags (ROS-free: rosbags only).
 
-The bags are written by :mod:`stewart_platform.bag.synthetic` from offline runs (the
+The bags are written by :mod:`stewart_platform.app.bag.synthetic` from offline runs (the
 closed-loop harness, the identification experiment's heave record) or from hand-made arrays,
 so every number the analysis reports can be checked against the arrays it came from.
 """
@@ -15,12 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stewart_platform.bag import analyze as an
-from stewart_platform.bag import bagio
-from stewart_platform.bag import identify as bid
-from stewart_platform.bag import synthetic as syn
+from stewart_platform.app.bag import analyze as an
+from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag import identify as bid
+from stewart_platform.app.bag import synthetic as syn
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
+from stewart_platform.rotations import pose7_of_poses, poses_of_pose7
+from stewart_platform.ros.topics import ARRAY_DIMS
 
 pytestmark = pytest.mark.model
 
@@ -88,36 +90,17 @@ def test_synthetic_bag_topics_and_layouts(closed_loop):
         np.testing.assert_array_equal(t, np.arange(3000) * 1_000_000)
         # each message is what bagio's one-message encoder gives (the nodes' layout)
         assert datas[7] == bagio.array_message(closed_loop['res'].leg_state[7],
-                                               syn.DIMS['leg_state'])
+                                               ARRAY_DIMS['leg_state'])
         _, clk = bag.raw('/clock')
         np.testing.assert_array_equal(bagio.clock_ns(clk), t)
         _, pc = bag.raw('/pose_command')
         stamps, pose7, frames = bagio.pose_arrays(pc)
         assert frames == {'stewart_base'}
-        np.testing.assert_allclose(syn.poses_of_pose7(pose7), closed_loop['poses'], atol=1e-12)
+        np.testing.assert_allclose(poses_of_pose7(pose7), closed_loop['poses'], atol=1e-12)
         # /clock right after leg_state at the same time
         order = [(topic, t_ns) for topic, _, t_ns, _ in bag.messages(['/leg_state', '/clock'])]
         assert order[:4] == [('/leg_state', 0), ('/clock', 0), ('/leg_state', 1_000_000),
                              ('/clock', 1_000_000)]
-
-
-def test_dims_match_ros_io():
-    ros_io = pytest.importorskip('stewart_platform.ros_io')
-    assert syn.DIMS['leg_state'] == ros_io.LEG_STATE_DIMS
-    assert syn.DIMS['valve_command'] == ros_io.LEG_VECTOR_DIMS
-    assert syn.DIMS['leg_length_setpoint'] == ros_io.LEG_VECTOR_DIMS
-    assert syn.DIMS['leg_force_feedforward'] == ros_io.FEEDFORWARD_DIMS
-    assert syn.BASE_FRAME == ros_io.BASE_FRAME
-
-
-def test_pose7_roundtrip():
-    rng = np.random.default_rng(3)
-    poses = rng.uniform(-0.5, 0.5, (200, 6))
-    back = syn.poses_of_pose7(syn.pose7_of_poses(poses))
-    np.testing.assert_allclose(back, poses, atol=1e-12)
-    from stewart_sim.plant import quaternion_from_rpy
-    np.testing.assert_allclose(syn.pose7_of_poses(poses[:1])[0, 3:],
-                               quaternion_from_rpy(poses[0, 3:]), atol=1e-15)
 
 
 # -- analysis ----------------------------------------------------------------------------------
@@ -162,8 +145,8 @@ def test_fk_error_against_known_poses(platform, tmp_path):
     cmd = poses[::2] + offset
     stamps = syn.sample_times_ns(k, T_S)[::2]
     syn.write_run_bag(tmp_path / 'bag', T_S, ls, np.zeros((k, 6)),
-                      poses=(stamps, syn.pose7_of_poses(cmd)),
-                      platform_pose=syn.pose7_of_poses(poses))
+                      poses=(stamps, pose7_of_poses(cmd)),
+                      platform_pose=pose7_of_poses(poses))
     s = an.analyze(tmp_path / 'bag', tmp_path / 'out', platform, plots=False)
     c = s['cartesian']
     # interpolation between stamps 2 ms apart of a smooth command: errors of ~1e-6
@@ -252,7 +235,7 @@ def test_refuses_existing_output_without_force(closed_loop, platform, tmp_path):
 def test_bag_without_leg_state(platform, tmp_path):
     with bagio.BagWriter(tmp_path / 'bag') as w:
         w.add_topic('/valve_command', bagio.FLOAT64_ARRAY)
-        w.write('/valve_command', 0, bagio.array_message(np.zeros(6), syn.DIMS['valve_command']))
+        w.write('/valve_command', 0, bagio.array_message(np.zeros(6), ARRAY_DIMS['valve_command']))
     with pytest.raises(bagio.BagError, match='leg_state') as exc:
         an.analyze(tmp_path / 'bag', tmp_path / 'out', platform)
     assert '\n' not in str(exc.value)
@@ -291,9 +274,9 @@ def test_setpoint_as_the_controller_saw_it(platform, tmp_path):
         for i in range(k):
             if i % 10 == 5:
                 w.write('/leg_length_setpoint', i * 1_000_000,
-                        bagio.array_message(l0 + steps[i // 10], syn.DIMS['leg_length_setpoint']))
+                        bagio.array_message(l0 + steps[i // 10], ARRAY_DIMS['leg_length_setpoint']))
             w.write('/leg_state', i * 1_000_000,
-                    bagio.array_message(ls[i], syn.DIMS['leg_state']))
+                    bagio.array_message(ls[i], ARRAY_DIMS['leg_state']))
     s = an.analyze(path, tmp_path / 'out', platform, plots=False)
     idx = (np.arange(k) - 5) // 10
     seen = np.where(idx[:, None] >= 0, steps[np.maximum(idx, 0)][:, None], np.nan)
@@ -350,7 +333,7 @@ def test_identify_model_values_are_the_experiments(identified, platform):
     _, s, rec = identified
     from stewart_platform import hydraulics
     from stewart_sim import linearize as lin
-    from stewart_sim.experiments import identify as exp
+    from stewart_sim.experiments import noise_identification as exp
     m = s['model']
     mass = lin.heave_modal_mass(platform, legs='exact')['modal']
     model = hydraulics.leg_linear_model(platform, mass, length=m['length_m'],
@@ -437,8 +420,8 @@ def test_ros_free():
     import subprocess
     import sys
     code = ('import sys\n'
-            'import stewart_platform.bag.analyze, stewart_platform.bag.identify\n'
-            'import stewart_platform.bag.synthetic\n'
+            'import stewart_platform.app.bag.analyze, stewart_platform.app.bag.identify\n'
+            'import stewart_platform.app.bag.synthetic\n'
             'bad = sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "std_msgs", '
             '"geometry_msgs", "diagnostic_msgs", "builtin_interfaces", "rosidl_runtime_py"))\n'
             'print(",".join(bad))\n')
@@ -450,7 +433,7 @@ def test_ros_free():
 def test_fit_valve_cylinder_exact_response():
     """The chain fit recovers the five parameters of a noise-free response, from its own
     closed-form start (no guesses)."""
-    from stewart_sim import identify as ident
+    from stewart_sim import sysid as ident
     f = np.arange(1, 1200) * 0.25
     h = ident.valve_cylinder_response(f, 1.3, 2 * np.pi * 70.0, 0.7, 2 * np.pi * 38.0, 0.11,
                                       hold_s=1e-3)

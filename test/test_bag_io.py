@@ -1,6 +1,6 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""Reading and writing rosbag2 bags (stewart_platform.bag.bagio) and ``stewart bag info``.
+"""Reading and writing rosbag2 bags (stewart_platform.app.bag.bagio) and ``stewart bag info``.
 
 The fixtures in test/fixtures/rosbag2/ were written by a real ``ros2 bag record``; every
 other bag here is written by :class:`BagWriter` and read back by an independent reader too
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-from stewart_platform.bag import bagio
+from stewart_platform.app.bag import bagio
 
 #: Copies of ../shared/fixtures/rosbag2 (rosbag2's own test bags, Apache-2.0): the tests run
 #: from any clone.
@@ -31,7 +31,7 @@ VALVE_DIMS = (('leg', 6, 1),)
 
 
 def _stewart(*args, cwd=None):
-    return subprocess.run([sys.executable, '-m', 'stewart_platform.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'stewart_platform.app.cli', *map(str, args)],
                           capture_output=True, text=True, timeout=120, cwd=cwd)
 
 
@@ -174,7 +174,7 @@ def test_decoder_ignores_uninitialised_padding_of_wire_bytes():
     rosbags' exactly there, and the vectorised decoder must not read that as a new layout."""
     from rclpy.serialization import serialize_message
 
-    from stewart_platform import ros_io
+    from stewart_platform.ros import messages as ros_io
     rng = np.random.default_rng(3)
     vals = rng.normal(size=(50, 6, 3))
     wire = [bytearray(serialize_message(ros_io.leg_state_msg(v))) for v in vals]

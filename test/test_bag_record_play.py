@@ -26,8 +26,10 @@ import pytest
 pytest.importorskip('rclpy')
 yaml = pytest.importorskip('yaml')
 
-from stewart_platform import bringup, qos  # noqa: E402
-from stewart_platform.bag import bagio  # noqa: E402
+from stewart_platform.app import bringup  # noqa: E402
+from stewart_platform.ros import qos  # noqa: E402
+from stewart_platform.ros import runtime  # noqa: E402
+from stewart_platform.app.bag import bagio  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
 
 # Separate node processes on a shared 2-core machine: a rare scheduling stall is retried once.
@@ -50,7 +52,7 @@ def _env():
 
 
 def _module(name, *args):
-    return [sys.executable, '-m', f'stewart_platform.bag.{name}', *map(str, args)]
+    return [sys.executable, '-m', f'stewart_platform.app.bag.{name}', *map(str, args)]
 
 
 def _config(**kwargs):
@@ -74,7 +76,7 @@ class _Node:
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = qos.make_executor('single', self.context)
+        self.executor = runtime.make_executor('single', self.context)
         self.executor.add_node(self.node)
 
     def spin_for(self, seconds):
@@ -252,7 +254,7 @@ def test_lockstep_replay_reproduces_the_recorded_leg_state(tmp_path):
 def test_stewart_run_record_from_the_command_line(tmp_path):
     bag = tmp_path / 'cli_bag'
     ns = _ns('cli')
-    cmd = [sys.executable, '-m', 'stewart_platform.cli', 'run', '--duration', '0.3',
+    cmd = [sys.executable, '-m', 'stewart_platform.app.cli', 'run', '--duration', '0.3',
            '--namespace', ns, '--record', str(bag), '--storage', 'sqlite3', '--json']
     proc = subprocess.run(cmd, capture_output=True, text=True, env=_env(), cwd=REPO, timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -337,7 +339,7 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
     # and the tools read it: info, and analyze (leg_state alone is enough)
     for args in (['info', bag, '--json'], ['analyze', bag, '--out', tmp_path / 'an',
                                            '--namespace', ns, '--no-plots']):
-        done = subprocess.run([sys.executable, '-m', 'stewart_platform.cli', 'bag',
+        done = subprocess.run([sys.executable, '-m', 'stewart_platform.app.cli', 'bag',
                                *map(str, args)], capture_output=True, text=True, env=_env(),
                               cwd=REPO, timeout=120)
         assert done.returncode == 0, done.stderr

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """``stewart run``: the four nodes as processes, the figures, clean stops, no process left.
 
-Run as a user would (``python -m stewart_platform.cli run ...``), with the per-run
+Run as a user would (``python -m stewart_platform.app.cli run ...``), with the per-run
 ``ROS_DOMAIN_ID`` of conftest.py, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a namespace of
 its own per test (so no two runs share a topic or a ``/clock``).
 """
@@ -36,7 +36,7 @@ def _namespace():
 def _command(*args):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [p for p in [env.get('PYTHONPATH')] if p])
-    return [sys.executable, '-m', 'stewart_platform.cli', 'run', *map(str, args)], env
+    return [sys.executable, '-m', 'stewart_platform.app.cli', 'run', *map(str, args)], env
 
 
 def _node_pids(namespace):

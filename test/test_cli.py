@@ -19,11 +19,11 @@ HOME = ['0', '0', '-1.0501', '0', '0', '0']
 def _command(args):
     env = dict(os.environ, MPLBACKEND='Agg')
     env['PYTHONPATH'] = os.pathsep.join([str(REPO)] + [p for p in [env.get('PYTHONPATH')] if p])
-    return [sys.executable, '-m', 'stewart_platform.cli', *map(str, args)], env
+    return [sys.executable, '-m', 'stewart_platform.app.cli', *map(str, args)], env
 
 
 def stewart(*args):
-    """Run ``python -m stewart_platform.cli ARGS``; return the CompletedProcess."""
+    """Run ``python -m stewart_platform.app.cli ARGS``; return the CompletedProcess."""
     cmd, env = _command(args)
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
 

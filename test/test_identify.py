@@ -11,9 +11,9 @@ from scipy import signal
 
 from stewart_platform.errors import InputError
 from stewart_platform.preset import load_preset
-from stewart_sim import identify as ident
+from stewart_sim import sysid as ident
 from stewart_sim import linearize as lin
-from stewart_sim.experiments import identify as ident_exp
+from stewart_sim.experiments import noise_identification as ident_exp
 from stewart_sim.plant import Plant
 
 pytestmark = pytest.mark.model

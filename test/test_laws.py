@@ -14,7 +14,7 @@ from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
-from stewart_sim import trajectories as tr
+from stewart_control import trajectories as tr
 
 pytestmark = pytest.mark.model
 

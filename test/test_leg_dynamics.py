@@ -13,7 +13,8 @@ from stewart_platform.dynamics import euler_rates_to_twist, static_leg_forces
 from stewart_platform.errors import InputError, WorkspaceError
 from stewart_platform.kinematics import in_workspace, jacobian, rotation_matrix
 from stewart_platform.preset import load_preset
-from stewart_sim.experiments import EXPERIMENTS, leg_dynamics
+from stewart_sim.experiments import leg_dynamics
+from stewart_sim.experiments.registry import EXPERIMENTS
 
 pytestmark = pytest.mark.model
 

@@ -14,6 +14,7 @@ from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
+from stewart_platform.rotations import quaternion_multiply
 from stewart_sim import linearize as lin
 from stewart_sim.experiments import modes as modes_exp
 from stewart_sim.plant import Plant
@@ -70,7 +71,7 @@ def test_tangent_rate_of_a_rotating_state(platform):
     dtheta = np.array([0.3, -0.2, 0.4])
     x = lin.retract(x0, np.concatenate([np.zeros(3), dtheta, np.zeros(24)]))
     omega = np.array([0.7, -0.4, 1.1])
-    qdot = 0.5 * lin._quat_mul(np.concatenate([omega, [0.0]]), x[3:7])
+    qdot = 0.5 * quaternion_multiply(np.concatenate([omega, [0.0]]), x[3:7])
     xdot = np.zeros(31)
     xdot[3:7] = qdot
     rate = lin.tangent_rate(x, xdot, dtheta)[3:6]

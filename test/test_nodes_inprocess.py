@@ -25,18 +25,20 @@ from stewart_control.controller_node import ControllerNode  # noqa: E402
 from stewart_control.feedforward import friction  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
 from stewart_control.trajectory_node import PoseSource, TrajectoryNode  # noqa: E402
-from stewart_platform import qos, ros_io  # noqa: E402
+from stewart_platform.ros import qos  # noqa: E402
+from stewart_platform.ros import runtime  # noqa: E402
+from stewart_platform.ros import messages as ros_io  # noqa: E402
 from stewart_platform.dynamics import inverse_dynamics  # noqa: E402
 from stewart_platform.hydraulics import static_pressures  # noqa: E402
 from stewart_platform.kinematics import leg_lengths  # noqa: E402
-from stewart_platform.kinematics_node import KinematicsNode  # noqa: E402
-from stewart_platform.node_params import ParameterError  # noqa: E402
+from stewart_control.kinematics_node import KinematicsNode  # noqa: E402
+from stewart_platform.ros.params import ParameterError  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
 from stewart_sim import plant_node  # noqa: E402
 from stewart_sim.closed_loop import run_closed_loop  # noqa: E402
 from stewart_sim.plant import Plant  # noqa: E402
 from stewart_sim.plant_node import PlantNode  # noqa: E402
-from stewart_sim.trajectories import sine, to_csv  # noqa: E402
+from stewart_control.trajectories import sine, to_csv  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -207,7 +209,7 @@ def test_kinematics_limits_leg_velocity_and_acceleration(rig):
 
 
 def test_rate_limiter_passes_feasible_motion_and_bounds_steps():
-    from stewart_platform.kinematics_node import RateLimiter
+    from stewart_control.kinematics_node import RateLimiter
     lo, hi = GEO.l_min, GEO.l_max
     dt, v_max, a_max = 1e-3, 0.2, 10.0
     # a feasible motion passes unchanged, bit for bit
@@ -764,7 +766,7 @@ def test_pose_source_matches_the_generators():
     src = PoseSource('chirp', HOME, axis='roll', amplitude=0.02, f0_hz=0.5, f1_hz=3.0,
                      sweep_duration_s=4.0, chirp_method='linear', phase_rad=0.0,
                      smooth_start_s=0.0)
-    from stewart_sim.trajectories import chirp
+    from stewart_control.trajectories import chirp
     ref = chirp(np.array([t]), 'roll', 0.02, 0.5, 3.0, HOME, duration_s=4.0).poses[0]
     assert np.array_equal(src.pose_at(t), ref)
 
@@ -778,12 +780,12 @@ def test_spin_node_runs_callbacks_with_either_executor(rig, kind):
     calls = []
     node.create_timer(0.01, lambda: calls.append(1))
     try:
-        qos.spin_node(node, kind, timeout_s=0.02, until=lambda: len(calls) >= 3)
+        runtime.spin_node(node, kind, timeout_s=0.02, until=lambda: len(calls) >= 3)
         assert len(calls) >= 3
     finally:
         node.destroy_node()
     with pytest.raises(ValueError):
-        qos.make_executor('multi')
+        runtime.make_executor('multi')
 
 
 # == the whole loop =========================================================================

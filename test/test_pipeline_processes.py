@@ -19,7 +19,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from stewart_control.laws import make_law  # noqa: E402
-from stewart_platform import bringup  # noqa: E402
+from stewart_platform.app import bringup  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
 from stewart_sim.closed_loop import run_closed_loop  # noqa: E402
 from stewart_sim.plant import Plant  # noqa: E402

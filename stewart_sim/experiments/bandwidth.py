@@ -47,10 +47,10 @@ from stewart_control.laws import PressureFeedbackLaw
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 
-from . import gain_margin as gm
-from .. import report
-from ..closed_loop import run_closed_loop
-from ..plant import pose_of_state
+from stewart_sim.experiments import gain_margin as gm
+from stewart_sim import report
+from stewart_sim.closed_loop import run_closed_loop
+from stewart_sim.plant import pose_of_state
 
 NAME = 'bandwidth'
 HELP = 'small-motion closed-loop frequency response: heave and x, P and pressure feedback'

@@ -52,10 +52,10 @@ from stewart_control import analysis
 from stewart_control.laws import make_law
 from stewart_platform.errors import InputError
 
-from .. import report
-from ..closed_loop import run_closed_loop
-from ..plant import Plant
-from ..single_leg import SingleLegPlant
+from stewart_sim import report
+from stewart_sim.closed_loop import run_closed_loop
+from stewart_sim.plant import Plant
+from stewart_sim.single_leg import SingleLegPlant
 
 NAME = 'gain-margin'
 HELP = 'largest stable K_v of plain P and pressure feedback (paper section 5: 4-5x more gain)'

@@ -54,9 +54,10 @@ import numpy as np
 
 from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics
 from stewart_platform.errors import InputError, WorkspaceError
-from stewart_platform.kinematics import check_workspace, leg_lengths, LEG_NAMES
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.kinematics import check_workspace, leg_lengths
 
-from .. import report
+from stewart_sim import report
 
 NAME = 'leg-dynamics'
 HELP = 'Figure 4: leg forces with and without leg dynamics (y_ddot = g, sinusoidal pitch)'

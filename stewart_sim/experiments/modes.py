@@ -26,9 +26,9 @@ import numpy as np
 
 from stewart_platform import hydraulics
 
-from .. import linearize as lin
-from .. import report
-from ..plant import Plant
+from stewart_sim import linearize as lin
+from stewart_sim import report
+from stewart_sim.plant import Plant
 
 NAME = 'modes'
 HELP = 'linear modes at home: full-plant linearisation vs the K = k_h J^T J hand method'

@@ -16,7 +16,7 @@ with four controllers:
 * ``model_based_kff1``: the same plus the velocity feed-forward ``A l_dot_d / K_q``;
 * ``p_only``: plain P at its usable gain ``kp_p_only`` (K_v = 20 1/s).
 
-Trajectory (:func:`stewart_sim.trajectories.sine`): ``x = x_home + A sin(2 pi f t)`` from home,
+Trajectory (:func:`stewart_control.trajectories.sine`): ``x = x_home + A sin(2 pi f t)`` from home,
 the other axes at home, faded in by a raised cosine over ``smooth_start_s`` (default 0.5 s, half a
 period: the pose, its rate and its acceleration are all continuous, since the fade ends at a zero
 crossing of the sine). The plant starts at rest in its static equilibrium at home. Statistics use
@@ -50,12 +50,13 @@ from stewart_control.laws import make_law
 from stewart_platform.dynamics import LEG_MODELS, static_leg_forces
 from stewart_platform.errors import InputError
 from stewart_platform.hydraulics import operating_point, static_pressures
-from stewart_platform.kinematics import LEG_NAMES, check_workspace, forward_kinematics
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.kinematics import check_workspace, forward_kinematics
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.plant import Plant, pose_of_state
-from stewart_sim.trajectories import AXES, sample_times, sine
+from stewart_control.trajectories import AXES, sample_times, sine
 
-from .. import report
+from stewart_sim import report
 
 NAME = 'x-sine'
 HELP = 'Figures 8 and 9: 1.0 Hz, 0.05 m sine along x on the platform, leg and Cartesian tracking'

@@ -8,7 +8,7 @@ opening to actuator length transfer function shown in Figure 7 with good coheren
 
 The virtual experiment, on the nonlinear plant (:class:`stewart_sim.plant.Plant`) at home:
 
-* **Heave run** (Figures 6, 7): the same low-pass noise (:func:`stewart_sim.identify.
+* **Heave run** (Figures 6, 7): the same low-pass noise (:func:`stewart_sim.sysid.
   lowpass_noise`, Butterworth, ``cutoff_hz``, RMS ``noise_rms`` of the full-scale command) is added
   to all six null commands ``u_0``, so the platform heaves and every leg sees the same load, the
   heave modal mass. 60 s at the control rate (1 kHz), ZOH.
@@ -19,7 +19,7 @@ The virtual experiment, on the nonlinear plant (:class:`stewart_sim.plant.Plant`
   band. The identification uses the **applied** command ``u`` (noise plus feedback) as the input:
   H1 stays unbiased because the simulated measurements are noise-free (on a rig, output noise fed
   back through this loop biases H1 only where the loop gain matters, below about ``K_v / 2 pi``).
-* **Estimates** (:mod:`stewart_sim.identify`): H1 with Hann-windowed, linearly detrended 4.1 s
+* **Estimates** (:mod:`stewart_sim.sysid`): H1 with Hann-windowed, linearly detrended 4.1 s
   segments (50 % overlap); command ``u`` -> spool ``X_v`` (Figure 6) and spool ``X_v`` -> leg
   length ``l`` (Figure 7), on the six-leg means of the signals (the heave coordinate). The valve
   fit includes the zero-order hold of the 1 ms command (``hold_s = T``); the spool and the
@@ -52,12 +52,12 @@ import numpy as np
 
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import LEG_NAMES
+from stewart_platform.conventions import LEG_NAMES
 
-from .. import identify as ident
-from .. import linearize as lin
-from .. import report
-from ..plant import Plant, SL_P, SL_XV
+from stewart_sim import sysid as ident
+from stewart_sim import linearize as lin
+from stewart_sim import report
+from stewart_sim.plant import Plant, SL_P, SL_XV
 
 NAME = 'identify'
 HELP = 'Figures 6 and 7: valve and cylinder identified from low-pass noise (and the 6x6 FRF)'

@@ -32,29 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import StewartError
+from stewart_platform.errors import StewartError
+from stewart_platform.ros.topics import (CLOCK, FLOAT64_ARRAY, POSE_STAMPED,  # noqa: F401
+                                         PROJECT_TOPICS, PROJECT_TYPES)
 
 #: Storage plugins of :class:`BagWriter`, and the storage file suffix of each.
 STORAGES = {'mcap': '.mcap', 'sqlite3': '.db3'}
 
-#: The project's topics (relative names, ``/clock`` absolute) and their types, in the order
-#: ``stewart bag record`` lists them. ``msg_docs/`` documents each.
-PROJECT_TOPICS = (
-    ('pose_command', 'geometry_msgs/msg/PoseStamped'),
-    ('leg_length_setpoint', 'std_msgs/msg/Float64MultiArray'),
-    ('leg_force_feedforward', 'std_msgs/msg/Float64MultiArray'),
-    ('leg_state', 'std_msgs/msg/Float64MultiArray'),
-    ('valve_command', 'std_msgs/msg/Float64MultiArray'),
-    ('platform_pose', 'geometry_msgs/msg/PoseStamped'),
-    ('platform_pose_estimate', 'geometry_msgs/msg/PoseStamped'),
-    ('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
-    ('/clock', 'rosgraph_msgs/msg/Clock'),
-)
-#: ``{name: type}`` of :data:`PROJECT_TOPICS`.
-PROJECT_TYPES = dict(PROJECT_TOPICS)
-FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
-POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
-CLOCK = 'rosgraph_msgs/msg/Clock'
 
 _TYPESTORE = None
 
@@ -656,7 +640,7 @@ def clock_ns(datas):
 
 def array_message(values, dims):
     """CDR bytes of a Float64MultiArray of ``values`` with layout ``dims``
-    (``((label, size, stride), ...)``, e.g. :data:`stewart_platform.ros_io.LEG_STATE_DIMS`)."""
+    (``((label, size, stride), ...)``, e.g. :data:`stewart_platform.ros.messages.LEG_STATE_DIMS`)."""
     ts = typestore()
     dim_t = ts.types['std_msgs/msg/MultiArrayDimension']
     layout = ts.types['std_msgs/msg/MultiArrayLayout'](

@@ -12,7 +12,7 @@ Topics (relative names; ``msg_docs/`` has the details):
 
 Inverse kinematics, per accepted ``pose_command``:
 
-1. The pose is checked (:func:`stewart_platform.ros_io.read_pose`: frame, finite values,
+1. The pose is checked (:func:`stewart_platform.ros.messages.read_pose`: frame, finite values,
    quaternion within 1e-3 of unit norm, then normalised) and its stamp must be newer than the
    last accepted one (a zero stamp means "now": the node's ROS time is used).
 2. Leg lengths by eq. 1 (:func:`stewart_platform.kinematics.leg_lengths`); every leg must be
@@ -48,7 +48,7 @@ iterations, residual, convergence and the Jacobian's condition number are on dia
 
 Start::
 
-    python -m stewart_platform.kinematics_node --ros-args -p publish_feedforward:=true
+    python -m stewart_control.kinematics_node --ros-args -p publish_feedforward:=true
 """
 
 import collections
@@ -62,12 +62,15 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from stewart_platform import qos, ros_io
+from stewart_platform.ros import qos
+from stewart_platform.ros import runtime
+from stewart_platform.ros import messages as ros_io
 from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics, pack_params
 from stewart_platform.errors import StewartError, WorkspaceError
 from stewart_platform.kinematics import (FK_MAX_ITER, FK_TOL, FKResult, check_workspace,
                                          forward_kinematics, jacobian, leg_lengths)
-from stewart_platform.node_params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.rotations import wrap_angle
 
 #: Longest command interval the rate limiter and the differences use [s].
 LIMITER_MAX_DT_S = 0.1
@@ -94,10 +97,6 @@ PARAMS = (
     NodeParam('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
               description='forward kinematics Newton iteration cap'),
 )
-
-
-def _wrap(angle):
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class RateLimiter:
@@ -226,7 +225,7 @@ class KinematicsNode(Node):
             accel = np.zeros(6)
         else:
             diff = pose - self._prev_pose
-            diff[3:] = _wrap(diff[3:])
+            diff[3:] = wrap_angle(diff[3:])
             rate = diff / dt
             accel = (rate - self._prev_rate) / dt
         self._prev_pose, self._prev_rate = pose.copy(), rate
@@ -347,7 +346,7 @@ class KinematicsNode(Node):
 
 def main(args=None):
     """Run the kinematics node until shutdown; exit status 2 on a bad parameter."""
-    return qos.run_node(KinematicsNode, 'kinematics_node', args)
+    return runtime.run_node(KinematicsNode, 'kinematics_node', args)
 
 
 if __name__ == '__main__':

@@ -35,8 +35,8 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 from rclpy.parameter import Parameter
 
-from .errors import PresetError, StewartError
-from .schema import PRESET_FIELDS
+from stewart_platform.errors import PresetError, StewartError
+from stewart_platform.schema import PRESET_FIELDS
 
 _INF = math.inf
 KINDS = ('float', 'int', 'bool', 'string', 'float_array')
@@ -210,7 +210,7 @@ def preset_params(platform=None):
         (default: the default preset ``ubc_1997``).
     """
     if platform is None:
-        from .preset import load_preset
+        from stewart_platform.preset import load_preset
         platform = load_preset()
     out = []
     for f in PRESET_FIELDS:
@@ -258,7 +258,7 @@ def declare(node, specs, defaults=None):
 
 def platform_of_parameters(values, source='ROS parameters'):
     """Build the Platform from declared preset values, as a :class:`ParameterError` on failure."""
-    from .preset import platform_from_values
+    from stewart_platform.preset import platform_from_values
     names = {f.name for f in PRESET_FIELDS}
     raw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items() if k in names}
     try:

@@ -7,7 +7,7 @@
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics T ...]
                          [--remap A:=B ...] [--no-clock] [--clock-rate HZ] [--follow-clock]
                          [--namespace NS] [--delay S] [--executor events|single]
-    python -m stewart_platform.bag.play BAG ...            # the same, standalone
+    python -m stewart_platform.app.bag.play BAG ...            # the same, standalone
 
 The messages are published as recorded: the CDR bytes of the bag (rclpy's ``Publisher.publish``
 takes serialized bytes), so a replay is bit-identical to the recording. Each publisher's QoS is
@@ -32,7 +32,7 @@ Two ways to play:
   is then not republished (two clock sources). ``--loop`` starts over at the end.
 * ``--follow-clock``: lockstep replay into a running pipeline. No ``/clock`` of its own (the
   recorded one is not republished either); the player subscribes the pipeline's ``/clock``
-  (RELIABLE, :data:`stewart_platform.qos.CLOCK`) and on each clock message ``t`` publishes every
+  (RELIABLE, :data:`stewart_platform.ros.qos.CLOCK`) and on each clock message ``t`` publishes every
   selected message whose header stamp (stamped types; the bag log time otherwise) is in
   ``(t_last, t]``, exactly as ``trajectory_node`` does with ``use_sim_time`` for its grid: a
   ``pose_command`` recorded from a ``--sync`` run replays bit for bit. A clock that jumps back
@@ -41,21 +41,23 @@ Two ways to play:
 At the end it waits (``--ack-timeout``) until every RELIABLE subscriber acknowledged every
 message, then prints one line: messages per topic, and the wall time from the first to the last
 publish against the bag time they span. With the LOCALHOST discovery range the process uses the
-Fast DDS profile of ``stewart run`` (:data:`stewart_platform.bringup.FASTDDS_PROFILE`).
+Fast DDS profile of ``stewart run`` (``config/fastdds_profile.xml``).
 """
 
 import argparse
+import os
 import signal
 import sys
 import time
 
-from ..argtypes import nonnegative_float, positive_float, standalone_main
-from . import bagio
-from .bagio import BagError
-from .record import _use_profile, message_class, resolve_topic
+from stewart_platform.app.argtypes import nonnegative_float, positive_float, standalone_main
+from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag.bagio import BagError
+from stewart_platform.ros.dds import use_fastdds_profile
+from stewart_platform.ros.topics import CLOCK, PROJECT_TOPICS, message_class, resolve_topic
 
 PROG = 'stewart bag play'
-_PROJECT_RELATIVE = tuple(n for n, _ in bagio.PROJECT_TOPICS if not n.startswith('/'))
+_PROJECT_RELATIVE = tuple(n for n, _ in PROJECT_TOPICS if not n.startswith('/'))
 
 
 def configure_parser(parser):
@@ -105,7 +107,7 @@ def _warn(text):
 
 
 def _is_clock(info):
-    return info.msgtype == bagio.CLOCK and (info.name == '/clock' or
+    return info.msgtype == CLOCK and (info.name == '/clock' or
                                             info.name.endswith('/clock'))
 
 
@@ -247,7 +249,7 @@ class Player:
             self.pub_clock = None
             if self.clock:
                 from rosgraph_msgs.msg import Clock
-                from .. import qos
+                from stewart_platform.ros import qos
                 self.pub_clock = self.node.create_publisher(Clock, self.clock_topic, qos.CLOCK)
                 self._clock_msg = Clock()
         except BaseException:
@@ -327,7 +329,8 @@ class Player:
         """Publish on each pipeline ``/clock`` the messages stamped in ``(t_last, t]``."""
         from rosgraph_msgs.msg import Clock
 
-        from .. import qos, ros_io
+        from stewart_platform.ros import qos
+        from stewart_platform.ros import messages as ros_io
         items = self._load_keyed()
         state = {'i': 0, 'last': None}
 
@@ -344,7 +347,8 @@ class Player:
             state['i'], state['last'] = i, t
 
         self.node.create_subscription(Clock, self.clock_topic, on_clock, qos.CLOCK)
-        exe = qos.make_executor(self.executor_kind, self.context)
+        from stewart_platform.ros import runtime
+        exe = runtime.make_executor(self.executor_kind, self.context)
         exe.add_node(self.node)
         try:
             while self.context.ok() and not self.stop_requested and \
@@ -390,7 +394,7 @@ def play(args):
             raise KeyboardInterrupt
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    _use_profile()
+    use_fastdds_profile(os.environ)
     try:
         player = Player(args.bag, args.topics, args.remap, args.namespace, args.rate, args.loop,
                         args.start_offset, not args.no_clock, args.clock_rate,
@@ -429,9 +433,9 @@ def command(args):
 
 
 def main(argv=None):
-    """Standalone entry point (``python -m stewart_platform.bag.play``): one line
+    """Standalone entry point (``python -m stewart_platform.app.bag.play``): one line
     ``stewart bag play: error: ...`` and status 2 on bad input."""
-    return standalone_main(PROG, 'python -m stewart_platform.bag.play',
+    return standalone_main(PROG, 'python -m stewart_platform.app.bag.play',
                            'Republish a rosbag2 bag (see stewart bag play).',
                            configure_parser, command, argv)
 

@@ -6,9 +6,9 @@
 
     stewart bag record OUT [--topics T ...] [--storage mcap|sqlite3] [--namespace NS] [--force]
                            [--use-sim-time] [--duration S] [--executor events|single]
-    python -m stewart_platform.bag.record OUT ...          # the same, standalone
+    python -m stewart_platform.app.bag.record OUT ...          # the same, standalone
 
-Default topics: every topic of :data:`~stewart_platform.bag.bagio.PROJECT_TOPICS`, relative
+Default topics: every topic of :data:`~stewart_platform.app.bag.PROJECT_TOPICS`, relative
 names resolved in ``--namespace`` and ``/clock`` remapped to ``/<ns>/clock`` with a namespace
 (as ``stewart run`` does). A topic outside the project's list takes its type from the graph:
 the recorder waits up to ``--discovery-timeout`` seconds for a publisher of it; a type that is
@@ -16,7 +16,7 @@ not installed, or that the rosbags typestore does not know, is refused with one 
 
 Every subscription is ``raw=True`` (the CDR bytes off the wire are what is written: rclpy's
 re-serialisation is not byte-identical, see ``ROS2_ON_PYPI.md``), RELIABLE with a deep reader
-history (:data:`stewart_platform.bringup.MONITOR_DEPTH`), so nothing is lost at 1 kHz. A topic's
+history (:data:`stewart_platform.ros.qos.DEEP_READER`), so nothing is lost at 1 kHz. A topic's
 connection is added to the bag with its first message, with the offered QoS profiles of its
 publishers then in the graph (``get_publishers_info_by_topic``), else the project's profile.
 
@@ -34,28 +34,21 @@ shared-memory queues. ``--wait-for TOPIC=N`` holds back the recorded ``/clock`` 
 the readers hear their publishers (a lockstep plant that counts its ``/clock`` subscribers then
 waits for the recorder; ``stewart run --record`` does this), and with the LOCALHOST discovery
 range the process uses the larger Fast DDS buffers of ``stewart run``
-(:data:`stewart_platform.bringup.FASTDDS_PROFILE`; the writers need them too).
+(``config/fastdds_profile.xml``, :mod:`stewart_platform.ros.dds`; the writers need them too).
 """
 
 import argparse
-import importlib
+import os
 import signal
 import sys
 import time
 
-from ..argtypes import nonnegative_float, standalone_main
-from . import bagio
-from .bagio import BagError
-
-def _use_profile():
-    """The larger Fast DDS buffers of ``stewart run`` for this process's participant (see
-    :data:`stewart_platform.bringup.FASTDDS_PROFILE`), with the LOCALHOST discovery range and no
-    profile of the user's."""
-    import os
-
-    from ..bringup import use_fastdds_profile
-    use_fastdds_profile(os.environ)
-
+from stewart_platform.app.argtypes import nonnegative_float, standalone_main
+from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag.bagio import BagError
+from stewart_platform.ros.dds import use_fastdds_profile
+from stewart_platform.ros.topics import (PROJECT_TOPICS, message_class, project_types,
+                                         resolve_topic)
 
 PROG = 'stewart bag record'
 #: Idle time that ends the drain after a stop request [s].
@@ -105,32 +98,6 @@ def _wait_for(text):
     return name, count
 
 
-def resolve_topic(name, namespace=''):
-    """Fully qualified name of ``name``: absolute as given; relative in ``namespace``;
-    ``/clock`` moves to ``/<ns>/clock`` with a namespace."""
-    ns = namespace.strip('/')
-    if name == '/clock' and ns:
-        return f'/{ns}/clock'
-    if name.startswith('/'):
-        return name
-    return f'/{ns}/{name}' if ns else f'/{name}'
-
-
-def project_types(namespace=''):
-    """``{fully qualified name: type}`` of the project's topics in ``namespace``."""
-    return {resolve_topic(n, namespace): t for n, t in bagio.PROJECT_TOPICS}
-
-
-def message_class(msgtype):
-    """The rclpy message class of ``msgtype`` (``'std_msgs/msg/String'``), or ``None``."""
-    pkg, _, name = msgtype.rpartition('/')
-    pkg = pkg.replace('/', '.')
-    try:
-        return getattr(importlib.import_module(pkg), name)
-    except (ImportError, AttributeError, ValueError):
-        return None
-
-
 def _check_output(out, force):
     """:class:`BagError` if ``out`` exists (without ``force``) or its directory does not."""
     from pathlib import Path
@@ -172,7 +139,7 @@ class Recorder:
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
-        from .. import bringup, qos
+        from stewart_platform.ros import qos
         if storage not in bagio.STORAGES:
             raise BagError(f'storage {storage!r} is not one of {", ".join(bagio.STORAGES)}')
         _check_output(out, force)
@@ -182,7 +149,7 @@ class Recorder:
         self.use_sim_time = use_sim_time
         ns = namespace.strip('/')
         known = project_types(ns)
-        names = [resolve_topic(t, ns) for t in (topics or [n for n, _ in bagio.PROJECT_TOPICS])]
+        names = [resolve_topic(t, ns) for t in (topics or [n for n, _ in PROJECT_TOPICS])]
         self.topics = list(dict.fromkeys(names))
         self._rclpy = rclpy
         self.context = rclpy.Context()
@@ -215,14 +182,15 @@ class Recorder:
                     self.wait_for[topic] = n
             self.gated = resolve_topic('/clock', ns) if self.wait_for and \
                 resolve_topic('/clock', ns) in self.topics else None
-            self.executor = qos.make_executor(executor, self.context)
+            from stewart_platform.ros import runtime
+            self.executor = runtime.make_executor(executor, self.context)
             self.executor.add_node(self.node)
             self.writer = bagio.BagWriter(out, storage, force=force)
             self.counts = {t: 0 for t in self.topics}
             self.received = 0
             self._system = not use_sim_time
             self._clock = self.node.get_clock()
-            self._deep = qos.reliable(bringup.MONITOR_DEPTH)
+            self._deep = qos.DEEP_READER
             self.subscriptions = {}
             for topic in self.topics:
                 if topic != self.gated:
@@ -281,7 +249,7 @@ class Recorder:
         profiles = [i.qos_profile for i in infos if i.qos_profile is not None]
         if profiles:
             return profiles
-        from .. import qos
+        from stewart_platform.ros import qos
         return [qos.CLOCK if topic.endswith('/clock') else qos.LOOP]
 
     def _callback(self, topic):
@@ -358,7 +326,7 @@ def record(args, stop=None):
     if stop is None:
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, handler)
-    _use_profile()
+    use_fastdds_profile(os.environ)
     try:
         rec = Recorder(args.out, args.topics, args.storage, args.namespace, args.force,
                        args.use_sim_time, args.executor, args.discovery_timeout,
@@ -390,9 +358,9 @@ def command(args):
 
 
 def main(argv=None):
-    """Standalone entry point (``python -m stewart_platform.bag.record``): one line
+    """Standalone entry point (``python -m stewart_platform.app.bag.record``): one line
     ``stewart bag record: error: ...`` and status 2 on bad input."""
-    return standalone_main(PROG, 'python -m stewart_platform.bag.record',
+    return standalone_main(PROG, 'python -m stewart_platform.app.bag.record',
                            'Record topics into a rosbag2 bag (see stewart bag record).',
                            configure_parser, command, argv)
 

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """``stewart bag analyze``: tracking, pressures, spool usage and events of a recorded run.
 
-ROS-free: reads the bag with :mod:`stewart_platform.bag.bagio` (the ``rosbags`` library).
+ROS-free: reads the bag with :mod:`stewart_platform.app.bag.bagio` (the ``rosbags`` library).
 
 What is computed (``msg_docs/`` for every topic):
 
@@ -30,7 +30,7 @@ Files: ``report.md`` (with the plots), ``summary.json`` (every number, also retu
 ``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``. Long runs
 are decimated for plotting only (min / max envelopes); every number uses every sample.
 
-A bag without ``leg_state`` is a :class:`~stewart_platform.bag.bagio.BagError`; missing optional
+A bag without ``leg_state`` is a :class:`~stewart_platform.app.bag.bagio.BagError`; missing optional
 topics are listed in the report, not errors.
 """
 
@@ -42,16 +42,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics import LEG_NAMES, forward_kinematics, leg_lengths
-from . import bagio
-from .synthetic import poses_of_pose7
+from stewart_platform.conventions import LEG_NAMES
+
+from stewart_platform.kinematics import forward_kinematics, leg_lengths
+from stewart_platform.app.bag import bagio
+from stewart_platform.conventions import AXES, AXIS_UNITS
+from stewart_platform.rotations import poses_of_pose7, wrap_angle
 
 #: ``|u|`` at or above this counts as saturated.
 SATURATION = 0.999
 #: Most points per plotted curve (longer series are shown as min / max envelopes).
 PLOT_POINTS = 2000
-AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
-AXIS_UNITS = ('m', 'm', 'm', 'rad', 'rad', 'rad')
 FILES = {'report': 'report.md', 'data': 'summary.json', 'legs_plot': 'legs.png',
          'errors_plot': 'leg_errors.png', 'cartesian_plot': 'cartesian.png',
          'pressure_plot': 'pressures.png', 'spool_plot': 'spool.png'}
@@ -206,7 +207,7 @@ def interpolate_poses(stamp_ns, pose7, t_ns):
 def pose_error(a, b):
     """``a - b`` of (N, 6) poses with the angle differences wrapped to [-pi, pi)."""
     d = np.asarray(a) - np.asarray(b)
-    d[:, 3:] = (d[:, 3:] + np.pi) % (2.0 * np.pi) - np.pi
+    d[:, 3:] = wrap_angle(d[:, 3:])
     return d
 
 

@@ -20,16 +20,16 @@ Every node runs with ``use_sim_time`` (the plant's ``/clock``, in both modes); w
   (:func:`reference_setpoints`). ``sync_every=10`` (poses at 100 Hz) is deterministic at about
   the speed of the default (0.98 against 0.90 ms per sample, measured).
 
-Bags (:mod:`stewart_platform.bag`):
+Bags (:mod:`stewart_platform.app.bag`):
 
-* ``record=BAG``: the recorder (``python -m stewart_platform.bag.record BAG --use-sim-time
+* ``record=BAG``: the recorder (``python -m stewart_platform.app.bag.record BAG --use-sim-time
   --wait-for ...``) starts first. It subscribes the run's ``/clock`` only once its readers hear
   every publisher of the run (:func:`expected_publishers`), and the plant's start gate counts
   that subscription (and its leg_state one), so sample 0 is recorded. After the plant is done
   and the other nodes are stopped, it gets SIGINT: it writes what its readers still hold, closes
   the bag and prints one line of counts (:attr:`RunResult.record_summary`); its exit status is
   ``exit_codes['bag_record']``.
-* ``replay=BAG``: ``python -m stewart_platform.bag.play BAG --topics pose_command
+* ``replay=BAG``: ``python -m stewart_platform.app.bag.play BAG --topics pose_command
   --follow-clock`` takes the trajectory node's place: it publishes the recorded poses on each
   ``/clock`` by header stamp, exactly as the trajectory node does, so with ``sync`` the leg
   states of a replayed ``sync`` recording equal the recorded ones bit for bit. The figures
@@ -52,16 +52,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import StewartError
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.errors import StewartError
+from stewart_platform.ros.dds import use_fastdds_profile
+from stewart_platform.ros.topics import PROJECT_TOPICS, clock_topic, resolve_topic
 
 #: (executable, module) of the four nodes, in start order.
 NODES = (('trajectory_node', 'stewart_control.trajectory_node'),
-         ('kinematics_node', 'stewart_platform.kinematics_node'),
+         ('kinematics_node', 'stewart_control.kinematics_node'),
          ('controller_node', 'stewart_control.controller_node'),
          ('plant_node', 'stewart_sim.plant_node'))
 NODE_NAMES = tuple(n for n, _ in NODES)
-#: Reader history depth of the monitor's loop subscriptions (RELIABLE, KEEP_LAST).
-MONITOR_DEPTH = 10000
 #: With ``sync``: the controller's ``sync_timeout_s`` and the lockstep plant's
 #: ``command_timeout_s`` [s] (wall clock; a pause this long breaks determinism).
 SYNC_TIMEOUT_S = 2.0
@@ -72,41 +73,6 @@ EXIT_NODE_FAILED = 1
 RECORDER = 'bag_record'
 #: Wall time the recorder may take after its SIGINT to write what it already received [s].
 RECORDER_DRAIN_S = 60.0
-#: Fast DDS profile of the node processes (``FASTRTPS_DEFAULT_PROFILES_FILE``, unless the
-#: environment sets one): shared-memory segments of 8 MB and port queues of 16384 messages
-#: instead of 512 KB and 512, and UDP on 127.0.0.1 only (used only with the LOCALHOST discovery
-#: range). Measured: a reader stalled for 0.3 s at 2 kHz (SIGSTOP) loses about 360 of 630
-#: samples per topic with the defaults (the queues of a node that is not scheduled overflow;
-#: KEEP_LAST 10 writers cannot repair that), none with this profile on both ends. A loaded
-#: 2-core machine stalls processes that long.
-FASTDDS_PROFILE = '''<?xml version="1.0" encoding="UTF-8"?>
-<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <profiles>
-    <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>stewart_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-        <port_queue_capacity>16384</port_queue_capacity>
-      </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>stewart_udp</transport_id>
-        <type>UDPv4</type>
-        <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
-      </transport_descriptor>
-    </transport_descriptors>
-    <participant profile_name="stewart_run" is_default_profile="true">
-      <rtps>
-        <userTransports>
-          <transport_id>stewart_shm</transport_id>
-          <transport_id>stewart_udp</transport_id>
-        </userTransports>
-        <useBuiltinTransports>false</useBuiltinTransports>
-      </rtps>
-    </participant>
-  </profiles>
-</dds>
-'''
 
 
 class NodeFailedError(StewartError, RuntimeError):
@@ -135,13 +101,13 @@ class RunConfig:
     :param start_timeout_s: wall time for the nodes to come up [s].
     :param log_dir: where each node's output goes (default: a temporary directory).
     :param record: record the run into this rosbag2 bag (``python -m
-        stewart_platform.bag.record ... --use-sim-time``, started first and counted by the
+        stewart_platform.app.bag.record ... --use-sim-time``, started first and counted by the
         plant's start gate, stopped with SIGINT after the other nodes).
     :param record_storage: ``'mcap'`` or ``'sqlite3'``.
     :param record_force: replace an existing ``record`` bag.
     :param record_topics: topics to record (default: every project topic).
     :param replay: a bag whose ``pose_command`` replaces ``trajectory_node`` (``python -m
-        stewart_platform.bag.play BAG --topics pose_command --follow-clock``): published on
+        stewart_platform.app.bag.play BAG --topics pose_command --follow-clock``): published on
         each ``/clock`` by header stamp, as the trajectory node does.
     """
 
@@ -171,12 +137,6 @@ class RunConfig:
 def _ros_float(value):
     text = repr(float(value))
     return text if any(c in text for c in '.en') else text + '.0'
-
-
-def clock_topic(namespace):
-    """The ``/clock`` topic of a platform in ``namespace`` (``'/clock'`` without one)."""
-    ns = namespace.strip('/')
-    return f'/{ns}/clock' if ns else '/clock'
 
 
 def ros_args(cfg):
@@ -255,22 +215,15 @@ def node_command(cfg, name, period_s):
     return args
 
 
-def resolve_topic(name, namespace):
-    """Fully qualified name of a platform topic (``/clock`` moves into the namespace)."""
-    from .bag.record import resolve_topic as resolve
-    return resolve(name, namespace)
-
-
 def recorded_topics(cfg):
     """Fully qualified names the recorder of ``cfg`` records."""
-    from .bag.bagio import PROJECT_TOPICS
     names = cfg.record_topics or [n for n, _ in PROJECT_TOPICS]
     return {resolve_topic(n, cfg.namespace) for n in names}
 
 
 def recorder_command(cfg):
     """The command line of the recorder for ``cfg.record`` (sim time, the run's namespace)."""
-    args = [sys.executable, '-m', 'stewart_platform.bag.record', str(cfg.record),
+    args = [sys.executable, '-m', 'stewart_platform.app.bag.record', str(cfg.record),
             '--storage', cfg.record_storage, '--use-sim-time', '--executor', cfg.executor,
             '--drain', _ros_float(RECORDER_DRAIN_S)]
     if cfg.namespace.strip('/'):
@@ -307,7 +260,7 @@ def expected_publishers(cfg):
 
 def player_command(cfg):
     """The command line of the player that replaces ``trajectory_node`` for ``cfg.replay``."""
-    args = [sys.executable, '-m', 'stewart_platform.bag.play', str(cfg.replay),
+    args = [sys.executable, '-m', 'stewart_platform.app.bag.play', str(cfg.replay),
             '--topics', 'pose_command', '--follow-clock', '--executor', cfg.executor]
     if cfg.namespace.strip('/'):
         args += ['--namespace', cfg.namespace]
@@ -329,8 +282,8 @@ def reference_setpoints(cfg, platform, k_total):
     rounded down to a multiple of ``sync_every``: exactly what the trajectory and kinematics
     nodes compute for the last grid sample, held in between.
     """
-    from . import ros_io
-    from .kinematics import leg_lengths
+    from stewart_platform.ros import messages as ros_io
+    from stewart_platform.kinematics import leg_lengths
     src = pose_source(cfg, platform)
     period_ns = int(round(platform.control.sample_period * 1e9))
     n = int(cfg.sync_every)
@@ -341,7 +294,7 @@ def reference_setpoints(cfg, platform, k_total):
 
 def desired_lengths(cfg, platform, t_s):
     """Leg lengths (K, 6) [m] of the desired pose at times ``t_s`` (K,) [s]."""
-    from .kinematics import leg_lengths
+    from stewart_platform.kinematics import leg_lengths
     src = pose_source(cfg, platform)
     return np.array([leg_lengths(platform.geometry, src.pose_at(t)) for t in t_s])
 
@@ -364,7 +317,8 @@ class Monitor:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import Float64MultiArray
 
-        from . import qos, ros_io
+        from stewart_platform.ros import qos
+        from stewart_platform.ros import messages as ros_io
         self._rclpy = rclpy
         self._ros_io = ros_io
         self.context = rclpy.Context()
@@ -375,7 +329,8 @@ class Monitor:
         self.node = rclpy.create_node(
             'stewart_run_monitor', namespace=self.ns or '/', context=self.context,
             cli_args=['--ros-args', '-r', f'/clock:={clock_topic(ns)}'])
-        self.executor = qos.make_executor(executor, self.context)
+        from stewart_platform.ros import runtime
+        self.executor = runtime.make_executor(executor, self.context)
         self.executor.add_node(self.node)
         self.raw = raw
         self.leg_state = []            # wire bytes
@@ -386,7 +341,7 @@ class Monitor:
         self.plant_diag_level = None
         node = self.node
         # a deep reader history: the monitor is not paced by the loop and may lag behind it
-        deep = qos.reliable(MONITOR_DEPTH)
+        deep = qos.DEEP_READER
         node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
                                  raw=True)
         node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, deep)
@@ -452,32 +407,6 @@ class Monitor:
         self.executor.shutdown(timeout_sec=1.0)
         self._rclpy.try_shutdown(context=self.context)
         self.node = None
-
-
-def use_fastdds_profile(env):
-    """Point ``env`` (a dict, or ``os.environ`` before the process's first participant) at
-    :data:`FASTDDS_PROFILE`, with the LOCALHOST discovery range, Fast DDS, and no profile of
-    the user's; returns the profile's path, or ``None`` when ``env`` is left alone.
-
-    The file is written once per content (``<tmp>/stewart_fastdds_<hash>.xml``) and kept: a
-    process reads it when it creates its first participant.
-    """
-    import hashlib
-    if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST' or \
-            env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp' or \
-            env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
-        return None
-    digest = hashlib.sha256(FASTDDS_PROFILE.encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f'stewart_fastdds_{digest}.xml'
-    try:
-        if not path.is_file() or path.read_text() != FASTDDS_PROFILE:
-            tmp = path.with_name(f'{path.name}.{os.getpid()}.tmp')
-            tmp.write_text(FASTDDS_PROFILE)
-            os.replace(tmp, path)
-    except OSError:
-        return None
-    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
-    return str(path)
 
 
 def stop_process(proc, timeout_s=5.0, sigint_sent=False):
@@ -647,8 +576,8 @@ class Bringup:
         """Bad ``record`` / ``replay`` bags fail before anything starts (one-line BagError)."""
         cfg = self.cfg
         if cfg.record:
-            from .bag.bagio import STORAGES, BagError
-            from .bag.record import _check_output
+            from stewart_platform.app.bag.bagio import STORAGES, BagError
+            from stewart_platform.app.bag.record import _check_output
             if cfg.record_storage not in STORAGES:
                 raise BagError(f'storage {cfg.record_storage!r} is not one of '
                                f'{", ".join(STORAGES)}')
@@ -656,8 +585,8 @@ class Bringup:
             if cfg.replay and os.path.abspath(cfg.replay) == os.path.abspath(cfg.record):
                 raise BagError(f'--record {cfg.record} would replace the --replay bag')
         if cfg.replay:
-            from .bag.bagio import open_bag
-            from .bag.play import plan
+            from stewart_platform.app.bag.bagio import open_bag
+            from stewart_platform.app.bag.play import plan
             with open_bag(cfg.replay) as bag:     # what the player will play, or BagError
                 plan(bag, ['pose_command'], namespace=cfg.namespace, follow_clock=True)
 
@@ -835,7 +764,7 @@ def format_figures(fig, mode):
              f'wall ({mode}): {1e3 * fig["wall_per_sample_s"]:.3f} ms per sample, real-time '
              f'factor {fig["realtime_factor"]:.2f}']
     if fig['leg_rms_error_m']:
-        lines.append('leg      ' + ''.join(f'{c:>10}' for c in 'ABCDEF'))
+        lines.append('leg      ' + ''.join(f'{c:>10}' for c in LEG_NAMES))
         lines.append('RMS [mm] ' + ''.join(f'{1e3 * v:10.4f}' for v in fig['leg_rms_error_m']))
         lines.append('peak [mm]' + ''.join(f'{1e3 * v:10.4f}' for v in fig['leg_peak_error_m']))
     lines.append(f'x error amplitude {1e3 * fig["x_error_amplitude_m"]:.4f} mm (after the first '

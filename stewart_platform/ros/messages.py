@@ -29,10 +29,9 @@ default) and convert to the model's pose ``(x, y, z, roll, pitch, yaw)`` [m, rad
 ``R = Rz(yaw) Ry(pitch) Rx(roll)``. A quaternion within :data:`QUATERNION_TOLERANCE` of unit norm
 is normalised; one farther off is rejected. Stamps on the wire are integer nanoseconds.
 
-The pure helpers (:func:`pose_to_quaternion`, :func:`quaternion_to_pose`,
-:func:`normalised_pose`, :func:`roundtrip_pose`) use only numpy and scipy, so a reference
-computation can reproduce a node's arithmetic bit for bit; the message helpers need the ROS
-message packages.
+The pure helpers (:func:`pose_to_quaternion`, :func:`normalised_pose`, :func:`roundtrip_pose`)
+use only :mod:`stewart_platform.rotations`, so a reference computation can reproduce a node's
+arithmetic bit for bit; the message helpers need the ROS message packages.
 """
 
 import math
@@ -42,23 +41,16 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from scipy.spatial.transform import Rotation
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from .errors import StewartError
-from .kinematics import matrix_to_rpy
+from stewart_platform.errors import StewartError
+from stewart_platform.conventions import BASE_FRAME
+from stewart_platform.rotations import quaternion_from_rpy, quaternion_to_rpy
+from stewart_platform.ros.topics import FEEDFORWARD_DIMS, LEG_STATE_DIMS, LEG_VECTOR_DIMS
 
-#: Frame id of {b}, the base frame at the centroid of the ceiling joints.
-BASE_FRAME = 'stewart_base'
 #: Largest accepted ``|norm(q) - 1|`` of an incoming quaternion (smaller deviations: normalised).
 QUATERNION_TOLERANCE = 1e-3
 
-#: ``leg_length_setpoint`` and ``valve_command``: one value per leg.
-LEG_VECTOR_DIMS = (('leg', 6, 6),)
-#: ``leg_state``: (6, 3) row-major, fields length [m], velocity [m/s], blind-end pressure [Pa].
-LEG_STATE_DIMS = (('leg', 6, 18), ('field', 3, 3))
-#: ``leg_force_feedforward``: (6, 2) row-major, fields leg force [N], desired leg velocity [m/s].
-FEEDFORWARD_DIMS = (('leg', 6, 12), ('field', 2, 2))
 
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
@@ -194,23 +186,7 @@ def ns_to_stamp(ns, msg=None):
 def pose_to_quaternion(pose):
     """Position (3,) [m] and unit quaternion (x, y, z, w) (4,) of a pose (6,) [m, rad]."""
     q = np.asarray(pose, dtype=np.float64)
-    return q[:3].copy(), Rotation.from_euler('xyz', q[3:]).as_quat()
-
-
-def quaternion_to_pose(position, quaternion):
-    """Pose (6,) [m, rad] of a position (3,) and a unit quaternion (x, y, z, w).
-
-    The angles come from the model's own :func:`stewart_platform.kinematics.matrix_to_rpy`.
-    """
-    x, y, z, w = (float(v) for v in quaternion)
-    rot = np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
-    out = np.empty(6)
-    out[:3] = position
-    out[3:] = matrix_to_rpy(rot)
-    return out
+    return q[:3].copy(), quaternion_from_rpy(q[3:])
 
 
 def normalised_pose(position, quaternion, tolerance=QUATERNION_TOLERANCE):
@@ -223,7 +199,10 @@ def normalised_pose(position, quaternion, tolerance=QUATERNION_TOLERANCE):
     if not abs(norm - 1.0) <= tolerance:
         raise MessageError(f'quaternion norm {norm:.6g} is not within {tolerance:g} of 1',
                            'quaternion')
-    return quaternion_to_pose(position, quat / norm)
+    out = np.empty(6)
+    out[:3] = position
+    out[3:] = quaternion_to_rpy(quat)
+    return out
 
 
 def roundtrip_pose(pose):

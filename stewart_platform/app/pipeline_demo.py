@@ -4,18 +4,18 @@
 
 :func:`run_pipeline` starts the four nodes as separate processes (:mod:`.bringup`, lockstep,
 the default preset, the paper's 1 Hz, 0.05 m x-sine) with the recorder (``stewart bag record``)
-beside them, then analyses the bag it wrote (:func:`stewart_platform.bag.analyze.analyze`).
+beside them, then analyses the bag it wrote (:func:`stewart_platform.app.bag.analyze.analyze`).
 Everything the report says about the run is read back from the bag, so the demo is also an
 end-to-end check of recording and analysis.
 
 Files, under ``DIR``: ``run_bag/`` (the rosbag2 bag, mcap), ``analysis/`` (``report.md``, PNGs,
-``summary.json`` of :func:`~stewart_platform.bag.analyze.analyze`), ``nodes/`` (each node's log).
+``summary.json`` of :func:`~stewart_platform.app.bag.analyze.analyze`), ``nodes/`` (each node's log).
 """
 
 import math
 from pathlib import Path
 
-from .preset import config_dir
+from stewart_platform.preset import config_dir
 
 #: Sim time of the demo run [s]: five periods of the 1 Hz sine.
 DURATION_S = 5.0
@@ -34,10 +34,10 @@ def run_pipeline(platform, out_dir, preset_file=None, duration_s=DURATION_S):
     :param preset_file: the preset YAML the nodes load (default: the shipped file of
         ``platform.name``).
     :param duration_s: sim time [s].
-    :raises stewart_platform.bringup.NodeFailedError: a node failed to start or died.
+    :raises stewart_platform.app.bringup.NodeFailedError: a node failed to start or died.
     """
-    from . import bringup
-    from .bag.analyze import analyze
+    from stewart_platform.app import bringup
+    from stewart_platform.app.bag.analyze import analyze
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if preset_file is None:
@@ -69,8 +69,8 @@ def compare_offline(cfg, platform, bag_path):
     from stewart_sim.closed_loop import run_closed_loop
     from stewart_sim.plant import Plant
 
-    from . import bringup
-    from .bag import bagio
+    from stewart_platform.app import bringup
+    from stewart_platform.app.bag import bagio
     with bagio.open_bag(bag_path) as bag:
         _, datas = bag.raw(bag.resolve('leg_state', cfg.namespace))
     recorded, _ = bagio.float64_arrays(datas, (6, 3), 'leg_state')
@@ -87,7 +87,7 @@ def _mm(v):
 
 def _text(run):
     fig, a = run['run'], run['analysis']
-    from .bringup import format_figures
+    from stewart_platform.app.bringup import format_figures
     lines = format_figures(fig, 'lockstep')      # stewart run's own text
     off = run['offline']
     lines.append(f'the recorded leg_state against the offline closed loop: max |l - l_offline| = '
@@ -106,8 +106,9 @@ def report_section(run, prefix):
     :param run: :func:`run_pipeline`'s result.
     :param prefix: the pipeline directory relative to the report (e.g. ``'pipeline/'``).
     """
-    from .bag.analyze import AXES, FILES
-    from .kinematics import LEG_NAMES
+    from stewart_platform.app.bag.analyze import FILES
+    from stewart_platform.conventions import AXES
+    from stewart_platform.conventions import LEG_NAMES
     fig, a = run['run'], run['analysis']
     counts = a['counts']
     lines = ['## The ROS 2 pipeline, recorded and analysed', '',

@@ -12,7 +12,7 @@ import argparse
 import math
 import sys
 
-from .errors import StewartError
+from stewart_platform.errors import StewartError
 
 #: Exit status of bad input.
 EXIT_USAGE = 2

@@ -22,9 +22,8 @@ topic                      written
 ``diagnostics``            (optional) ``[(t_ns, [status dict, ...]), ...]``
 =========================  ==================================================================
 
-The array layouts are those of :mod:`stewart_platform.ros_io` (``msg_docs/``). That module
-imports the ROS message packages at import time, so the layouts are repeated here, in one place
-(:data:`DIMS`); ``test/test_bag_analyze.py`` checks them against ``ros_io`` when it can import it.
+The array layouts are :data:`stewart_platform.ros.topics.ARRAY_DIMS`, the ones the nodes use
+(``msg_docs/``).
 
 The messages are encoded in bulk (one template per topic, patched with numpy), not one
 ``serialize_cdr`` per message, so a 10-minute 1 kHz run writes in seconds.
@@ -32,57 +31,13 @@ The messages are encoded in bulk (one template per topic, patched with numpy), n
 
 import numpy as np
 
-from . import bagio
+from stewart_platform.app.bag import bagio
+from stewart_platform.conventions import BASE_FRAME
+from stewart_platform.rotations import pose7_of_poses
+from stewart_platform.ros.topics import ARRAY_DIMS, CLOCK, FLOAT64_ARRAY, POSE_STAMPED
 
-#: ``layout.dim`` of each array topic, as :mod:`stewart_platform.ros_io` defines them
-#: (``LEG_VECTOR_DIMS``, ``LEG_STATE_DIMS``, ``FEEDFORWARD_DIMS``; ``msg_docs/``).
-DIMS = {
-    'leg_length_setpoint': (('leg', 6, 6),),
-    'valve_command': (('leg', 6, 6),),
-    'leg_state': (('leg', 6, 18), ('field', 3, 3)),
-    'leg_force_feedforward': (('leg', 6, 12), ('field', 2, 2)),
-}
-#: Frame of {b} (``ros_io.BASE_FRAME``).
-BASE_FRAME = 'stewart_base'
 #: DiagnosticStatus levels (``diagnostic_msgs/DiagnosticStatus``).
 LEVELS = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
-
-
-# -- conversions -------------------------------------------------------------------------------
-def pose7_of_poses(poses):
-    """(N, 6) poses ``(x, y, z, roll, pitch, yaw)`` -> (N, 7) ``(x, y, z, qx, qy, qz, qw)``
-    (``R = Rz(yaw) Ry(pitch) Rx(roll)``, as :func:`stewart_sim.plant.quaternion_from_rpy`)."""
-    q = np.atleast_2d(np.asarray(poses, dtype=np.float64))
-    half = 0.5 * q[:, 3:6]
-    c, s = np.cos(half), np.sin(half)
-    cr, cp, cy = c.T
-    sr, sp, sy = s.T
-    out = np.empty((q.shape[0], 7))
-    out[:, :3] = q[:, :3]
-    out[:, 3] = sr * cp * cy - cr * sp * sy
-    out[:, 4] = cr * sp * cy + sr * cp * sy
-    out[:, 5] = cr * cp * sy - sr * sp * cy
-    out[:, 6] = cr * cp * cy + sr * sp * sy
-    return out
-
-
-def poses_of_pose7(pose7):
-    """(N, 7) ``(x, y, z, qx, qy, qz, qw)`` -> (N, 6) poses (quaternions normalised; the
-    roll-pitch-yaw formulas of :func:`stewart_platform.kernels.matrix_to_rpy`)."""
-    p = np.atleast_2d(np.asarray(pose7, dtype=np.float64))
-    q = p[:, 3:7] / np.linalg.norm(p[:, 3:7], axis=1, keepdims=True)
-    x, y, z, w = q.T
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + w * z)
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    out = np.empty((p.shape[0], 6))
-    out[:, :3] = p[:, :3]
-    out[:, 3] = np.arctan2(r21, r22)
-    out[:, 4] = np.arctan2(-r20, np.sqrt(r00 * r00 + r10 * r10))
-    out[:, 5] = np.arctan2(r10, r00)
-    return out
 
 
 def sample_times_ns(count, period_s):
@@ -238,22 +193,22 @@ def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, pose
     # per topic: (log times, messages); order of writing at equal times = order of this list
     streams = []
     if ff is not None:
-        streams.append(('leg_force_feedforward', bagio.FLOAT64_ARRAY, t,
-                        array_messages(ff, DIMS['leg_force_feedforward'])))
+        streams.append(('leg_force_feedforward', FLOAT64_ARRAY, t,
+                        array_messages(ff, ARRAY_DIMS['leg_force_feedforward'])))
     if sp is not None:
-        streams.append(('leg_length_setpoint', bagio.FLOAT64_ARRAY, t,
-                        array_messages(sp, DIMS['leg_length_setpoint'])))
-    streams.append(('leg_state', bagio.FLOAT64_ARRAY, t, array_messages(ls, DIMS['leg_state'])))
+        streams.append(('leg_length_setpoint', FLOAT64_ARRAY, t,
+                        array_messages(sp, ARRAY_DIMS['leg_length_setpoint'])))
+    streams.append(('leg_state', FLOAT64_ARRAY, t, array_messages(ls, ARRAY_DIMS['leg_state'])))
     if clock:
-        streams.append(('/clock', bagio.CLOCK, t, clock_messages(t)))
+        streams.append(('/clock', CLOCK, t, clock_messages(t)))
     if platform_pose is not None:
-        streams.append(('platform_pose', bagio.POSE_STAMPED, pp_t,
+        streams.append(('platform_pose', POSE_STAMPED, pp_t,
                         pose_messages(pp_t, pp, frame_id)))
     if vc is not None:
-        streams.append(('valve_command', bagio.FLOAT64_ARRAY, t,
-                        array_messages(vc, DIMS['valve_command'])))
+        streams.append(('valve_command', FLOAT64_ARRAY, t,
+                        array_messages(vc, ARRAY_DIMS['valve_command'])))
     if poses is not None:
-        streams.append(('pose_command', bagio.POSE_STAMPED, pc_t,
+        streams.append(('pose_command', POSE_STAMPED, pc_t,
                         pose_messages(pc_t, pc, frame_id)))
     if diagnostics:
         d_t = np.array([int(tn) for tn, _ in diagnostics], dtype=np.int64)
@@ -305,7 +260,7 @@ def closed_loop_bag(path, platform, result, poses6=None, pose_stamps_ns=None, **
 
 def heave_noise_bag(path, platform, duration_s=60.0, seed=1, noise_rms=None, cutoff_hz=None,
                     position_gain_per_s=None, legs='exact', **kwargs):
-    """The identification experiment's heave run (:mod:`stewart_sim.experiments.identify`) on
+    """The identification experiment's heave run (:mod:`stewart_sim.experiments.noise_identification`) on
     the nonlinear plant, written as a bag.
 
     The record's command ``u_k`` is applied over ``[t_k, t_{k+1})``; a controller's answer to
@@ -314,8 +269,8 @@ def heave_noise_bag(path, platform, duration_s=60.0, seed=1, noise_rms=None, cut
 
     :returns: ``(counts, record)`` (the experiment's record dict).
     """
-    from stewart_sim import identify as ident
-    from stewart_sim.experiments import identify as exp
+    from stewart_sim import sysid as ident
+    from stewart_sim.experiments import noise_identification as exp
     from stewart_sim.plant import Plant
     plant = Plant(platform, legs=legs)
     fs = 1.0 / plant.control_period

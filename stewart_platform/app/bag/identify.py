@@ -2,18 +2,18 @@
 # SPDX-License-Identifier: Apache-2.0
 """``stewart bag identify``: the valve and the cylinder identified from a recorded noise run.
 
-ROS-free: reads the bag with :mod:`stewart_platform.bag.bagio` (the ``rosbags`` library).
+ROS-free: reads the bag with :mod:`stewart_platform.app.bag.bagio` (the ``rosbags`` library).
 
 The input is ``valve_command`` (``u``, normalised spool command), the output ``leg_state``
 (length, and blind-end pressure). A bag has no spool measurement, so the whole chain is fitted
-(:func:`stewart_sim.identify.fit_valve_cylinder`)::
+(:func:`stewart_sim.sysid.fit_valve_cylinder`)::
 
     l / u = K / (s (s^2/w_e^2 + 2 xi_e s/w_e + 1) (s^2/w_h^2 + 2 xi_h s/w_h + 1)) H_0(s) e^{-s D}
 
 with the zero-order hold ``H_0`` of the ``T_s`` command and ``K = X_max K_q / A``. The same H1
-estimate with coherence (:func:`stewart_sim.identify.frequency_response`, Welch, linearly
+estimate with coherence (:func:`stewart_sim.sysid.frequency_response`, Welch, linearly
 detrended segments) and weighted log fit as the identification experiment
-(:mod:`stewart_sim.experiments.identify`), on the **heave coordinate**: the six-leg means of
+(:mod:`stewart_sim.experiments.noise_identification`), on the **heave coordinate**: the six-leg means of
 ``u``, the length and the pressure (the experiment's heave run excites all six valves alike).
 
 Timing: the plant applies the command answering sample k over ``[t_{k+d}, t_{k+d+1})``
@@ -24,7 +24,7 @@ applied command of sample i is the answer to sample ``i - d``; ``--delay-samples
 
 Model values (as the experiment computes them, with its functions): ``omega_e``, ``xi_e`` of
 the preset; ``omega_h``, ``xi_h`` of the linearised leg with the valve's null flow-pressure
-coefficient ``K_c`` (:func:`stewart_sim.experiments.identify.leaky_cylinder`) carrying the heave
+coefficient ``K_c`` (:func:`stewart_sim.experiments.noise_identification.leaky_cylinder`) carrying the heave
 modal mass (:func:`stewart_sim.linearize.heave_modal_mass`), at the record's mean length and
 pressure; the gain against ``X_max K_q / A`` in the lap, outside it, and the statistical
 linearisation over the recorded pressures and the spool the valve model predicts from ``u``.
@@ -41,11 +41,11 @@ import time
 
 import numpy as np
 
-from ..argtypes import positive_float
-from ..errors import StewartError
-from ..kinematics import LEG_NAMES
-from . import bagio
-from .analyze import (add_bag_out_options, latest_at_or_before, prepare_out_dir,
+from stewart_platform.app.argtypes import positive_float
+from stewart_platform.errors import StewartError
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag.analyze import (add_bag_out_options, latest_at_or_before, prepare_out_dir,
                       print_summary, read_run)
 
 #: Fitted band [Hz] (the resonance and the valve's corner), and the coherence band.
@@ -89,7 +89,7 @@ def model_values(platform, length_m, pressure_pa, u=None, fs=None, legs='exact')
     functions (see the module docstring); a dict."""
     from stewart_platform import hydraulics
     from stewart_sim import linearize as lin
-    from stewart_sim.experiments import identify as exp
+    from stewart_sim.experiments import noise_identification as exp
     act = platform.actuator
     masses = lin.heave_modal_mass(platform, legs=legs)
     model = hydraulics.leg_linear_model(platform, masses['modal'], length=float(length_m),
@@ -124,8 +124,8 @@ def _spool_estimate(platform, u, fs):
 def equivalent_gain(platform, u, pressure, fs, model):
     """``X_max K_q,eq / A`` with ``K_q,eq`` the mean local flow gain over the recorded pressures
     and the spool the valve model predicts from ``u`` (the experiment's statistical
-    linearisation, :func:`stewart_sim.experiments.identify.equivalent_flow_coefficients`)."""
-    from stewart_sim.experiments import identify as exp
+    linearisation, :func:`stewart_sim.experiments.noise_identification.equivalent_flow_coefficients`)."""
+    from stewart_sim.experiments import noise_identification as exp
     x_v = _spool_estimate(platform, u, fs)
     stride = max(10, len(u) // 6000)
     kq, kc = exp.equivalent_flow_coefficients(platform, x_v, pressure, stride=stride)
@@ -148,7 +148,7 @@ def identify_run(platform, t_ns, log_ns, leg_state, vc_log_ns, vc, *, delay=None
                  legs='exact'):
     """The identification of arrays as :func:`.analyze.read_run` gives them (a dict; plot
     data under ``'_plot'``)."""
-    from stewart_sim import identify as ident
+    from stewart_sim import sysid as ident
     delay = int(platform.control.delay_samples if delay is None else delay)
     if delay < 0:
         raise StewartError(f'--delay-samples {delay} must be >= 0')
@@ -240,7 +240,7 @@ def identify_run(platform, t_ns, log_ns, leg_state, vc_log_ns, vc, *, delay=None
 # -- plots -------------------------------------------------------------------------------------
 def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1.0):
     from stewart_sim import report
-    from stewart_sim.experiments.identify import COHERENCE_MIN
+    from stewart_sim.experiments.noise_identification import COHERENCE_MIN
     axes = fig.subplots(3, 1, sharex=True)
     sel = (f > 0) & np.isfinite(measured)
     fm = f[sel]
@@ -266,7 +266,7 @@ def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1
 
 def write_plots(out, result):
     """``identify_length.png`` and ``identify_pressure.png`` into ``out``."""
-    from stewart_sim import identify as ident
+    from stewart_sim import sysid as ident
     from stewart_sim import report
     p = result['_plot']
     fr, fr_p, fit, hold = p['fr'], p['fr_p'], p['fit'], p['hold']

@@ -35,14 +35,13 @@ import re
 import sys
 from pathlib import Path
 
-from .argtypes import (EXIT_USAGE, finite_float, nonnegative_float, nonnegative_int,
+from stewart_platform.app.argtypes import (EXIT_USAGE, finite_float, nonnegative_float, nonnegative_int,
                        positive_float, positive_int)
-from .errors import StewartError
+from stewart_platform.conventions import AXES, LEG_NAMES
+from stewart_platform.errors import StewartError
 
-AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 POSE_NAMES = ('X', 'Y', 'Z', 'ROLL', 'PITCH', 'YAW')
 LENGTH_NAMES = ('L1', 'L2', 'L3', 'L4', 'L5', 'L6')
-LEG_NAMES = 'ABCDEF'
 
 #: Exit status of a valid question with a negative answer (leg outside stroke, FK not converged).
 EXIT_NEGATIVE = 1
@@ -124,20 +123,9 @@ def _axis_unit(axis, degrees):
     return 'm' if axis < 3 else _angle_unit(degrees)
 
 
-def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if hasattr(obj, 'tolist'):
-        return _json_safe(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def _print_json(obj):
-    print(json.dumps(_json_safe(obj), indent=2, allow_nan=False))
+    from stewart_sim.report import dumps
+    print(dumps(obj))
 
 
 def text_table(headers, rows, align=None):
@@ -171,79 +159,10 @@ def _pose_table(pose, degrees):
     return text_table(headers, [cells], align='r' * 6)
 
 
-def _cond(matrix):
-    import numpy as np
-    try:
-        return float(np.linalg.cond(matrix))
-    except np.linalg.LinAlgError:
-        return math.inf
-
-
-# --- model summaries (also used by the demo report) ------------------------------------------
-
-def ik_summary(geometry, pose):
-    """Leg lengths, stroke check and cond(J) at one pose.
-
-    :param geometry: :class:`stewart_platform.preset.Geometry`.
-    :param pose: (6,) [m, rad].
-    :returns: dict with ``lengths_m`` (6,), ``inside`` (6 bools), ``outside`` (list of dicts
-        ``leg``, ``length_m``, ``limit`` ('l_min' or 'l_max'), ``excess_m``), ``stroke_m`` and
-        ``jacobian_condition`` (2-norm).
-    """
-    from .kinematics import jacobian, leg_lengths
-    lengths = leg_lengths(geometry, pose)
-    inside = [bool(geometry.l_min <= v <= geometry.l_max) for v in lengths]
-    outside = []
-    for i, ok in enumerate(inside):
-        if not ok:
-            low = lengths[i] < geometry.l_min
-            limit = geometry.l_min if low else geometry.l_max
-            outside.append({'leg': LEG_NAMES[i], 'length_m': float(lengths[i]),
-                            'limit': 'l_min' if low else 'l_max', 'limit_m': limit,
-                            'excess_m': float(abs(lengths[i] - limit))})
-    return {'lengths_m': [float(v) for v in lengths], 'inside': inside, 'outside': outside,
-            'stroke_m': [geometry.l_min, geometry.l_max],
-            'jacobian_condition': _cond(jacobian(geometry, pose))}
-
-
-def workspace_summary(geometry, margin=0.0):
-    """Single-axis extents from home with the limiting leg and which end of its stroke it hits.
-
-    :param geometry: :class:`stewart_platform.preset.Geometry`.
-    :param margin: safety margin inside each end of the stroke [m].
-    :returns: list of six dicts (x, y, z, roll, pitch, yaw): ``axis``, ``negative``,
-        ``positive`` (offsets from home [m or rad]), ``negative_leg``, ``positive_leg`` (leg name,
-        ``None`` when the search bound was reached first), ``negative_end``, ``positive_end``
-        (``'l_min'``, ``'l_max'`` or ``'search bound'``).
-    """
-    import numpy as np
-    from .kinematics import leg_lengths, workspace_extents
-    bounds, legs = workspace_extents(geometry, margin=margin)
-    home = np.asarray(geometry.home_pose, dtype=np.float64)
-    lo, hi = geometry.l_min + margin, geometry.l_max - margin
-    out = []
-    for axis in range(6):
-        entry = {'axis': AXES[axis]}
-        for side, key in enumerate(('negative', 'positive')):
-            leg = int(legs[axis, side])
-            entry[key] = float(bounds[axis, side])
-            if leg < 0:
-                entry[f'{key}_leg'] = None
-                entry[f'{key}_end'] = 'search bound'
-                continue
-            pose = home.copy()
-            pose[axis] += bounds[axis, side]
-            length = float(leg_lengths(geometry, pose)[leg])
-            entry[f'{key}_leg'] = LEG_NAMES[leg]
-            entry[f'{key}_end'] = 'l_max' if abs(length - hi) < abs(length - lo) else 'l_min'
-        out.append(entry)
-    return out
-
-
 # --- subcommands -----------------------------------------------------------------------------
 
 def _load_platform(args):
-    from .preset import load_preset
+    from stewart_platform.preset import load_preset
     if args.config is not None:
         path = Path(args.config)
         if not path.is_file():
@@ -254,6 +173,7 @@ def _load_platform(args):
 
 def cmd_ik(args):
     """``stewart ik``."""
+    from stewart_platform.app.summaries import ik_summary
     values = _numbers(POSE_NAMES, args.pose, 'ik')
     platform = _load_platform(args)
     pose = _pose_in(values, args.degrees)
@@ -300,7 +220,7 @@ def cmd_fk(args):
         guess = _pose_in([_number(f'--guess {n}', t) for n, t in zip(POSE_NAMES, args.guess)],
                          args.degrees)
     platform = _load_platform(args)
-    from .kinematics import forward_kinematics
+    from stewart_platform.kinematics import forward_kinematics
     kwargs = {}
     if args.tol is not None:
         kwargs['tol'] = args.tol
@@ -333,6 +253,7 @@ def cmd_fk(args):
 
 def cmd_workspace(args):
     """``stewart workspace``."""
+    from stewart_platform.app.summaries import workspace_summary
     platform = _load_platform(args)
     geo = platform.geometry
     rows = workspace_summary(geo, margin=args.margin)
@@ -370,7 +291,8 @@ def cmd_workspace(args):
 
 def cmd_experiment(args):
     """``stewart experiment NAME``."""
-    from stewart_sim.experiments import EXPERIMENTS, run_all
+    from stewart_platform.app.demo import run_all
+    from stewart_sim.experiments.registry import EXPERIMENTS
     platform = _load_platform(args)
     if args.experiment == 'all':
         summaries = run_all(platform, args.out, args)
@@ -397,12 +319,12 @@ def cmd_experiment(args):
 
 def cmd_demo(args):
     """``stewart demo``."""
-    from stewart_sim.experiments.demo import run_demo
+    from stewart_platform.app.demo import run_demo
     platform = _load_platform(args)
     source = f'file {args.config}' if args.config is not None else 'shipped preset'
     pipeline = None
     if not args.no_pipeline:
-        from .pipeline_demo import SUBDIR, report_section, run_pipeline
+        from stewart_platform.app.pipeline_demo import SUBDIR, report_section, run_pipeline
         if not args.json:
             print('the ROS pipeline: four node processes and the recorder, lockstep x-sine ...',
                   flush=True)
@@ -432,7 +354,7 @@ def cmd_demo(args):
 
 def _node_param(text):
     """Argparse type of ``--param NODE:NAME:=VALUE``."""
-    from .bringup import NODE_NAMES
+    from stewart_platform.app.bringup import NODE_NAMES
     node, sep, rest = text.partition(':')
     name, sep2, value = rest.partition(':=')
     if not sep or not sep2 or node not in NODE_NAMES or not name:
@@ -443,8 +365,8 @@ def _node_param(text):
 
 def cmd_run(args):
     """``stewart run``."""
-    from . import bringup
-    from .preset import config_dir
+    from stewart_platform.app import bringup
+    from stewart_platform.preset import config_dir
     platform = _load_platform(args)
     preset_file = Path(args.config) if args.config is not None else \
         config_dir() / f'{args.preset}.yaml'
@@ -473,7 +395,8 @@ def cmd_run(args):
     # buffers of the node processes
     import os
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    bringup.use_fastdds_profile(os.environ)
+    from stewart_platform.ros.dds import use_fastdds_profile
+    use_fastdds_profile(os.environ)
     try:
         result = bringup.run(cfg, platform, on_started=started)
     except bringup.NodeFailedError as exc:
@@ -489,7 +412,7 @@ def cmd_run(args):
 
 def cmd_bag_info(args):
     """``stewart bag info BAG``."""
-    from .bag import bagio
+    from stewart_platform.app.bag import bagio
     with bagio.open_bag(args.bag) as bag:
         d = bagio.info(bag)
     if args.json:
@@ -513,7 +436,7 @@ def cmd_bag(args):
     return module.command(args)
 
 
-#: ``stewart bag`` subcommands run by a module of :mod:`stewart_platform.bag` (its
+#: ``stewart bag`` subcommands run by a module of :mod:`stewart_platform.app.bag` (its
 #: ``configure_parser(parser)`` and ``command(args[, platform])``), and their help.
 BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify'}
 BAG_HELP = {
@@ -555,7 +478,7 @@ def _selects(argv, *words):
 # --- parser ----------------------------------------------------------------------------------
 
 def _common_options():
-    from .preset import DEFAULT_PRESET
+    from stewart_platform.preset import DEFAULT_PRESET
     common = _Parser(add_help=False)
     group = common.add_argument_group('common options')
     which = group.add_mutually_exclusive_group()
@@ -585,8 +508,8 @@ def build_parser(argv=None):
     :param argv: the command line it will parse (default ``sys.argv[1:]``): selects which
         ``stewart bag`` subcommand gets its full options.
     """
-    from stewart_sim.experiments import EXPERIMENTS
-    from .kinematics import FK_MAX_ITER, FK_TOL
+    from stewart_sim.experiments.registry import EXPERIMENTS
+    from stewart_platform.kinematics import FK_MAX_ITER, FK_TOL
     common = _common_options()
     parser = _Parser(prog='stewart', description=_DESCRIPTION, epilog=_EPILOG)
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True,

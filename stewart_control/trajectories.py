@@ -36,9 +36,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from stewart_platform.conventions import AXES
 from stewart_platform.errors import InputError
 
-AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 #: Columns of a trajectory CSV file (:func:`from_csv`).
 CSV_COLUMNS = ('t',) + AXES
 

@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart_platform.cli import ik_summary, workspace_summary
+from stewart_platform.app.summaries import ik_summary, workspace_summary
 from stewart_platform.dynamics import static_leg_forces
-from stewart_platform.kinematics import LEG_NAMES
+from stewart_platform.conventions import LEG_NAMES
 
-from . import EXPERIMENTS
-from .claims import claims_table, markdown as claims_markdown
-from .. import report
+from stewart_sim.experiments.registry import EXPERIMENTS
+from stewart_sim.experiments.claims import claims_table, markdown as claims_markdown
+from stewart_sim import report
 
 FILES = {'report': 'report.md', 'summary': 'summary.json'}
 #: Experiments included in the demo report, in order (None: every registered experiment).
@@ -104,7 +104,7 @@ def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
     :param source: where the preset came from, for the report (e.g. ``'file my.yaml'``); default
         ``'shipped preset'``.
     :param pipeline: ``(summary, section lines)`` of the ROS pipeline run (made by
-        :mod:`stewart_platform.pipeline_demo`, which needs rclpy), or ``None``: the report then
+        :mod:`stewart_platform.app.pipeline_demo`, which needs rclpy), or ``None``: the report then
         holds the model only.
     :raises OSError: if the directory cannot be created or written.
     """
@@ -155,3 +155,12 @@ def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
     (Path(out) / FILES['report']).write_text('\n'.join(lines).rstrip() + '\n')
     report.write_json(Path(out) / FILES['summary'], summary)
     return report.json_safe(summary)
+
+
+def run_all(platform, out_dir, args=None):
+    """Run every experiment with its defaults, each in ``out_dir/<name>/``.
+
+    Writes ``out_dir/report.md`` (the paper's claims measured, then every experiment's section)
+    and ``out_dir/summary.json``; returns the summaries as a dict name -> summary.
+    """
+    return run_demo(platform, out_dir, None)['experiments']
