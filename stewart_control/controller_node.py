@@ -69,33 +69,35 @@ from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.dynamics import static_leg_forces
 from stewart_platform.errors import InputError
 from stewart_platform.hydraulics import operating_point, static_pressures
-from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.errors import ParameterError
+from stewart_platform.ros.params import NodeParameters
+from stewart_platform.schema import Param
 
 #: Gain parameters and the law attribute each sets.
 GAIN_PARAMS = {'kp_per_m2': 'kp', 'kq_m2ps': 'kq', 'kff': 'kff'}
 
 PARAMS = (
-    NodeParam('law', 'string', 'pressure_feedback', read_only=True, choices=LAW_NAMES,
+    Param('law', 'string', 'pressure_feedback', read_only=True, choices=LAW_NAMES,
               description='leg control law (stewart_control.laws)'),
-    NodeParam('kp_per_m2', 'float', None, '1/m^2', 0.0, 1e6,
+    Param('kp_per_m2', 'float', None, '1/m^2', 0.0, 1e6,
               description='position gain K_p (X_v = K_p A e); default the preset gain for the '
                           'law'),
-    NodeParam('kq_m2ps', 'float', None, 'm^2/s', 0.0, 1e3, low_open=True,
+    Param('kq_m2ps', 'float', None, 'm^2/s', 0.0, 1e3, low_open=True,
               description='model_based: valve flow gain K_q of the velocity feed-forward; '
                           'default the flow gain outside the lap at the static pressure at home'),
-    NodeParam('kff', 'float', 0.0, '-', 0.0, 1.0,
+    Param('kff', 'float', 0.0, '-', 0.0, 1.0,
               description='model_based: velocity feed-forward weight (0: off)'),
-    NodeParam('setpoint_timeout_s', 'float', 0.05, 's', 0.0, 3600.0, low_open=True,
+    Param('setpoint_timeout_s', 'float', 0.05, 's', 0.0, 3600.0, low_open=True,
               description='ROS-time age after which a setpoint (and a feed-forward) is stale; '
                           'stale or absent setpoint: hold the measured length'),
-    NodeParam('sync_setpoints', 'bool', False, read_only=True,
+    Param('sync_setpoints', 'bool', False, read_only=True,
               description='answer a leg_state sample only after a new setpoint arrived since '
                           'the previous sample (lockstep determinism)'),
-    NodeParam('sync_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+    Param('sync_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
               description='with sync_setpoints, wait for a new setpoint only on every n-th '
                           'leg_state sample (counted from the first): a trajectory at the plant '
                           'rate / n; the samples between use the latest setpoint'),
-    NodeParam('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
+    Param('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
               description='wall-clock wait for a new setpoint with sync_setpoints before the '
                           'latest one is used (keep it below command_timeout_s of the plant)'),
 )

@@ -69,32 +69,34 @@ from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics, pa
 from stewart_platform.errors import StewartError, WorkspaceError
 from stewart_platform.kinematics import (FK_MAX_ITER, FK_TOL, FKResult, check_workspace,
                                          forward_kinematics, jacobian, leg_lengths)
-from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.errors import ParameterError
+from stewart_platform.ros.params import NodeParameters
+from stewart_platform.schema import Param
 from stewart_platform.rotations import wrap_angle
 
 #: Longest command interval the rate limiter and the differences use [s].
 LIMITER_MAX_DT_S = 0.1
 
 PARAMS = (
-    NodeParam('workspace_margin_m', 'float', 0.0, 'm', 0.0, 1.0,
+    Param('workspace_margin_m', 'float', 0.0, 'm', 0.0, 1.0,
               description='safety margin inside each end of the stroke'),
-    NodeParam('max_leg_velocity_mps', 'float', 1.0, 'm/s', 0.0, 100.0,
+    Param('max_leg_velocity_mps', 'float', 1.0, 'm/s', 0.0, 100.0,
               description='largest setpoint leg velocity (0: no limit)'),
-    NodeParam('max_leg_acceleration_mps2', 'float', 50.0, 'm/s^2', 0.0, 1e4,
+    Param('max_leg_acceleration_mps2', 'float', 50.0, 'm/s^2', 0.0, 1e4,
               description='largest setpoint leg acceleration (0: no limit)'),
-    NodeParam('publish_feedforward', 'bool', False, read_only=True,
+    Param('publish_feedforward', 'bool', False, read_only=True,
               description='publish leg_force_feedforward (inverse dynamics of the commanded '
                           'motion) for the model_based law'),
-    NodeParam('feedforward_legs', 'string', 'exact', read_only=True,
+    Param('feedforward_legs', 'string', 'exact', read_only=True,
               choices=('exact', 'paper', 'none'),
               description='leg model of the feed-forward inverse dynamics'),
-    NodeParam('payload_mass_kg', 'float', 0.0, 'kg', 0.0, 1e4, read_only=True,
+    Param('payload_mass_kg', 'float', 0.0, 'kg', 0.0, 1e4, read_only=True,
               description='extra mass at the platform centre of mass (feed-forward)'),
-    NodeParam('estimate_pose', 'bool', True, read_only=True,
+    Param('estimate_pose', 'bool', True, read_only=True,
               description='run forward kinematics on leg_state, publish platform_pose_estimate'),
-    NodeParam('fk_tol_m', 'float', FK_TOL, 'm', 0.0, 1e-3, low_open=True,
+    Param('fk_tol_m', 'float', FK_TOL, 'm', 0.0, 1e-3, low_open=True,
               description='forward kinematics tolerance on the leg-length residual'),
-    NodeParam('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
+    Param('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
               description='forward kinematics Newton iteration cap'),
 )
 

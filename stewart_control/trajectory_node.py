@@ -44,7 +44,9 @@ from stewart_platform.ros import qos
 from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.errors import InputError, StewartError
-from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.errors import ParameterError
+from stewart_platform.ros.params import NodeParameters
+from stewart_platform.schema import Param
 from stewart_control import trajectories
 
 GENERATORS = ('sine', 'step', 'chirp', 'csv')
@@ -52,40 +54,40 @@ GENERATORS = ('sine', 'step', 'chirp', 'csv')
 MAX_CATCH_UP = 1000
 
 PARAMS = (
-    NodeParam('generator', 'string', 'sine', read_only=True, choices=GENERATORS,
+    Param('generator', 'string', 'sine', read_only=True, choices=GENERATORS,
               description='trajectory generator'),
-    NodeParam('rate_hz', 'float', 100.0, 'Hz', 0.0, 1e5, low_open=True, read_only=True,
+    Param('rate_hz', 'float', 100.0, 'Hz', 0.0, 1e5, low_open=True, read_only=True,
               description='publication rate of pose_command (ROS time)'),
-    NodeParam('time_origin', 'string', 'first_tick', read_only=True,
+    Param('time_origin', 'string', 'first_tick', read_only=True,
               choices=('first_tick', 'zero'),
               description='trajectory time 0 at the first tick seen, or at ROS time 0'),
-    NodeParam('axis', 'string', 'x', read_only=True, choices=trajectories.AXES,
+    Param('axis', 'string', 'x', read_only=True, choices=trajectories.AXES,
               description='axis of the sine, step or chirp'),
-    NodeParam('amplitude', 'float', 0.01, 'm or rad', -2.0, 2.0, read_only=True,
+    Param('amplitude', 'float', 0.01, 'm or rad', -2.0, 2.0, read_only=True,
               description='amplitude of the sine or chirp, height of the step (m for x, y, z; '
                           'rad for roll, pitch, yaw)'),
-    NodeParam('frequency_hz', 'float', 0.5, 'Hz', 0.0, 1e3, read_only=True,
+    Param('frequency_hz', 'float', 0.5, 'Hz', 0.0, 1e3, read_only=True,
               description='sine frequency'),
-    NodeParam('phase_rad', 'float', 0.0, 'rad', -1e3, 1e3, read_only=True,
+    Param('phase_rad', 'float', 0.0, 'rad', -1e3, 1e3, read_only=True,
               description='phase of the sine or chirp'),
-    NodeParam('smooth_start_s', 'float', 0.0, 's', 0.0, 1e4, read_only=True,
+    Param('smooth_start_s', 'float', 0.0, 's', 0.0, 1e4, read_only=True,
               description='raised-cosine fade-in time of the sine or chirp (0: none)'),
-    NodeParam('f0_hz', 'float', 0.1, 'Hz', 0.0, 1e3, read_only=True,
+    Param('f0_hz', 'float', 0.1, 'Hz', 0.0, 1e3, read_only=True,
               description='chirp start frequency'),
-    NodeParam('f1_hz', 'float', 5.0, 'Hz', 0.0, 1e3, read_only=True,
+    Param('f1_hz', 'float', 5.0, 'Hz', 0.0, 1e3, read_only=True,
               description='chirp end frequency'),
-    NodeParam('sweep_duration_s', 'float', 10.0, 's', 0.0, 1e6, low_open=True, read_only=True,
+    Param('sweep_duration_s', 'float', 10.0, 's', 0.0, 1e6, low_open=True, read_only=True,
               description='chirp sweep time'),
-    NodeParam('chirp_method', 'string', 'linear', read_only=True,
+    Param('chirp_method', 'string', 'linear', read_only=True,
               choices=trajectories.CHIRP_METHODS, description='chirp frequency law'),
-    NodeParam('step_time_s', 'float', 1.0, 's', 0.0, 1e6, read_only=True,
+    Param('step_time_s', 'float', 1.0, 's', 0.0, 1e6, read_only=True,
               description='time of the step'),
-    NodeParam('rise_s', 'float', 0.0, 's', 0.0, 1e3, read_only=True,
+    Param('rise_s', 'float', 0.0, 's', 0.0, 1e3, read_only=True,
               description='raised-cosine rise time of the step (0: ideal step)'),
-    NodeParam('csv_path', 'string', '', read_only=True, allow_empty=True,
+    Param('csv_path', 'string', '', read_only=True, allow_empty=True,
               description='file of timestamped poses t, x, y, z, roll, pitch, yaw [s, m, rad] '
                           '(generator csv)'),
-    NodeParam('centre_pose', 'float_array', None, 'm, rad', -20.0, 20.0, read_only=True,
+    Param('centre_pose', 'float_array', None, 'm, rad', -20.0, 20.0, read_only=True,
               length=6, description='pose (x, y, z, roll, pitch, yaw) the motion is about; '
                                     'default the preset home pose'),
 )

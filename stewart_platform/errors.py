@@ -26,6 +26,23 @@ class PresetError(StewartError, ValueError):
         self.allowed = allowed
 
 
+class ParameterError(StewartError, ValueError):
+    """A parameter (a node's, or a preset field) has a bad type or value.
+
+    :param name: the parameter's name, e.g. ``'platform.mass_kg'``.
+    :param value: the offending value.
+    :param allowed: the allowed range as text.
+    :param reason: what is wrong, e.g. ``'is out of range'``.
+    """
+
+    def __init__(self, message, name=None, value=None, allowed=None, reason=None):
+        super().__init__(message)
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        self.reason = reason
+
+
 class WorkspaceError(StewartError, ValueError):
     """A pose puts a leg outside its stroke.
 

@@ -11,7 +11,6 @@ Frames: {b} base at the centroid of the ceiling joints, z up; {p} platform at th
 joints. Arrays of legs are ``(6,)`` or ``(6, 3)``, legs A..F in the order of the preset's joint table.
 """
 
-import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -21,7 +20,7 @@ import numpy as np
 import yaml
 
 from stewart_platform.conventions import LEG_NAMES
-from stewart_platform.errors import PresetError
+from stewart_platform.errors import ParameterError, PresetError
 from stewart_platform.schema import FIELDS_BY_NAME, PRESET_FIELDS
 
 DEFAULT_PRESET = 'ubc_1997'
@@ -246,26 +245,32 @@ def _unwrap_ros(doc, source):
     return doc
 
 
-def _check_number(field, value, source):
-    where = f'{source}: {field.name}'
+def _yaml_number(value):
+    """YAML 1.1 reads 6.895e6 (no sign in the exponent) as a string; ROS reads it as a double."""
     if isinstance(value, str):
-        # YAML 1.1 reads 6.895e6 (no sign in the exponent) as a string; ROS reads it as a double.
         try:
-            value = float(value)
+            return float(value)
         except ValueError:
-            pass
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PresetError(f'{where} = {value!r} is not a number; allowed {field.allowed()}',
-                          field=field.name, value=value, allowed=field.allowed())
-    if field.kind == 'int' and not float(value).is_integer():
-        raise PresetError(f'{where} = {value!r} is not an integer; allowed {field.allowed()}',
-                          field=field.name, value=value, allowed=field.allowed())
-    v = float(value)
-    below = v <= field.low if field.low_open else v < field.low
-    if not math.isfinite(v) or below or v > field.high:
-        raise PresetError(f'{where} = {value!r} is out of range; allowed {field.allowed()}',
-                          field=field.name, value=value, allowed=field.allowed())
-    return int(v) if field.kind == 'int' else v
+            return value
+    if isinstance(value, (list, tuple)):
+        return [_yaml_number(v) for v in value]
+    return value
+
+
+def check_field(field, value, source='preset'):
+    """Return ``value`` checked and converted by ``field`` (arrays as tuples of floats).
+
+    :raises PresetError: ``'<source>: <name> = <value> <reason>; allowed <range>'``.
+    """
+    if field.kind != 'string':
+        value = _yaml_number(value)
+    try:
+        out = field.check(value)
+    except ParameterError as exc:
+        raise PresetError(f'{source}: {field.name} = {exc.value!r} {exc.reason}; allowed '
+                          f'{exc.allowed}', field=field.name, value=value,
+                          allowed=exc.allowed) from None
+    return tuple(out) if field.kind == 'float_array' else out
 
 
 def validate_values(raw, source='preset'):
@@ -288,21 +293,7 @@ def validate_values(raw, source='preset'):
                                   field=field.name, allowed=field.allowed())
             out[field.name] = field.default
             continue
-        value = raw[field.name]
-        if field.kind == 'string':
-            if not isinstance(value, str) or not value:
-                raise PresetError(f'{source}: {field.name} = {value!r} must be a non-empty string',
-                                  field=field.name, value=value)
-            out[field.name] = value
-        elif field.kind == 'float_array':
-            if not isinstance(value, (list, tuple)) or len(value) != field.length:
-                raise PresetError(
-                    f'{source}: {field.name} = {value!r} must be a list of {field.allowed()}',
-                    field=field.name, value=value, allowed=field.allowed())
-            sub = dataclasses.replace(field, kind='float', length=0)
-            out[field.name] = tuple(_check_number(sub, v, source) for v in value)
-        else:
-            out[field.name] = _check_number(field, value, source)
+        out[field.name] = check_field(field, raw[field.name], source)
     return out
 
 

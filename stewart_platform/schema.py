@@ -1,9 +1,12 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""The one schema of the platform parameters: name, type, unit, allowed range, description.
+"""The one parameter schema: name, type, default, unit, allowed range, description, check.
 
-Preset files (``config/*.yaml``) are checked against it, and the ROS nodes build their parameter
-descriptors from it, so a range is written down exactly once.
+:class:`Param` describes a parameter and checks a value against it. The platform preset is the
+tuple :data:`PRESET_FIELDS`: preset files (``config/*.yaml``) are checked with it
+(:func:`stewart_platform.preset.validate_values`), and the ROS nodes declare the same fields,
+and their own parameters, from :class:`Param` s (:mod:`stewart_platform.ros.params` builds the
+``ParameterDescriptor`` s), so a range is written down exactly once.
 
 A field's ``name`` is its dotted path below ``ros__parameters`` in a preset file, e.g.
 ``valve.underlap_m``. Array fields have a fixed ``length``; ranges apply element-wise.
@@ -12,60 +15,132 @@ A field's ``name`` is its dotted path below ``ros__parameters`` in a preset file
 import math
 from dataclasses import dataclass
 
+from stewart_platform.errors import ParameterError
+
 _INF = math.inf
+#: Kinds of parameter.
+KINDS = ('float', 'int', 'bool', 'string', 'float_array')
 
 
 @dataclass(frozen=True)
-class Field:
-    """One parameter.
+class Param:
+    """One parameter: of a preset (a field of ``config/*.yaml``) or of a node.
 
-    :param name: dotted name, e.g. ``'supply.supply_pressure_pa'``.
-    :param kind: ``'float'``, ``'int'``, ``'float_array'`` or ``'string'``.
+    :param name: dotted name, e.g. ``'supply.supply_pressure_pa'`` or ``'rate_hz'``.
+    :param kind: one of :data:`KINDS`.
+    :param default: value used when none is given; ``None``: required (a preset field), or
+        supplied by the node when it declares it (a default that depends on the preset).
     :param unit: SI unit, ``'-'`` when dimensionless.
     :param low: smallest allowed value (element-wise for arrays).
     :param high: largest allowed value.
     :param low_open: ``True`` when ``low`` itself is excluded.
-    :param length: number of elements of an array field.
-    :param default: value used when a preset omits the field; ``None`` makes it required.
-    :param description: one line for users and for ``ParameterDescriptor.description``.
+    :param read_only: a node parameter that cannot change after start-up (every preset field).
+    :param description: one line for users and for ``ros2 param describe``.
+    :param choices: allowed values of a string parameter (empty: any string).
+    :param length: required length of a ``float_array`` (0: any non-empty length).
+    :param allow_empty: a ``string`` parameter may be empty.
     """
 
     name: str
     kind: str
-    unit: str
+    default: object = None
+    unit: str = '-'
     low: float = -_INF
     high: float = _INF
     low_open: bool = False
-    length: int = 0
-    default: object = None
+    read_only: bool = False
     description: str = ''
+    choices: tuple = ()
+    length: int = 0
+    allow_empty: bool = False
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f'parameter {self.name}: kind {self.kind!r} not in {KINDS}')
 
     def allowed(self):
-        """Return the allowed range as text, e.g. ``'(0, 1e+08] Pa'``."""
+        """Return the allowed values as text, e.g. ``'(0, 100000] kg'`` or ``'one of p, ...'``."""
+        if self.kind == 'bool':
+            return 'true or false'
         if self.kind == 'string':
-            return 'a string'
+            if self.choices:
+                return 'one of ' + ', '.join(self.choices)
+            return 'a string' if self.allow_empty else 'a non-empty string'
         lo = '(' if self.low_open else '['
-        text = f'{lo}{self.low:g}, {self.high:g}] {self.unit}'.rstrip()
-        if self.length:
-            text = f'{self.length} values, each in {text}'
+        text = f'{lo}{self.low:g}, {self.high:g}]'
+        if self.unit and self.unit != '-':
+            text += f' {self.unit}'
+        if self.kind == 'float_array':
+            count = f'{self.length} values' if self.length else 'values'
+            text = f'{count}, each in {text}'
         return text
+
+    def _fail(self, value, why):
+        raise ParameterError(f'parameter {self.name} = {value!r} {why}; allowed '
+                             f'{self.allowed()}', name=self.name, value=value,
+                             allowed=self.allowed(), reason=why)
+
+    def _number(self, value, shown):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self._fail(shown, 'is not a number')
+        if self.kind == 'int':
+            if not float(value).is_integer():
+                self._fail(shown, 'is not an integer')
+            value = int(value)
+        else:
+            value = float(value)
+        below = value <= self.low if self.low_open else value < self.low
+        if not math.isfinite(value) or below or value > self.high:
+            self._fail(shown, 'is out of range')
+        return value
+
+    def check(self, value):
+        """Return ``value`` converted to this parameter's type, or raise ``ParameterError``.
+
+        Integers are accepted for float parameters (and integral floats for int parameters);
+        arrays come back as lists of floats.
+
+        :raises stewart_platform.errors.ParameterError: naming the parameter, the value and
+            the allowed range.
+        """
+        if self.kind == 'bool':
+            if not isinstance(value, bool):
+                self._fail(value, 'is not a bool')
+            return value
+        if self.kind == 'string':
+            if not isinstance(value, str):
+                self._fail(value, 'is not a string')
+            if self.choices and value not in self.choices:
+                self._fail(value, 'is not allowed')
+            if not value and not self.allow_empty:
+                self._fail(value, 'is empty')
+            return value
+        if self.kind == 'float_array':
+            if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+                self._fail(value, 'is not a list of numbers')
+            items = list(value)
+            if (self.length and len(items) != self.length) or not items:
+                self._fail(items, f'has {len(items)} values')
+            return [float(self._number(v, items)) for v in items]
+        return self._number(value, value)
 
 
 def _f(name, unit, low=-_INF, high=_INF, low_open=False, default=None, description=''):
-    return Field(name, 'float', unit, low, high, low_open, 0, default, description)
+    return Param(name, 'float', default, unit, low, high, low_open, True, description)
 
 
 def _a(name, unit, length, low=-_INF, high=_INF, low_open=False, default=None, description=''):
-    return Field(name, 'float_array', unit, low, high, low_open, length, default, description)
+    return Param(name, 'float_array', default, unit, low, high, low_open, True, description,
+                 length=length)
 
 
 def _i(name, unit, low, high, default=None, description=''):
-    return Field(name, 'int', unit, low, high, False, 0, default, description)
+    return Param(name, 'int', default, unit, low, high, False, True, description)
 
 
 #: Every field of a platform preset, in the order of ``config/ubc_1997.yaml``.
 PRESET_FIELDS = (
-    Field('preset_name', 'string', '-', description='name of the preset'),
+    Param('preset_name', 'string', read_only=True, description='name of the preset'),
     # geometry
     _a('geometry.base_joint_x_m', 'm', 6, -20.0, 20.0,
        description='x of the base (ceiling) joints b_i in {b}, legs A..F'),

@@ -73,7 +73,9 @@ from stewart_platform.ros import qos
 from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.errors import StewartError
-from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
+from stewart_platform.errors import ParameterError
+from stewart_platform.ros.params import NodeParameters
+from stewart_platform.schema import Param
 from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, make_backend
 
 MODES = ('lockstep', 'realtime')
@@ -83,45 +85,45 @@ STARTING, WAITING, DEGRADED, RESYNC, DONE, FAULT = (
     'fault')
 
 PARAMS = (
-    NodeParam('backend', 'string', 'sim', read_only=True, choices=tuple(sorted(BACKENDS)),
+    Param('backend', 'string', 'sim', read_only=True, choices=tuple(sorted(BACKENDS)),
               description='what drives leg_state: the simulator or a hardware bridge'),
-    NodeParam('mode', 'string', 'lockstep', read_only=True, choices=MODES,
+    Param('mode', 'string', 'lockstep', read_only=True, choices=MODES,
               description='lockstep: advance only when the command of the sample arrived; '
                           'realtime: wall-clock timer at the control rate'),
-    NodeParam('legs', 'string', 'exact', read_only=True, choices=('exact', 'paper', 'none'),
+    Param('legs', 'string', 'exact', read_only=True, choices=('exact', 'paper', 'none'),
               description='leg dynamics model of the sim backend'),
-    NodeParam('payload_mass_kg', 'float', 0.0, 'kg', 0.0, 1e4, read_only=True,
+    Param('payload_mass_kg', 'float', 0.0, 'kg', 0.0, 1e4, read_only=True,
               description='extra mass at the platform centre of mass (sim backend)'),
-    NodeParam('command_timeout_s', 'float', None, 's', 0.0, 60.0, low_open=True,
+    Param('command_timeout_s', 'float', None, 's', 0.0, 60.0, low_open=True,
               description='wall-clock time without a valid valve_command after which the valves '
                           'go to their safe state (spool command 0); default 1.0 in lockstep '
                           '(a loaded machine must not break determinism), 0.05 in realtime'),
-    NodeParam('wait_for_controller', 'bool', True, read_only=True,
+    Param('wait_for_controller', 'bool', True, read_only=True,
               description='lockstep: publish the first sample only once a valve_command '
                           'publisher is matched'),
-    NodeParam('wait_for_subscribers', 'int', 0, 'subscriptions', 0, 1000, read_only=True,
+    Param('wait_for_subscribers', 'int', 0, 'subscriptions', 0, 1000, read_only=True,
               description='publish the first sample only once leg_state has at least this '
                           'many matched subscriptions (0: do not wait; > 0 gates realtime too)'),
-    NodeParam('wait_for_clock_subscribers', 'int', 0, 'subscriptions', 0, 1000,
+    Param('wait_for_clock_subscribers', 'int', 0, 'subscriptions', 0, 1000,
               read_only=True,
               description='publish the first sample only once /clock has at least this many '
                           'matched subscriptions (0: do not wait; > 0 gates realtime too)'),
-    NodeParam('start_delay_s', 'float', 0.5, 's', 0.0, 60.0, read_only=True,
+    Param('start_delay_s', 'float', 0.5, 's', 0.0, 60.0, read_only=True,
               description='lockstep: wall-clock settle time between the match and the first '
                           'sample (lets every node of the loop finish discovery)'),
-    NodeParam('resync_quiet_s', 'float', 0.01, 's', 0.0, 10.0, read_only=True,
+    Param('resync_quiet_s', 'float', 0.01, 's', 0.0, 10.0, read_only=True,
               description='lockstep: command-free wall time required before resuming after a '
                           'timeout'),
-    NodeParam('linger_s', 'float', 0.0, 's', 0.0, 3600.0, read_only=True,
+    Param('linger_s', 'float', 0.0, 's', 0.0, 3600.0, read_only=True,
               description='after max_samples, stay alive this long (wall clock; SIGINT ends '
                           'it earlier): a writer that exits takes the samples its readers have '
                           'not yet taken with it, so a recorder that lags gets them all'),
-    NodeParam('max_samples', 'int', 0, 'samples', 0, 2 ** 62, read_only=True,
+    Param('max_samples', 'int', 0, 'samples', 0, 2 ** 62, read_only=True,
               description='stop after this many control periods (0: run until shut down); '
                           'main() then exits with status 0'),
-    NodeParam('publish_clock', 'bool', True, read_only=True,
+    Param('publish_clock', 'bool', True, read_only=True,
               description='publish /clock (sim time t_k) before every leg_state'),
-    NodeParam('publish_pose', 'bool', True, read_only=True,
+    Param('publish_pose', 'bool', True, read_only=True,
               description='publish platform_pose (ground truth) every sample'),
 )
 

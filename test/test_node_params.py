@@ -2,7 +2,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The node-parameter schema: checks, descriptors, preset loading, start-up and run-time errors."""
 
-import math
 import os
 import subprocess
 import sys
@@ -18,64 +17,28 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from ros_rig import Rig  # noqa: E402
-from stewart_platform.ros.params import (COMMON_PARAMS, NodeParam, NodeParameters,  # noqa: E402
-                                          ParameterError, preset_params)
+from stewart_platform.errors import ParameterError  # noqa: E402
+from stewart_platform.ros.params import (COMMON_PARAMS, NodeParameters, descriptor,  # noqa: E402
+                                         preset_params)
+from stewart_platform.schema import Param  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
 from stewart_platform.schema import PRESET_FIELDS  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
 
-# -- NodeParam alone ------------------------------------------------------------------------
-
-def test_float_accepts_integers_and_checks_the_range():
-    p = NodeParam('rate_hz', 'float', 100.0, 'Hz', 0.0, 1e3, low_open=True)
-    assert p.check(20) == 20.0 and isinstance(p.check(20), float)
-    assert p.check(1e3) == 1e3
-    for bad in (0.0, -1.0, 1e3 + 1e-9, math.nan, math.inf):
-        with pytest.raises(ParameterError) as err:
-            p.check(bad)
-        assert err.value.name == 'rate_hz' and err.value.allowed == '(0, 1000] Hz'
-        assert 'rate_hz' in str(err.value) and '(0, 1000] Hz' in str(err.value)
-    for bad in (True, 'fast', [1.0]):
-        with pytest.raises(ParameterError, match='not a number'):
-            p.check(bad)
-
-
-def test_int_bool_string_and_array_checks():
-    i = NodeParam('n', 'int', 3, '-', 1, 10)
-    assert i.check(4.0) == 4 and isinstance(i.check(4.0), int)
-    with pytest.raises(ParameterError, match='not an integer'):
-        i.check(4.5)
-    b = NodeParam('flag', 'bool', False)
-    assert b.check(True) is True
-    with pytest.raises(ParameterError):
-        b.check(1)
-    s = NodeParam('law', 'string', 'p', choices=('p', 'q'))
-    assert s.check('q') == 'q'
-    with pytest.raises(ParameterError, match='one of p, q'):
-        s.check('r')
-    with pytest.raises(ParameterError, match='empty'):
-        NodeParam('name', 'string', 'x').check('')
-    assert NodeParam('path', 'string', '', allow_empty=True).check('') == ''
-    a = NodeParam('pose', 'float_array', [0.0] * 6, 'm', -1.0, 1.0, length=6)
-    assert a.check([0, 1, 0, 0, 0, 0]) == [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]
-    with pytest.raises(ParameterError, match='has 5 values'):
-        a.check([0.0] * 5)
-    with pytest.raises(ParameterError, match='out of range'):
-        a.check([0.0] * 5 + [2.0])
-
+# -- Param alone ------------------------------------------------------------------------
 
 def test_descriptor_carries_type_range_read_only_and_unit():
-    d = NodeParam('kp', 'float', 1.0, '1/m^2', 0.0, 1e6, description='gain').descriptor()
+    d = descriptor(Param('kp', 'float', 1.0, '1/m^2', 0.0, 1e6, description='gain'))
     assert d.type == ParameterType.PARAMETER_DOUBLE and not d.read_only
     assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == \
         (0.0, 1e6)
     assert '[1/m^2]' in d.description and d.additional_constraints == '[0, 1e+06] 1/m^2'
-    d = NodeParam('n', 'int', 1, '-', 0, 100, read_only=True).descriptor()
+    d = descriptor(Param('n', 'int', 1, '-', 0, 100, read_only=True))
     assert d.type == ParameterType.PARAMETER_INTEGER and d.read_only
     assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (0, 100)
-    d = NodeParam('x', 'float', 1.0).descriptor()
+    d = descriptor(Param('x', 'float', 1.0))
     assert not d.floating_point_range       # unbounded: no range
 
 
@@ -94,10 +57,10 @@ def test_preset_params_cover_the_schema_with_the_default_preset():
 
 # -- declared on a node ---------------------------------------------------------------------
 
-MY_PARAMS = (NodeParam('gain', 'float', 2.0, '-', 0.0, 10.0),
-             NodeParam('fixed', 'float', 1.0, 's', 0.0, 5.0, read_only=True),
-             NodeParam('late', 'float', None, '-', 0.0, 1e9),
-             NodeParam('period', 'float', 0.5, 's', 0.0, 1.0, low_open=True))
+MY_PARAMS = (Param('gain', 'float', 2.0, '-', 0.0, 10.0),
+             Param('fixed', 'float', 1.0, 's', 0.0, 5.0, read_only=True),
+             Param('late', 'float', None, '-', 0.0, 1e9),
+             Param('period', 'float', 0.5, 's', 0.0, 1.0, low_open=True))
 
 
 class _Params(Node):

@@ -1,11 +1,12 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""The one schema of node parameters and the helpers that declare and validate them.
+"""Node parameters, built on the one schema (:class:`stewart_platform.schema.Param`).
 
-A :class:`NodeParam` names a parameter, its type, default, unit, allowed range (or choices), and
-whether it is read-only. :meth:`NodeParam.descriptor` builds the ``rcl_interfaces``
-``ParameterDescriptor`` (with ``FloatingPointRange`` / ``IntegerRange``), and
-:class:`NodeParameters` declares a node's parameters and validates run-time changes.
+A node lists its parameters as :class:`~stewart_platform.schema.Param` s (name, type, default,
+unit, allowed range or choices, read-only) and checks values with :meth:`Param.check`, the same
+check a preset file gets. :func:`descriptor` builds the ``rcl_interfaces`` ``ParameterDescriptor``
+(with ``FloatingPointRange`` / ``IntegerRange``), and :class:`NodeParameters` declares a node's
+parameters and validates run-time changes.
 
 Every node also declares the preset fields of :data:`stewart_platform.schema.PRESET_FIELDS` as
 read-only parameters under their dotted names (``geometry.leg_min_length_m``, ...), with the
@@ -14,7 +15,7 @@ from them (:func:`declare_platform`). So a preset file loads with
 ``--ros-args --params-file config/ubc_1997.yaml`` (``/**: ros__parameters:`` with nested groups,
 which ROS flattens to dotted names).
 
-Rules (see ``ROS2_ON_PYPI.md``):
+Rules (see ``docs/ros2_on_pypi.md``):
 
 * float parameters are declared with float defaults; an INTEGER given for a float parameter
   (``-p rate_hz:=20``, ``mass_kg: 150`` in a file, ``ros2 param set ... 20``) is accepted and
@@ -28,180 +29,64 @@ Integer-to-float conversion at start-up reads the node's parameter overrides bef
 otherwise reject the INTEGER before any callback runs.
 """
 
+import dataclasses
 import math
-from dataclasses import dataclass
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.parameter import Parameter
 
-from stewart_platform.errors import PresetError, StewartError
-from stewart_platform.schema import PRESET_FIELDS
+from stewart_platform.errors import ParameterError, PresetError  # noqa: F401 (ParameterError: API)
+from stewart_platform.schema import PRESET_FIELDS, Param
 
 _INF = math.inf
-KINDS = ('float', 'int', 'bool', 'string', 'float_array')
 _TYPES = {'float': ParameterType.PARAMETER_DOUBLE, 'int': ParameterType.PARAMETER_INTEGER,
           'bool': ParameterType.PARAMETER_BOOL, 'string': ParameterType.PARAMETER_STRING,
           'float_array': ParameterType.PARAMETER_DOUBLE_ARRAY}
 _FLOAT_MAX = 1.7976931348623157e308
 
 
-class ParameterError(StewartError, ValueError):
-    """A node parameter has a bad type or value.
+def descriptor(param):
+    """The ``ParameterDescriptor`` of a :class:`~stewart_platform.schema.Param` (type, range,
+    read-only, description with unit, the allowed values as text)."""
+    unit = '' if param.unit in ('', '-') else f' [{param.unit}]'
+    desc = ParameterDescriptor(
+        name=param.name, type=_TYPES[param.kind], read_only=param.read_only,
+        description=f'{param.description}{unit}', additional_constraints=param.allowed())
+    if param.kind == 'float' and (math.isfinite(param.low) or math.isfinite(param.high)):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=max(param.low, -_FLOAT_MAX), to_value=min(param.high, _FLOAT_MAX),
+            step=0.0)]
+    elif param.kind == 'int' and (math.isfinite(param.low) or math.isfinite(param.high)):
+        lo = int(param.low) if math.isfinite(param.low) else -2 ** 63
+        hi = int(param.high) if math.isfinite(param.high) else 2 ** 63 - 1
+        desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    return desc
 
-    :param name: the parameter's name, e.g. ``'platform.mass_kg'``.
-    :param value: the offending value.
-    :param allowed: the allowed range as text.
-    """
 
-    def __init__(self, message, name=None, value=None, allowed=None):
-        super().__init__(message)
-        self.name = name
-        self.value = value
-        self.allowed = allowed
-
-
-@dataclass(frozen=True)
-class NodeParam:
-    """One node parameter.
-
-    :param name: parameter name (dotted for grouped names).
-    :param kind: one of :data:`KINDS`.
-    :param default: default value; ``None``: the node supplies it when declaring (a default that
-        depends on the preset, e.g. the law's gain).
-    :param unit: SI unit, ``'-'`` when dimensionless.
-    :param low: smallest allowed value (element-wise for arrays).
-    :param high: largest allowed value.
-    :param low_open: ``True`` when ``low`` itself is excluded.
-    :param read_only: cannot change after start-up.
-    :param description: one line for ``ros2 param describe``.
-    :param choices: allowed values of a string parameter (empty: any non-empty string).
-    :param length: required length of a ``float_array`` (0: any non-empty length).
-    :param allow_empty: a ``string`` parameter may be empty.
-    """
-
-    name: str
-    kind: str
-    default: object = None
-    unit: str = '-'
-    low: float = -_INF
-    high: float = _INF
-    low_open: bool = False
-    read_only: bool = False
-    description: str = ''
-    choices: tuple = ()
-    length: int = 0
-    allow_empty: bool = False
-
-    def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f'parameter {self.name}: kind {self.kind!r} not in {KINDS}')
-
-    def allowed(self):
-        """Return the allowed values as text, e.g. ``'(0, 100000] kg'`` or ``'one of p, ...'``."""
-        if self.kind == 'bool':
-            return 'true or false'
-        if self.kind == 'string':
-            if self.choices:
-                return 'one of ' + ', '.join(self.choices)
-            return 'a string' if self.allow_empty else 'a non-empty string'
-        lo = '(' if self.low_open else '['
-        text = f'{lo}{self.low:g}, {self.high:g}]'
-        if self.unit and self.unit != '-':
-            text += f' {self.unit}'
-        if self.kind == 'float_array':
-            count = f'{self.length} values' if self.length else 'values'
-            text = f'{count}, each in {text}'
-        return text
-
-    def _fail(self, value, why):
-        raise ParameterError(f'parameter {self.name} = {value!r} {why}; allowed '
-                             f'{self.allowed()}', name=self.name, value=value,
-                             allowed=self.allowed())
-
-    def _number(self, value, shown):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self._fail(shown, 'is not a number')
-        if self.kind == 'int':
-            if not float(value).is_integer():
-                self._fail(shown, 'is not an integer')
-            value = int(value)
-        else:
-            value = float(value)
-        below = value <= self.low if self.low_open else value < self.low
-        if not math.isfinite(value) or below or value > self.high:
-            self._fail(shown, 'is out of range')
-        return value
-
-    def check(self, value):
-        """Return ``value`` converted to this parameter's type, or raise :class:`ParameterError`.
-
-        Integers are accepted for float parameters (and integral floats for int parameters).
-        """
-        if self.kind == 'bool':
-            if not isinstance(value, bool):
-                self._fail(value, 'is not a bool')
-            return value
-        if self.kind == 'string':
-            if not isinstance(value, str):
-                self._fail(value, 'is not a string')
-            if self.choices and value not in self.choices:
-                self._fail(value, 'is not allowed')
-            if not value and not self.allow_empty:
-                self._fail(value, 'is empty')
-            return value
-        if self.kind == 'float_array':
-            if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
-                self._fail(value, 'is not a list of numbers')
-            items = list(value)
-            if (self.length and len(items) != self.length) or not items:
-                self._fail(items, f'has {len(items)} values')
-            return [float(self._number(v, items)) for v in items]
-        return self._number(value, value)
-
-    def descriptor(self):
-        """Build the ``ParameterDescriptor`` (type, range, read-only, description with unit)."""
-        unit = '' if self.unit in ('', '-') else f' [{self.unit}]'
-        desc = ParameterDescriptor(
-            name=self.name, type=_TYPES[self.kind], read_only=self.read_only,
-            description=f'{self.description}{unit}', additional_constraints=self.allowed())
-        if self.kind == 'float' and (math.isfinite(self.low) or math.isfinite(self.high)):
-            desc.floating_point_range = [FloatingPointRange(
-                from_value=max(self.low, -_FLOAT_MAX), to_value=min(self.high, _FLOAT_MAX),
-                step=0.0)]
-        elif self.kind == 'int' and (math.isfinite(self.low) or math.isfinite(self.high)):
-            lo = int(self.low) if math.isfinite(self.low) else -2 ** 63
-            hi = int(self.high) if math.isfinite(self.high) else 2 ** 63 - 1
-            desc.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
-        return desc
-
-    def coerce_parameter(self, param):
-        """Return ``param`` with an INTEGER (array) made a DOUBLE (array) for a float parameter."""
-        if self.kind == 'float' and param.type_ == Parameter.Type.INTEGER:
-            return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
-        if self.kind == 'float_array' and param.type_ == Parameter.Type.INTEGER_ARRAY:
-            return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
-                             [float(v) for v in param.value])
-        return param
+def coerce_parameter(param, value):
+    """Return the rclpy ``Parameter`` ``value`` with an INTEGER (array) made a DOUBLE (array)
+    when ``param`` is a float (array) parameter."""
+    if param.kind == 'float' and value.type_ == Parameter.Type.INTEGER:
+        return Parameter(value.name, Parameter.Type.DOUBLE, float(value.value))
+    if param.kind == 'float_array' and value.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(value.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value.value])
+    return value
 
 
 # -- the common and the preset parameters ---------------------------------------------------
 
 #: Parameters every node declares besides the preset.
 COMMON_PARAMS = (
-    NodeParam('diagnostics_period_s', 'float', 0.5, 's', 0.1, 1.0, read_only=True,
+    Param('diagnostics_period_s', 'float', 0.5, 's', 0.1, 1.0, read_only=True,
               description='period of the diagnostics publication on a steady (wall) timer '
                           '(1-10 Hz)'),
-    NodeParam('frame_id', 'string', 'stewart_base', read_only=True,
+    Param('frame_id', 'string', 'stewart_base', read_only=True,
               description='frame of the base {b}: required on incoming poses, set on outgoing'),
-    NodeParam('executor', 'string', 'single', read_only=True, choices=('single', 'events'),
+    Param('executor', 'string', 'single', read_only=True, choices=('single', 'events'),
               description="executor main() spins with: 'single' (SingleThreadedExecutor) or "
                           "'events' (rclpy.experimental.EventsExecutor, spun with timeouts)"),
 )
-
-_KIND_OF_FIELD = {'float': 'float', 'int': 'int', 'float_array': 'float_array',
-                  'string': 'string'}
-
 
 def preset_params(platform=None):
     """Return the preset fields as read-only :class:`NodeParam` s, defaults from ``platform``.
@@ -219,8 +104,8 @@ def preset_params(platform=None):
             default = [float(v) for v in default]
         elif f.kind == 'float':
             default = float(default)
-        out.append(NodeParam(f.name, _KIND_OF_FIELD[f.kind], default, f.unit, f.low, f.high,
-                             f.low_open, True, f'preset: {f.description}', (), f.length))
+        out.append(dataclasses.replace(f, default=default, read_only=True,
+                                       description=f'preset: {f.description}'))
     return tuple(out)
 
 
@@ -247,7 +132,7 @@ def declare(node, specs, defaults=None):
         raw = overrides[spec.name].value if spec.name in overrides else default
         value = spec.check(raw)
         try:
-            node.declare_parameter(spec.name, value, spec.descriptor(), ignore_override=True)
+            node.declare_parameter(spec.name, value, descriptor(spec), ignore_override=True)
         except Exception as exc:  # rclpy's own descriptor check (should not trigger)
             raise ParameterError(f'parameter {spec.name} = {value!r}: {exc}; allowed '
                                  f'{spec.allowed()}', name=spec.name, value=value,
@@ -312,7 +197,7 @@ class NodeParameters:
         out = []
         for p in params:
             spec = self.specs.get(p.name)
-            out.append(spec.coerce_parameter(p) if spec is not None else p)
+            out.append(coerce_parameter(spec, p) if spec is not None else p)
         return out
 
     def _validate(self, params):
