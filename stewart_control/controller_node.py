@@ -62,6 +62,7 @@ from std_msgs.msg import Float64MultiArray
 
 from stewart_control.feedforward import friction
 from stewart_control.laws import LAW_NAMES, make_law
+from stewart_control.setpoint import SetpointGate
 from stewart_platform.ros import qos
 from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
@@ -136,20 +137,9 @@ class ControllerNode(Node):
             raise ParameterError(f'parameter law: {exc}', name='law') from None
         self.model_based = prm['law'] == 'model_based'
         self.sync = prm['sync_setpoints']
-        self.sync_every = prm['sync_every_n']
-        self.setpoint = None               # (6,) [m]
-        self.setpoint_ns = None            # ROS time of its arrival
-        self.feedforward = None            # (6, 2): P_c,ff [Pa], l_dot_d [m/s]
-        self.feedforward_ns = None
-        self.latched = None                # l_d held while the setpoint is stale / absent
-        self.holding = True
+        self.gate = SetpointGate(prm['setpoint_timeout_s'], self.sync, prm['sync_every_n'],
+                                 prm['sync_timeout_s'], self.model_based)
         self.command = np.zeros(6)
-        self._new_setpoint = False
-        self._new_feedforward = False
-        self._seen_feedforward = False
-        self._sync_lost = False
-        self._pending = None               # a sample waiting for its setpoint (sync)
-        self._pending_wall = 0.0
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
         self._cmd_msg = ros_io.leg_vector_msg(np.zeros(6))
@@ -190,11 +180,8 @@ class ControllerNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_length_setpoint', exc)
             return
-        self.setpoint, self.setpoint_ns = sp, self._now_ns()
-        self._new_setpoint = True
-        self._sync_lost = False
         self.counts['setpoints'] += 1
-        self._answer_pending()
+        self._answer_all(self.gate.on_setpoint(sp, self._now_ns()))
 
     def _on_feedforward(self, msg):
         try:
@@ -204,12 +191,9 @@ class ControllerNode(Node):
             return
         force, ldot = ff[:, 0], ff[:, 1]
         p_ff = static_pressures(self.platform, force + friction(self.platform, ldot))
-        self.feedforward = np.column_stack([p_ff, ldot])
-        self.feedforward_ns = self._now_ns()
-        self._new_feedforward = True
-        self._seen_feedforward = True
         self.counts['feed-forwards'] += 1
-        self._answer_pending()
+        self._answer_all(self.gate.on_feedforward(np.column_stack([p_ff, ldot]),
+                                                  self._now_ns()))
 
     def _on_leg_state(self, msg):
         try:
@@ -217,77 +201,36 @@ class ControllerNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_state', exc)
             return
-        on_grid = self.counts['samples'] % self.sync_every == 0
         self.counts['samples'] += 1
-        if self._pending is not None:
-            # a new sample while one waits: answer the old one now with what there is
-            self.counts['sync fallbacks'] += 1
-            self._answer(self._pending)
-        if self.sync and on_grid and not self._sync_lost and not self._inputs_new():
-            self._pending, self._pending_wall = y, time.monotonic()
-            return
-        self._answer(y)
-
-    def _inputs_new(self):
-        if not self._new_setpoint:
-            return False
-        return not (self.model_based and self._seen_feedforward and not self._new_feedforward)
-
-    def _answer_pending(self):
-        if self._pending is not None and self._inputs_new():
-            y, self._pending = self._pending, None
-            self._answer(y)
+        self._answer_all(self.gate.on_sample(y, time.monotonic()))
 
     def _on_sync_timer(self):
-        if self._pending is not None and \
-                time.monotonic() - self._pending_wall > self.params['sync_timeout_s']:
-            y, self._pending = self._pending, None
-            self._sync_lost = True
-            self.counts['sync timeouts'] += 1
+        due = self.gate.on_timer(time.monotonic())
+        if due:
             self.get_logger().warning(
                 'controller_node: no new setpoint within sync_timeout_s; answering with the '
                 'latest (until setpoints arrive again)', throttle_duration_sec=1.0)
-            self._answer(y)
+        self._answer_all(due)
 
     # -- the control step ---------------------------------------------------------------------
-    def _fresh(self, stamp_ns, now_ns):
-        if stamp_ns is None:
-            return False
-        age = (now_ns - stamp_ns) * 1e-9
-        return abs(age) <= self.params['setpoint_timeout_s']
+    def _answer_all(self, samples):
+        for y in samples:
+            self._answer(y)
 
     def _answer(self, y):
-        now = self._now_ns()
-        if self._fresh(self.setpoint_ns, now):
-            l_d = self.setpoint
-            self.latched = None
-            if self.holding:
-                self.holding = False
-                self.get_logger().info('controller_node: tracking the setpoint')
-        else:
-            if self.latched is None:
-                self.latched = y[:, 0].copy()
-                self.counts['holds'] += 1
-                self.get_logger().warning(
-                    'controller_node: setpoint stale or absent; holding the measured lengths',
-                    throttle_duration_sec=1.0)
-            self.holding = True
-            l_d = self.latched
-        ff = None
-        if self.model_based:
-            if not self.holding and self._fresh(self.feedforward_ns, now):
-                ff = self.feedforward
-            else:
-                ff = np.column_stack([y[:, 2], np.zeros(6)])
-                self.counts['no feed-forward'] += 1
+        l_d, ff = self.gate.inputs(y, self._now_ns())
+        if self.gate.transition == 'tracking':
+            self.get_logger().info('controller_node: tracking the setpoint')
+        elif self.gate.transition == 'holding':
+            self.get_logger().warning(
+                'controller_node: setpoint stale or absent; holding the measured lengths',
+                throttle_duration_sec=1.0)
         u = self.law.update(l_d, y, ff)
         # belt and braces: nothing outside [-1, 1] and nothing non-finite ever leaves
         u = np.clip(np.where(np.isfinite(u), u, 0.0), -1.0, 1.0)
         self.command = u
         if np.any(self.law.fault):
             self.counts['faulted samples'] += 1
-        self._new_setpoint = False
-        self._new_feedforward = False
         self.pub_command.publish(ros_io.leg_vector_msg(u, self._cmd_msg))
 
     # -- diagnostics --------------------------------------------------------------------------
@@ -295,23 +238,24 @@ class ControllerNode(Node):
         level, text = ros_io.OK, 'tracking the setpoint'
         if self.counts['samples'] == 0:
             level, text = ros_io.WARN, 'no leg_state received yet'
-        elif self.holding:
+        elif self.gate.holding:
             level, text = ros_io.WARN, 'setpoint stale or absent: holding the measured lengths'
         elif np.any(self.law.fault):
             level, text = ros_io.ERROR, 'leg fault: non-finite input, valve at null'
-        elif self._sync_lost:
+        elif self.gate.sync_lost:
             level, text = ros_io.WARN, 'sync_setpoints: timed out, using the latest setpoint'
         elif self.rejects.total:
             level, text = ros_io.WARN, f'{self.rejects.total} rejected message(s)'
         values = {'law': self.law.name, 'kp [1/m^2]': self.law.kp,
-                  'sync_setpoints': self.sync, 'holding': self.holding,
+                  'sync_setpoints': self.sync, 'holding': self.gate.holding,
                   'leg faults': ''.join(LEG_NAMES[i] for i in np.flatnonzero(self.law.fault)),
                   'last command': self.command}
         if self.model_based:
             values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
-        if self.latched is not None:
-            values['held lengths [m]'] = self.latched
+        if self.gate.latched is not None:
+            values['held lengths [m]'] = self.gate.latched
         values.update(dict(self.counts))
+        values.update({k: v for k, v in self.gate.counts.items() if v})
         values.update(self.rejects.values())
         status = ros_io.diagnostic_status(f'{self.get_name()}: controller', level, text, values)
         self.pub_diag.publish(ros_io.diagnostic_array([status], self._now_ns()))

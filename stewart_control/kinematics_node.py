@@ -21,7 +21,7 @@ Inverse kinematics, per accepted ``pose_command``:
    (their stamps; ``dt`` capped at :data:`LIMITER_MAX_DT_S`): the step is taken along the straight
    line in leg space towards the target, at a speed (largest leg) no more than
    ``max_leg_velocity_mps``, no more than the braking speed (about ``sqrt(2 a_max e)``, see
-   :class:`RateLimiter`) for the remaining largest error ``e`` once a limit acts, and with the
+   :class:`stewart_control.setpoint.RateLimiter`) for the remaining largest error ``e`` once a limit acts, and with the
    change of the leg-velocity vector no more than ``max_leg_acceleration_mps2 dt`` (largest
    leg). 0 disables a limit. When no limit acts, the
    setpoint is exactly the IK of the pose; when one acts, the setpoint lags the command (counted
@@ -52,7 +52,6 @@ Start::
 """
 
 import collections
-import math
 import sys
 
 import numpy as np
@@ -69,13 +68,10 @@ from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics, pa
 from stewart_platform.errors import StewartError, WorkspaceError
 from stewart_platform.kinematics import (FK_MAX_ITER, FK_TOL, FKResult, check_workspace,
                                          forward_kinematics, jacobian, leg_lengths)
-from stewart_platform.errors import ParameterError
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
 from stewart_platform.rotations import wrap_angle
-
-#: Longest command interval the rate limiter and the differences use [s].
-LIMITER_MAX_DT_S = 0.1
+from stewart_control.setpoint import LIMITER_MAX_DT_S, RateLimiter
 
 PARAMS = (
     Param('workspace_margin_m', 'float', 0.0, 'm', 0.0, 1.0,
@@ -99,68 +95,6 @@ PARAMS = (
     Param('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
               description='forward kinematics Newton iteration cap'),
 )
-
-
-class RateLimiter:
-    """Leg-length setpoint velocity / acceleration limiter (see the module docstring).
-
-    Unclamped, the output is the target itself (bit for bit). Once a limit acts the output lags
-    (``lagging``) and the braking speed also applies until the target is reached: the fastest
-    speed from which steps of ``a_max dt`` stop within the remaining error ``e``,
-    ``a_max dt (sqrt(1/4 + 2 e / (a_max dt^2)) - 1/2)`` (about ``sqrt(2 a_max e)``). The
-    acceleration limit needs a velocity, so it starts with the third command.
-    """
-
-    def __init__(self):
-        self.prev = None            # (6,) last output [m]
-        self.velocity = None        # (6,) last output velocity [m/s], None: not known yet
-        self.lagging = False
-        self.limited = 0
-
-    def reset(self):
-        """Forget the history (the next target passes unchanged)."""
-        self.prev, self.velocity, self.lagging = None, None, False
-
-    def __call__(self, target, dt, v_max, a_max, low, high):
-        """Return the setpoint (6,) [m] for ``target`` (6,) [m], ``dt`` [s] after the last one.
-
-        :param v_max: largest leg speed [m/s] (0: none); :param a_max: [m/s^2] (0: none).
-        :param low, high: the output is clipped to this stroke [m] when a limit acts.
-        """
-        if self.prev is None or dt <= 0.0:
-            self.prev, self.velocity, self.lagging = target.copy(), None, False
-            return target
-        if dt > LIMITER_MAX_DT_S:
-            dt, self.velocity = LIMITER_MAX_DT_S, None   # a gap: the velocity is not known
-        err = target - self.prev
-        e_max = float(np.max(np.abs(err)))
-        v = err / dt
-        scale = 1.0
-        if v_max > 0.0 and e_max > v_max * dt:
-            scale = v_max * dt / e_max
-        if self.lagging and a_max > 0.0 and e_max > 0.0:
-            # the fastest speed that can still stop within e_max in steps of a_max dt
-            step = a_max * dt
-            brake = step * (math.sqrt(0.25 + 2.0 * e_max / (step * dt)) - 0.5)
-            scale = min(scale, brake * dt / e_max)
-        clamped = scale < 1.0
-        if clamped:
-            v = v * scale
-        if a_max > 0.0 and self.velocity is not None:
-            dv = v - self.velocity
-            dv_max = float(np.max(np.abs(dv)))
-            if dv_max > a_max * dt:
-                v = self.velocity + dv * (a_max * dt / dv_max)
-                clamped = True
-        if clamped:
-            out = np.clip(self.prev + v * dt, low, high)
-            self.limited += 1
-        else:
-            out = target
-        self.lagging = clamped
-        self.velocity = (out - self.prev) / dt
-        self.prev = out.copy()
-        return out
 
 
 class KinematicsNode(Node):

@@ -21,7 +21,7 @@ at 0 with the plant).
   published right after ``/clock(t_k)`` and before the kinematics node computes setpoint ``k``.
   A clock that jumps backwards restarts the grid (a restarted simulation).
 
-:class:`PoseSource` (ROS-free) evaluates the generator one sample at a time; a reference
+:class:`stewart_control.setpoint.PoseSource` (ROS-free) evaluates the generator one sample at a time; a reference
 computation that calls it with the same ``tau`` (``ns * 1e-9``) gets the node's poses bit for bit.
 
 Start::
@@ -33,7 +33,6 @@ Start::
 import collections
 import sys
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
@@ -43,13 +42,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from stewart_platform.ros import qos
 from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
-from stewart_platform.errors import InputError, StewartError
+from stewart_platform.errors import StewartError
 from stewart_platform.errors import ParameterError
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
 from stewart_control import trajectories
+from stewart_control.setpoint import GENERATORS, PoseSource
 
-GENERATORS = ('sine', 'step', 'chirp', 'csv')
 #: Most grid points published for one clock message (a larger jump publishes the latest only).
 MAX_CATCH_UP = 1000
 
@@ -91,58 +90,6 @@ PARAMS = (
               length=6, description='pose (x, y, z, roll, pitch, yaw) the motion is about; '
                                     'default the preset home pose'),
 )
-
-
-class PoseSource:
-    """A pose generator evaluated one sample at a time (ROS-free).
-
-    :param generator: one of :data:`GENERATORS`.
-    :param centre: centre pose (6,) [m, rad].
-    :param options: the generator's options, named as the node parameters.
-    :raises stewart_platform.errors.InputError: on a bad option or CSV file.
-    """
-
-    def __init__(self, generator, centre, **options):
-        self.generator = generator
-        self.centre = np.array(centre, dtype=np.float64)
-        self.options = options
-        self.csv = None
-        if generator == 'csv':
-            path = options.get('csv_path', '')
-            if not path:
-                raise InputError('generator csv needs csv_path (a file of t, x, y, z, roll, '
-                                 'pitch, yaw)')
-            self.csv = trajectories.from_csv(path)
-        elif generator not in GENERATORS:
-            raise InputError(f'generator {generator!r} is not one of '
-                             f'{", ".join(GENERATORS)}')
-        self.pose_at(0.0)
-
-    @property
-    def end_s(self):
-        """Time after which a CSV trajectory holds its last pose [s] (``inf`` otherwise)."""
-        return float(self.csv.t[-1]) if self.csv is not None else float('inf')
-
-    def pose_at(self, tau):
-        """Return the pose (6,) [m, rad] at trajectory time ``tau`` [s]."""
-        o = self.options
-        t = np.array([float(tau)])
-        if self.generator == 'sine':
-            traj = trajectories.sine(t, o['axis'], o['amplitude'], o['frequency_hz'],
-                                     self.centre, o['phase_rad'],
-                                     smooth_start_s=o['smooth_start_s'])
-        elif self.generator == 'step':
-            traj = trajectories.step(t, o['axis'], o['amplitude'], o['step_time_s'],
-                                     self.centre, rise_s=o['rise_s'])
-        elif self.generator == 'chirp':
-            traj = trajectories.chirp(t, o['axis'], o['amplitude'], o['f0_hz'], o['f1_hz'],
-                                      self.centre, duration_s=o['sweep_duration_s'],
-                                      method=o['chirp_method'], phase=o['phase_rad'],
-                                      smooth_start_s=o['smooth_start_s'])
-        else:
-            csv = self.csv
-            return np.array([np.interp(tau, csv.t, csv.poses[:, j]) for j in range(6)])
-        return traj.poses[0]
 
 
 def _defaults(platform, values, name):

@@ -10,7 +10,6 @@ so every number the analysis reports can be checked against the arrays it came f
 import argparse
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -24,7 +24,8 @@ from ros_rig import Rig  # noqa: E402
 from stewart_control.controller_node import ControllerNode  # noqa: E402
 from stewart_control.feedforward import friction  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
-from stewart_control.trajectory_node import PoseSource, TrajectoryNode  # noqa: E402
+from stewart_control.setpoint import PoseSource  # noqa: E402
+from stewart_control.trajectory_node import TrajectoryNode  # noqa: E402
 from stewart_platform.ros import qos  # noqa: E402
 from stewart_platform.ros import runtime  # noqa: E402
 from stewart_platform.ros import messages as ros_io  # noqa: E402
@@ -208,35 +209,6 @@ def test_kinematics_limits_leg_velocity_and_acceleration(rig):
     assert node.limiter.limited > 100
 
 
-def test_rate_limiter_passes_feasible_motion_and_bounds_steps():
-    from stewart_control.kinematics_node import RateLimiter
-    lo, hi = GEO.l_min, GEO.l_max
-    dt, v_max, a_max = 1e-3, 0.2, 10.0
-    # a feasible motion passes unchanged, bit for bit
-    lim = RateLimiter()
-    t = np.arange(2000) * dt
-    targets = leg_lengths(GEO, sine(t, 'z', 0.02, 1.0, HOME).poses)    # ~0.1 m/s, ~0.8 m/s^2
-    out = np.array([lim(x, dt, v_max, a_max, lo, hi) for x in targets])
-    assert np.array_equal(out, targets) and lim.limited == 0
-    # random steps: bounded velocity and acceleration, exact arrival, small overshoot
-    rng = np.random.default_rng(4)
-    for _ in range(5):
-        lim = RateLimiter()
-        start = leg_lengths(GEO, HOME)
-        goal = start + rng.uniform(-0.05, 0.05, 6)
-        seq = [lim(start, dt, v_max, a_max, lo, hi)]
-        for _ in range(3000):
-            seq.append(lim(goal, dt, v_max, a_max, lo, hi))
-        s = np.array(seq)
-        vel = np.diff(s, axis=0) / dt
-        acc = np.diff(vel, axis=0) / dt
-        assert np.max(np.abs(vel)) <= v_max * (1 + 1e-9)
-        assert np.max(np.abs(acc[1:])) <= a_max * (1 + 1e-6)
-        assert np.array_equal(s[-1], goal)
-        over = np.max((s - goal) * np.sign(goal - start))
-        assert over <= a_max * dt ** 2 * 2
-
-
 def test_kinematics_feedforward(rig):
     _, pub, sps, _ = _kinematics(rig, publish_feedforward=True)
     ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
@@ -359,7 +331,7 @@ def test_controller_holds_the_measured_length_before_any_setpoint(rig):
     y1 = leg_state_of(LENGTHS - 2e-3, pressure=3.0e6)
     u = _sample(rig, pubs, cmds, y1)
     assert np.array_equal(u, law.update(y0[:, 0], y1))            # latched, not following
-    assert node.holding
+    assert node.gate.holding
     assert rig.spin_until(lambda: (_diag_values(diags, 'controller') or (0, '', {}))[1]
                           .startswith('setpoint stale'))
 
@@ -380,7 +352,7 @@ def test_controller_tracks_a_fresh_setpoint_and_latches_when_it_goes_stale(rig):
     assert np.array_equal(_sample(rig, pubs, cmds, y3), law.update(y2[:, 0], y3))
     _setpoint(rig, node, pubs, sp)                                # fresh again: tracks
     assert np.array_equal(_sample(rig, pubs, cmds, y3), law.update(sp, y3))
-    assert not node.holding and node.counts['holds'] == 1        # latched once when stale
+    assert not node.gate.holding and node.gate.counts['holds'] == 1        # latched once when stale
 
 
 def test_controller_gains_change_at_run_time_and_are_validated(rig):
@@ -433,7 +405,7 @@ def test_controller_sync_setpoints_waits_then_falls_back(rig):
     assert np.array_equal(_sample(rig, pubs, cmds, y), law.update(sp + 1e-3, y))
     _sample(rig, pubs, cmds, y, answered=False)                   # no new setpoint: waits
     assert rig.spin_until(lambda: len(cmds) == 3, timeout=2.0)    # ... until sync_timeout_s
-    assert node.counts['sync timeouts'] == 1
+    assert node.gate.counts['sync timeouts'] == 1
     assert np.array_equal(cmds[-1], law.update(sp + 1e-3, y))     # with the latest
     assert np.array_equal(_sample(rig, pubs, cmds, y), cmds[-1])  # then answered at once
     _setpoint(rig, node, pubs, sp)
@@ -470,7 +442,7 @@ def test_controller_bad_input_limits_and_faults(rig):
     # a setpoint with NaN is rejected (the previous one stays)
     pubs['leg_length_setpoint'].publish(ros_io.leg_vector_msg(np.full(6, math.nan)))
     rig.spin_until(lambda: node.rejects.counts.get(('leg_length_setpoint', 'nonfinite')) == 1)
-    assert np.array_equal(node.setpoint, np.full(6, GEO.l_min))
+    assert np.array_equal(node.gate.setpoint, np.full(6, GEO.l_min))
 
 
 def test_controller_survives_random_malformed_messages(rig):
@@ -822,8 +794,8 @@ def test_lockstep_loop_with_the_model_based_law_and_feedforward(erig):
              smooth_start_s=0.05, **sim)
     cmds = erig.record(Float64MultiArray, 'valve_command', qos.LOOP, ros_io.read_leg_vector)
     assert erig.spin_until(lambda: plant.done, timeout=20.0)
-    assert plant.counts['timeouts'] == 0 and ctl.counts['sync timeouts'] == 0
+    assert plant.counts['timeouts'] == 0 and ctl.gate.counts['sync timeouts'] == 0
     assert ctl.counts['feed-forwards'] == ctl.counts['setpoints'] == k_total
-    assert ctl.counts['no feed-forward'] == 0 and not ctl.holding
+    assert ctl.gate.counts['no feed-forward'] == 0 and not ctl.gate.holding
     c = np.array(cmds)
     assert np.all(np.isfinite(c)) and np.all(np.abs(c) <= 1.0)

@@ -36,7 +36,7 @@ Bags (:mod:`stewart_platform.app.bag`):
   still compare against the sine of ``cfg``.
 
 The tracking error is ``l_d(t_k) - l(t_k)`` with ``l_d`` the inverse kinematics of the desired
-pose at the sample time (the trajectory node's :class:`~stewart_control.trajectory_node.PoseSource`
+pose at the sample time (the trajectory node's :class:`~stewart_control.setpoint.PoseSource`
 with the same parameters), ``l`` the measured lengths of ``leg_state``.
 """
 
@@ -269,7 +269,7 @@ def player_command(cfg):
 
 def pose_source(cfg, platform):
     """The trajectory node's :class:`PoseSource` for ``cfg`` (the desired poses)."""
-    from stewart_control.trajectory_node import PoseSource
+    from stewart_control.setpoint import PoseSource
     return PoseSource('sine', platform.geometry.home_pose, axis=cfg.axis,
                       amplitude=cfg.amplitude, frequency_hz=cfg.frequency_hz, phase_rad=0.0,
                       smooth_start_s=0.0)

@@ -29,7 +29,6 @@ directory that cannot be created): one line ``stewart: error: ...`` on stderr, n
 """
 
 import argparse
-import json
 import math
 import re
 import sys

@@ -106,7 +106,6 @@ def report_section(run, prefix):
     :param run: :func:`run_pipeline`'s result.
     :param prefix: the pipeline directory relative to the report (e.g. ``'pipeline/'``).
     """
-    from stewart_platform.app.bag.analyze import FILES
     from stewart_platform.conventions import AXES
     from stewart_platform.conventions import LEG_NAMES
     fig, a = run['run'], run['analysis']
