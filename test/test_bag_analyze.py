@@ -18,6 +18,7 @@ from stewart_platform.app.bag import analyze as an
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag import identify as bid
 from stewart_platform.app.bag import synthetic as syn
+from stewart_platform.errors import StewartError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
 from stewart_platform.rotations import pose7_of_poses, poses_of_pose7
@@ -301,7 +302,7 @@ def test_command_and_parser(closed_loop, platform, tmp_path, capsys):
     bid.configure_parser(parser)
     args = parser.parse_args([str(closed_loop['path']), '--out', str(tmp_path / 'i'),
                               '--fmin', '5', '--fmax', '2'])
-    with pytest.raises(bagio.StewartError, match='fmax'):
+    with pytest.raises(StewartError, match='fmax'):
         bid.command(args, platform)
 
 

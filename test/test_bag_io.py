@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag import bagio, cdr
 
 #: Copies of ../shared/fixtures/rosbag2 (rosbag2's own test bags, Apache-2.0): the tests run
 #: from any clone.
@@ -179,7 +179,7 @@ def test_decoder_ignores_uninitialised_padding_of_wire_bytes():
     vals = rng.normal(size=(50, 6, 3))
     wire = [bytearray(serialize_message(ros_io.leg_state_msg(v))) for v in vals]
     ours = [bagio.array_message(v, LEG_STATE_DIMS) for v in vals]
-    mask, data_start = bagio._array_prefix(bagio.decode(bagio.FLOAT64_ARRAY, ours[0]))
+    mask, data_start = cdr._array_prefix(bagio.decode(bagio.FLOAT64_ARRAY, ours[0]))
     padding = np.flatnonzero(~mask)
     assert padding.size and data_start == len(ours[0]) - 8 * 18
     for i, w in enumerate(wire):                  # scribble over the padding

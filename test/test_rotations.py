@@ -76,3 +76,15 @@ def test_topic_layouts_literal():
     assert topics.resolve_topic('/clock', '/left') == '/left/clock'
     assert topics.resolve_topic('leg_state', 'left') == '/left/leg_state'
     assert topics.resolve_topic('/tf', 'left') == '/tf'
+
+
+def test_error_stats_and_amplitude():
+    from stewart_sim.metrics import error_stats, half_peak_to_peak
+    err = np.array([[1.0, -2.0], [-1.0, 2.0], [np.nan, 5.0], [1.0, -2.0]])
+    st = error_stats(err)
+    assert st['samples'] == 3 and st['rms'] == [1.0, 2.0] and st['peak'] == [1.0, 2.0]
+    np.testing.assert_allclose(st['mean'], [1.0 / 3.0, -2.0 / 3.0])
+    assert error_stats(np.full((2, 3), np.nan))['rms'] == [None] * 3
+    t = np.linspace(0.0, 1.0, 1001)
+    assert half_peak_to_peak(0.3 + 0.05 * np.sin(2 * np.pi * t)) == pytest.approx(0.05)
+    assert math.isnan(half_peak_to_peak([]))

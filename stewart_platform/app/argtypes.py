@@ -10,6 +10,7 @@ traceback).
 
 import argparse
 import math
+import re
 import sys
 
 from stewart_platform.errors import StewartError
@@ -64,23 +65,36 @@ def positive_int(text):
     return value
 
 
-def one_line(exc):
-    """An exception (or text) as one line."""
-    return ' '.join(str(exc).split()) or type(exc).__name__
+def one_line(exc, limit=None):
+    """An exception (or text) as one line (cut to ``limit`` characters with '...')."""
+    text = ' '.join(str(exc).split()) or type(exc).__name__
+    if limit is not None and len(text) > limit:
+        text = text[:limit - 3] + '...'
+    return text
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line ``<label>: error: <message>``, status 2.
+    """ArgumentParser whose errors are one line ``<label>: error: <message>``, status 2, and
+    that takes negative numbers (``-1e-3``, ``-inf``) as values.
 
     :param label: the tool's name in error lines (default ``prog``).
+    :param hint: add ``(see: <prog> --help)`` to an error line.
     """
 
-    def __init__(self, *args, label=None, **kwargs):
+    # argparse alone takes only '-12' and '-1.5' for numbers, '-1e-3' would be an unknown option.
+    _NUMBER = re.compile(r'^-(\d+\.?\d*([eE][-+]?\d+)?|\.\d+([eE][-+]?\d+)?|inf|infinity|nan)$',
+                         re.IGNORECASE)
+
+    def __init__(self, *args, label=None, hint=False, **kwargs):
         super().__init__(*args, **kwargs)
         self.label = label or self.prog
+        self.hint = hint
+        self._negative_number_matcher = self._NUMBER
 
     def error(self, message):
-        self.exit(EXIT_USAGE, f'{self.label}: error: {message}\n')
+        """Print one line and exit with status 2."""
+        hint = f' (see: {self.prog} --help)' if self.hint else ''
+        self.exit(EXIT_USAGE, f'{self.label}: error: {message}{hint}\n')
 
 
 def standalone_main(label, prog, description, configure_parser, command, argv=None):

@@ -30,11 +30,10 @@ directory that cannot be created): one line ``stewart: error: ...`` on stderr, n
 
 import argparse
 import math
-import re
 import sys
 from pathlib import Path
 
-from stewart_platform.app.argtypes import (EXIT_USAGE, finite_float, nonnegative_float, nonnegative_int,
+from stewart_platform.app.argtypes import (EXIT_USAGE, OneLineParser, one_line, finite_float, nonnegative_float, nonnegative_int,
                        positive_float, positive_int)
 from stewart_platform.conventions import AXES, LEG_NAMES
 from stewart_platform.errors import StewartError
@@ -50,24 +49,11 @@ class CommandError(ValueError):
     """Bad command-line input; the message names the offending argument and value."""
 
 
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser with one-line errors and negative numbers (``-1e-3``, ``-inf``) as values."""
-
-    # argparse alone takes only '-12' and '-1.5' for numbers, '-1e-3' would be an unknown option.
-    _NUMBER = re.compile(r'^-(\d+\.?\d*([eE][-+]?\d+)?|\.\d+([eE][-+]?\d+)?|inf|infinity|nan)$',
-                         re.IGNORECASE)
+class _Parser(OneLineParser):
+    """The parser of ``stewart`` and its subcommands: errors ``stewart: error: ... (see: ...)``."""
 
     def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self._negative_number_matcher = self._NUMBER
-
-    def error(self, message):
-        """Print one line and exit with status 2."""
-        self.exit(EXIT_USAGE, f'stewart: error: {message} (see: {self.prog} --help)\n')
-
-
-def _one_line(text):
-    return ' '.join(str(text).split('\n')).strip()
+        super().__init__(*args, label='stewart', hint=True, **kwargs)
 
 
 def _number(name, text):
@@ -399,7 +385,7 @@ def cmd_run(args):
     try:
         result = bringup.run(cfg, platform, on_started=started)
     except bringup.NodeFailedError as exc:
-        print(f'stewart: error: {_one_line(exc)}', file=sys.stderr)
+        print(f'stewart: error: {one_line(exc)}', file=sys.stderr)
         return bringup.EXIT_NODE_FAILED
     fig = result.figures()
     if args.json:
@@ -643,7 +629,7 @@ def main(argv=None):
     try:
         return args.handler(args)
     except (StewartError, ValueError, OSError) as exc:
-        print(f'stewart: error: {_one_line(exc)}', file=sys.stderr)
+        print(f'stewart: error: {one_line(exc)}', file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130

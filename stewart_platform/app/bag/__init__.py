@@ -6,3 +6,13 @@ and identification from a recording.
 :mod:`.bagio` needs only the ``rosbags`` library (no ROS install); the recorder and the player
 are rclpy nodes.
 """
+
+from stewart_platform.errors import StewartError
+
+
+class BagError(StewartError, ValueError):
+    """A bag cannot be read or written as asked; the message is one line naming the problem."""
+
+
+class TopicTypeError(BagError):
+    """A project topic recorded with another message type than the tools need."""

@@ -48,6 +48,7 @@ from stewart_platform.kinematics import forward_kinematics, leg_lengths
 from stewart_platform.app.bag import bagio
 from stewart_platform.conventions import AXES, AXIS_UNITS
 from stewart_platform.rotations import poses_of_pose7, wrap_angle
+from stewart_sim.metrics import error_stats
 
 #: ``|u|`` at or above this counts as saturated.
 SATURATION = 0.999
@@ -209,18 +210,6 @@ def pose_error(a, b):
     d = np.asarray(a) - np.asarray(b)
     d[:, 3:] = wrap_angle(d[:, 3:])
     return d
-
-
-def error_stats(err):
-    """RMS and peak (largest |e|) per column of ``err`` (N, m), NaN rows ignored."""
-    err = np.asarray(err, dtype=np.float64)
-    ok = np.all(np.isfinite(err), axis=1)
-    e = err[ok]
-    if e.shape[0] == 0:
-        m = err.shape[1]
-        return {'samples': 0, 'rms': [None] * m, 'peak': [None] * m, 'mean': [None] * m}
-    return {'samples': int(e.shape[0]), 'rms': np.sqrt(np.mean(e * e, axis=0)).tolist(),
-            'peak': np.max(np.abs(e), axis=0).tolist(), 'mean': np.mean(e, axis=0).tolist()}
 
 
 def _leg_stats(err):

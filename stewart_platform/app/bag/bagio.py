@@ -13,10 +13,10 @@ Every problem is a :class:`BagError` with a one-line message naming the path or 
 missing path, an empty directory, a truncated or corrupt file, a missing topic, an unknown
 message type); nothing else escapes :meth:`Bag.messages`.
 
-Decoding: :func:`decode` (any type the ROS 2 Jazzy typestore knows), and vectorised decoders for
-the per-sample topics, one numpy view per group of equally long messages, checked against the
-first message's layout: :func:`float64_arrays` (std_msgs/Float64MultiArray),
-:func:`pose_arrays` (geometry_msgs/PoseStamped), :func:`clock_ns` (rosgraph_msgs/Clock).
+mcap storage files are read through their chunk and message indexes
+(:mod:`stewart_platform.app.bag.mcap_index`); decoding and encoding of the messages is
+:mod:`stewart_platform.app.bag.cdr` (re-exported here: :func:`decode`, :func:`float64_arrays`,
+:func:`pose_arrays`, :func:`clock_ns`, ...).
 
 Writing (:class:`BagWriter`): rosbag2 format version 9, storage ``mcap`` (the Jazzy default) or
 ``sqlite3``, with the message definitions, the RIHS01 type hashes and the publishers' offered
@@ -24,50 +24,23 @@ QoS profiles in ``metadata.yaml`` as rosbag2 writes them. The bytes written are 
 off the wire (the recorder subscribes with ``raw=True``) or as :func:`encode` serialises it.
 """
 
-import math
-import os
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from stewart_platform.errors import StewartError
+from stewart_platform.app.argtypes import one_line
+from stewart_platform.app.bag import BagError, TopicTypeError  # noqa: F401 (the module's API)
+from stewart_platform.app.bag import mcap_index
+from stewart_platform.app.bag.cdr import (array_message, clock_message, clock_ns,  # noqa: F401
+                                          decode, encode, float64_arrays, known_type,
+                                          pose_arrays, pose_message, typestore)
 from stewart_platform.ros.topics import (CLOCK, FLOAT64_ARRAY, POSE_STAMPED,  # noqa: F401
                                          PROJECT_TOPICS, PROJECT_TYPES)
 
 #: Storage plugins of :class:`BagWriter`, and the storage file suffix of each.
 STORAGES = {'mcap': '.mcap', 'sqlite3': '.db3'}
-
-
-_TYPESTORE = None
-
-
-class BagError(StewartError, ValueError):
-    """A bag cannot be read or written as asked; the message is one line naming the problem."""
-
-
-class TopicTypeError(BagError):
-    """A project topic recorded with another message type than the tools need."""
-
-
-def typestore():
-    """The ROS 2 Jazzy typestore of ``rosbags`` (made once)."""
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
-
-
-def known_type(msgtype):
-    """Whether the typestore can (de)serialise ``msgtype`` (e.g. ``'std_msgs/msg/String'``)."""
-    return msgtype in typestore().types
-
-
-def _one_line(exc):
-    text = ' '.join(str(exc).split()) or type(exc).__name__
-    return text if len(text) <= 200 else text[:197] + '...'
 
 
 # -- QoS ------------------------------------------------------------------------------------
@@ -274,7 +247,7 @@ class Bag:
             raise
         except Exception as exc:    # noqa: BLE001 -- any storage failure is one BagError
             raise BagError(f'bag {self.path}: cannot read its messages '
-                           f'(truncated or corrupt?): {_one_line(exc)}') from None
+                           f'(truncated or corrupt?): {one_line(exc, 200)}') from None
 
     def _storage_files(self):
         if self.path.is_file():
@@ -296,14 +269,14 @@ class Bag:
             try:
                 result = {t: ([], []) for t in topics}
                 for path in self._storage_files():
-                    part = _mcap_file_messages(path, set(topics))
+                    part = mcap_index.file_messages(path, set(topics))
                     for t in topics:
                         result[t][0].extend(part[t][0])
                         result[t][1].extend(part[t][1])
                 got = {t: sum(len(x) for x in result[t][0]) for t in topics}
                 if any(got[t] != self.topics[t].count for t in topics):
                     result = None                # the indexes do not cover every message
-            except (_NoFastPath, OSError, ValueError, IndexError):
+            except (mcap_index.NoFastPath, OSError, ValueError, IndexError):
                 result = None
         out = {}
         if result is not None:
@@ -341,118 +314,6 @@ class Bag:
         return times, [decode(info.msgtype, d) for d in datas]
 
 
-# -- fast reading of mcap storage ----------------------------------------------------------
-_MCAP_MAGIC = b'\x89MCAP0\r\n'
-
-
-class _NoFastPath(Exception):
-    """The mcap file lacks what the fast path needs (summary, chunk and message indexes)."""
-
-
-def _u64(buf, pos):
-    return int.from_bytes(buf[pos:pos + 8], 'little')
-
-
-def _u32(buf, pos):
-    return int.from_bytes(buf[pos:pos + 4], 'little')
-
-
-def _string(buf, pos):
-    n = _u32(buf, pos)
-    return buf[pos + 4:pos + 4 + n].decode(), pos + 4 + n
-
-
-def _mcap_file_messages(path, topics):
-    """``{topic: (log_ns list-like, [bytes])}`` of one mcap file, through its chunk and message
-    indexes (the records of unwanted channels are never looked at).
-
-    :raises _NoFastPath: no summary, no chunk index, no message indexes, or anything
-        unexpected (the caller falls back to :meth:`Bag.messages`).
-    """
-    import mmap
-    with open(path, 'rb') as fh:
-        size = os.fstat(fh.fileno()).st_size
-        if size < 8 + 29 + 8:
-            raise _NoFastPath('too short')
-        # mapped, not read: messages are sliced out of it (closed when the last view goes)
-        data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-    if data[:8] != _MCAP_MAGIC or data[-8:] != _MCAP_MAGIC:
-        raise _NoFastPath('magic')
-    footer = len(data) - 8 - 29
-    if data[footer] != 0x02:
-        raise _NoFastPath('footer')
-    summary_start = _u64(data, footer + 9)
-    if not summary_start:
-        raise _NoFastPath('no summary')
-    channels, chunks = {}, []
-    pos = summary_start
-    while pos < footer:
-        op, length = data[pos], _u64(data, pos + 1)
-        body = pos + 9
-        if op == 0x04:                                          # Channel
-            cid = int.from_bytes(data[body:body + 2], 'little')
-            topic, _ = _string(data, body + 4)
-            channels[cid] = topic
-        elif op == 0x08:                                        # Chunk Index
-            start = _u64(data, body + 16)
-            map_len = _u32(data, body + 32)
-            entries = np.frombuffer(data, dtype=np.uint8, count=map_len, offset=body + 36)
-            entries = entries.reshape(-1, 10)
-            cids = entries[:, :2].copy().view('<u2')[:, 0]
-            offs = entries[:, 2:].copy().view('<u8')[:, 0]
-            q = body + 36 + map_len + 8
-            compression, q = _string(data, q)
-            chunks.append((start, dict(zip(cids.tolist(), offs.tolist())), compression,
-                           _u64(data, q), _u64(data, q + 8)))
-        pos = body + length
-    if not chunks:
-        raise _NoFastPath('no chunk index')
-    wanted = {cid: t for cid, t in channels.items() if t in topics}
-    out = {t: ([], []) for t in topics}
-    decompress = None
-    for start, index, compression, csize, usize in chunks:
-        if data[start] != 0x06:
-            raise _NoFastPath('chunk offset')
-        body = start + 9
-        comp, q = _string(data, body + 28)
-        rec_len = _u64(data, q)
-        q += 8
-        if comp:
-            if decompress is None:
-                try:
-                    from rosbags.rosbag2.storage_mcap import decompress
-                except ImportError:
-                    raise _NoFastPath('compression') from None
-            crc = _u32(data, body + 24)
-            recs = decompress(data[q:q + rec_len], comp, _u64(data, body + 16), crc)
-        else:
-            recs = data[q:q + rec_len]
-        arr = np.frombuffer(recs, dtype=np.uint8)
-        for cid, topic in wanted.items():
-            at = index.get(cid)
-            if at is None:
-                continue
-            if data[at] != 0x07:
-                raise _NoFastPath('message index')
-            n_bytes = _u32(data, at + 11)
-            entries = np.frombuffer(data, dtype='<u8', count=n_bytes // 8,
-                                    offset=at + 15).reshape(-1, 2)
-            if entries.shape[0] == 0:
-                continue
-            offs = entries[:, 1].astype(np.int64)
-            if np.any(offs + 31 > arr.size) or np.any(arr[offs] != 0x05) or \
-                    np.any(arr[offs + 9] + 256 * arr[offs + 10].astype(np.int64) != cid):
-                raise _NoFastPath('message offsets')
-            lengths = arr[offs[:, None] + np.arange(1, 9)].copy().view('<u8')[:, 0]
-            ends = offs + 9 + lengths.astype(np.int64)
-            if np.any(ends > arr.size):
-                raise _NoFastPath('message length')
-            out[topic][0].append(entries[:, 0].astype(np.int64))
-            out[topic][1].extend([recs[a:b] for a, b in zip((offs + 31).tolist(),
-                                                            ends.tolist())])
-    return out
-
-
 def open_bag(path):
     """Open the bag at ``path`` (a bag directory or a bare ``.mcap`` / ``.db3`` file).
 
@@ -481,7 +342,7 @@ def open_bag(path):
         reader.open()
     except Exception as exc:    # noqa: BLE001 -- rosbags raises many kinds for a broken file
         raise BagError(f'bag {path}: cannot open it (truncated or corrupt?): '
-                       f'{_one_line(exc)}') from None
+                       f'{one_line(exc, 200)}') from None
     try:
         return Bag(path, reader)
     except BagError:
@@ -489,191 +350,7 @@ def open_bag(path):
         raise
     except Exception as exc:    # noqa: BLE001
         reader.close()
-        raise BagError(f'bag {path}: cannot read it: {_one_line(exc)}') from None
-
-
-def decode(msgtype, data):
-    """Deserialise CDR ``data`` of ``msgtype`` with the Jazzy typestore."""
-    if not known_type(msgtype):
-        raise BagError(f'unknown message type {msgtype}')
-    try:
-        return typestore().deserialize_cdr(data, msgtype)
-    except Exception as exc:    # noqa: BLE001
-        raise BagError(f'a {msgtype} message does not decode: {_one_line(exc)}') from None
-
-
-def encode(msgtype, msg):
-    """Serialise a rosbags message object of ``msgtype`` to CDR bytes."""
-    return bytes(typestore().serialize_cdr(msg, msgtype))
-
-
-# -- vectorised decoders --------------------------------------------------------------------
-
-def _align(pos, n):
-    """CDR alignment: offsets count from the end of the 4-byte encapsulation header."""
-    return 4 + (-(-(pos - 4) // n)) * n
-
-
-def _array_prefix(msg):
-    """(mask of the layout bytes that carry data, start of the data) of a Float64MultiArray.
-
-    The mask covers everything up to and including the data length, except alignment padding
-    (Fast CDR leaves padding uninitialised: it differs between messages of one layout).
-    """
-    spans = [(0, 8)]                                 # encapsulation header, dim count
-    pos = 8
-    for d in msg.layout.dim:
-        pos = _align(pos, 4)
-        end = pos + 4 + len(d.label.encode()) + 1
-        spans.append((pos, end))
-        pos = _align(end, 4)
-        spans.append((pos, pos + 8))                 # size, stride
-        pos += 8
-    pos = _align(pos, 4)
-    spans.append((pos, pos + 8))                     # data_offset, data length
-    pos += 8
-    mask = np.zeros(pos, dtype=bool)
-    for a, b in spans:
-        mask[a:b] = True
-    return mask, _align(pos, 8)
-
-
-def _groups(datas):
-    by_len = {}
-    for i, d in enumerate(datas):
-        by_len.setdefault(len(d), []).append(i)
-    return by_len
-
-
-def _stack(datas, idx, size):
-    return np.frombuffer(b''.join(datas[i] for i in idx), dtype=np.uint8).reshape(len(idx), size)
-
-
-def float64_arrays(datas, shape=None, topic='messages'):
-    """Decode std_msgs/Float64MultiArray messages into one array.
-
-    :param datas: N CDR messages (``bytes``).
-    :param shape: the expected shape of each message's data, e.g. ``(6, 3)`` (default: the
-        first message's layout sizes, or its data length without a layout).
-    :param topic: name used in errors.
-    :returns: ``(values (N, *shape) float64, dims)``, ``dims`` the first message's layout
-        ``[(label, size, stride), ...]``.
-    :raises BagError: a message with a different layout or length, or one that does not decode.
-    """
-    if not datas:
-        return np.zeros((0,) + tuple(shape or (0,))), []
-    first = decode(FLOAT64_ARRAY, datas[0])
-    dims = [(d.label, int(d.size), int(d.stride)) for d in first.layout.dim]
-    if shape is None:
-        shape = tuple(s for _, s, _ in dims) if dims else (len(first.data),)
-    shape = tuple(int(s) for s in shape)
-    n = math.prod(shape)
-    if len(first.data) != n:
-        raise BagError(f'{topic}: {len(first.data)} values, expected {n} {shape}')
-    mask, data_start = _array_prefix(first)
-    size = data_start + 8 * n
-    ref = np.frombuffer(bytes(datas[0][:mask.size]), dtype=np.uint8)[mask]
-    out = np.empty((len(datas), n))
-    for length, idx in _groups(datas).items():
-        if length != size:
-            raise BagError(f'{topic}: message {idx[0]} is {length} bytes, not the {size} of '
-                           f'{n} values in the layout of the first')
-        block = _stack(datas, idx, size)
-        bad = np.flatnonzero(np.any(block[:, :mask.size][:, mask] != ref, axis=1))
-        if bad.size:
-            raise BagError(f'{topic}: message {idx[bad[0]]} has another layout than the first')
-        out[idx] = np.ascontiguousarray(block[:, data_start:]).view('<f8')
-    return out.reshape((len(datas),) + shape), dims
-
-
-def pose_arrays(datas, topic='messages'):
-    """Decode geometry_msgs/PoseStamped messages.
-
-    :returns: ``(stamp_ns (N,) int64, pose (N, 7) [x, y, z, qx, qy, qz, qw] [m], frame_ids)``
-        with ``frame_ids`` the set of frames seen.
-    """
-    stamps = np.zeros(len(datas), dtype=np.int64)
-    poses = np.zeros((len(datas), 7))
-    frames = set()
-    for length, idx in _groups(datas).items():
-        first = decode(POSE_STAMPED, datas[idx[0]])
-        frame = first.header.frame_id
-        str_end = 16 + len(frame.encode()) + 1
-        if length != _align(str_end, 8) + 56:
-            for i in idx:                       # unusual encoding: decode one by one
-                m = decode(POSE_STAMPED, datas[i])
-                stamps[i] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                p, q = m.pose.position, m.pose.orientation
-                poses[i] = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
-                frames.add(m.header.frame_id)
-            continue
-        block = _stack(datas, idx, length)
-        ref = np.frombuffer(bytes(datas[idx[0]][12:str_end]), dtype=np.uint8)
-        same = np.all(block[:, 12:str_end] == ref, axis=1)
-        for i in np.flatnonzero(~same):
-            frames.add(decode(POSE_STAMPED, datas[idx[i]]).header.frame_id)
-        frames.add(frame)
-        sec = np.ascontiguousarray(block[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
-        nsec = np.ascontiguousarray(block[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
-        stamps[idx] = sec * 1_000_000_000 + nsec
-        poses[idx] = np.ascontiguousarray(block[:, length - 56:]).view('<f8')
-    return stamps, poses, frames
-
-
-def clock_ns(datas):
-    """Decode rosgraph_msgs/Clock messages: (N,) int64 [ns]."""
-    out = np.zeros(len(datas), dtype=np.int64)
-    for length, idx in _groups(datas).items():
-        if length != 12:
-            for i in idx:
-                c = decode(CLOCK, datas[i]).clock
-                out[i] = c.sec * 1_000_000_000 + c.nanosec
-            continue
-        block = _stack(datas, idx, 12)
-        sec = np.ascontiguousarray(block[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
-        nsec = np.ascontiguousarray(block[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
-        out[idx] = sec * 1_000_000_000 + nsec
-    return out
-
-
-# -- encoders (synthetic bags, tests) -------------------------------------------------------
-
-def array_message(values, dims):
-    """CDR bytes of a Float64MultiArray of ``values`` with layout ``dims``
-    (``((label, size, stride), ...)``, e.g. :data:`stewart_platform.ros.messages.LEG_STATE_DIMS`)."""
-    ts = typestore()
-    dim_t = ts.types['std_msgs/msg/MultiArrayDimension']
-    layout = ts.types['std_msgs/msg/MultiArrayLayout'](
-        dim=[dim_t(label=label, size=int(size), stride=int(stride)) for label, size, stride in dims],
-        data_offset=0)
-    msg = ts.types[FLOAT64_ARRAY](layout=layout,
-                                  data=np.ascontiguousarray(values, dtype=np.float64).ravel())
-    return encode(FLOAT64_ARRAY, msg)
-
-
-def _time(ts, ns):
-    ns = int(ns)
-    return ts.types['builtin_interfaces/msg/Time'](sec=ns // 1_000_000_000,
-                                                    nanosec=ns % 1_000_000_000)
-
-
-def pose_message(stamp_ns, pose7, frame_id='stewart_base'):
-    """CDR bytes of a PoseStamped: ``pose7`` = (x, y, z, qx, qy, qz, qw)."""
-    ts = typestore()
-    t = ts.types
-    x, y, z, qx, qy, qz, qw = (float(v) for v in pose7)
-    msg = t[POSE_STAMPED](
-        header=t['std_msgs/msg/Header'](stamp=_time(ts, stamp_ns), frame_id=frame_id),
-        pose=t['geometry_msgs/msg/Pose'](position=t['geometry_msgs/msg/Point'](x=x, y=y, z=z),
-                                         orientation=t['geometry_msgs/msg/Quaternion'](
-                                             x=qx, y=qy, z=qz, w=qw)))
-    return encode(POSE_STAMPED, msg)
-
-
-def clock_message(ns):
-    """CDR bytes of a rosgraph_msgs/Clock at ``ns``."""
-    ts = typestore()
-    return encode(CLOCK, ts.types[CLOCK](clock=_time(ts, ns)))
+        raise BagError(f'bag {path}: cannot read it: {one_line(exc, 200)}') from None
 
 
 # -- writing --------------------------------------------------------------------------------

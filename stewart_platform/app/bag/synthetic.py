@@ -31,7 +31,7 @@ The messages are encoded in bulk (one template per topic, patched with numpy), n
 
 import numpy as np
 
-from stewart_platform.app.bag import bagio
+from stewart_platform.app.bag import bagio, cdr
 from stewart_platform.conventions import BASE_FRAME
 from stewart_platform.rotations import pose7_of_poses
 from stewart_platform.ros.topics import ARRAY_DIMS, CLOCK, FLOAT64_ARRAY, POSE_STAMPED
@@ -119,7 +119,7 @@ def diagnostics_message(stamp_ns, statuses):
             values=[t['diagnostic_msgs/msg/KeyValue'](key=str(k), value=_text(v))
                     for k, v in (st.get('values') or {}).items()]))
     msg = t['diagnostic_msgs/msg/DiagnosticArray'](
-        header=t['std_msgs/msg/Header'](stamp=bagio._time(ts, stamp_ns), frame_id=''),
+        header=t['std_msgs/msg/Header'](stamp=cdr.time_message(ts, stamp_ns), frame_id=''),
         status=out)
     return bagio.encode('diagnostic_msgs/msg/DiagnosticArray', msg)
 

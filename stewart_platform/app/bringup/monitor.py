@@ -1,0 +1,118 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The monitor of ``stewart run``: a node in a private context that records a platform's topics."""
+
+import time
+
+import numpy as np
+
+from stewart_platform.ros.topics import clock_topic
+
+class Monitor:
+    """A node in a private context that records a platform's topics.
+
+    :param namespace: the platform's namespace (``''``: none).
+    :param executor: ``'single'`` or ``'events'``.
+    :param raw: the run's result keeps the ``leg_state`` wire bytes too.
+
+    ``leg_state`` and ``valve_command`` are kept as the bytes on the wire (``raw=True``
+    subscriptions) and decoded after the run: the monitor costs the loop little CPU.
+    """
+
+    def __init__(self, namespace='', executor='events', raw=False):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import Float64MultiArray
+
+        from stewart_platform.ros import qos
+        from stewart_platform.ros import messages as ros_io
+        self._rclpy = rclpy
+        self._ros_io = ros_io
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        ns = namespace.strip('/')
+        self.ns = f'/{ns}' if ns else ''
+        self.node = rclpy.create_node(
+            'stewart_run_monitor', namespace=self.ns or '/', context=self.context,
+            cli_args=['--ros-args', '-r', f'/clock:={clock_topic(ns)}'])
+        from stewart_platform.ros import runtime
+        self.executor = runtime.make_executor(executor, self.context)
+        self.executor.add_node(self.node)
+        self.raw = raw
+        self.leg_state = []            # wire bytes
+        self.valve_command = []        # wire bytes
+        self.leg_state_wall = []       # arrival wall time [s]
+        self.pose = []                 # (stamp ns, x, y, z)
+        self.plant_diag = {}
+        self.plant_diag_level = None
+        node = self.node
+        # a deep reader history: the monitor is not paced by the loop and may lag behind it
+        deep = qos.DEEP_READER
+        node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
+                                 raw=True)
+        node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, deep)
+        node.create_subscription(Float64MultiArray, 'valve_command',
+                                 self.valve_command.append, deep, raw=True)
+        node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.DIAGNOSTICS)
+
+    def topic(self, name):
+        """Fully qualified name of the platform's relative topic ``name``."""
+        return f'{self.ns}/{name}'
+
+    def _on_leg_state(self, msg):
+        self.leg_state_wall.append(time.monotonic())
+        self.leg_state.append(msg)
+
+    def _on_pose(self, msg):
+        p = msg.pose.position
+        self.pose.append((self._ros_io.stamp_to_ns(msg.header.stamp), p.x, p.y, p.z))
+
+    def _on_diag(self, msg):
+        for st in msg.status:
+            if st.name.endswith(': plant'):
+                self.plant_diag = {kv.key: kv.value for kv in st.values}
+                self.plant_diag_level = int.from_bytes(st.level, 'little') \
+                    if isinstance(st.level, bytes) else int(st.level)
+                self.plant_diag['message'] = st.message
+
+    def leg_state_arrays(self):
+        """Recorded ``leg_state`` as (K, 6, 3) [m, m/s, Pa]."""
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+        return np.array([self._ros_io.read_leg_state(
+            deserialize_message(b, Float64MultiArray), allow_nonfinite=True)
+            for b in self.leg_state]).reshape(-1, 6, 3)
+
+    def valve_command_arrays(self):
+        """Recorded ``valve_command`` values, a list of arrays (any length, as sent)."""
+        from rclpy.serialization import deserialize_message
+        from std_msgs.msg import Float64MultiArray
+        return [np.asarray(deserialize_message(b, Float64MultiArray).data, dtype=np.float64)
+                for b in self.valve_command]
+
+    def count(self, topic, publishers):
+        """Publishers (or subscriptions) of the platform's relative ``topic`` in the graph."""
+        name = self.topic(topic) if not topic.startswith('/') else topic
+        return self.node.count_publishers(name) if publishers else \
+            self.node.count_subscribers(name)
+
+    def spin_for(self, seconds, step=0.01):
+        """Spin the monitor for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while True:
+            self.executor.spin_once(timeout_sec=step)
+            if time.monotonic() >= end:
+                return
+
+    def close(self):
+        """Destroy the node and shut the context down (the recordings stay)."""
+        if self.node is None:
+            return
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+        self._rclpy.try_shutdown(context=self.context)
+        self.node = None

@@ -1,0 +1,278 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+"""The node processes of one ``stewart run``: start, watch, stop (see the package docstring)."""
+
+import math
+import os
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from stewart_platform.app.bringup.commands import (NODE_NAMES, RECORDER, RECORDER_DRAIN_S,
+                                                   NodeFailedError, max_samples, node_command,
+                                                   recorder_command)
+from stewart_platform.app.bringup.figures import RunResult
+from stewart_platform.app.bringup.monitor import Monitor
+from stewart_platform.ros.dds import use_fastdds_profile
+
+def stop_process(proc, timeout_s=5.0, sigint_sent=False):
+    """SIGINT to ``proc``'s process group, then SIGTERM and SIGKILL after ``timeout_s`` each.
+
+    :param sigint_sent: the SIGINT was already sent: only wait, then escalate.
+    :returns: the exit status.
+    """
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        if proc.poll() is not None:
+            break
+        try:
+            if not (sig == signal.SIGINT and sigint_sent):
+                os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            continue
+    return proc.wait()
+
+
+class Bringup:
+    """The four node processes and the monitor of one platform (see the module docstring).
+
+    :param cfg: :class:`RunConfig`.
+    :param platform: the preset (:class:`~stewart_platform.preset.Platform`) of ``cfg``.
+    :param env: environment of the node processes (default ``os.environ``; discovery is kept on
+        the machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to ``LOCALHOST``).
+    """
+
+    def __init__(self, cfg, platform, env=None):
+        self.cfg = cfg
+        self.platform = platform
+        self.period_s = float(platform.control.sample_period)
+        self.env = dict(os.environ if env is None else env)
+        self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.env.setdefault('PYTHONUNBUFFERED', '1')
+        self._tmp = None
+        use_fastdds_profile(self.env)
+        if cfg.log_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='stewart_run_')
+            self.log_dir = Path(self._tmp.name)
+        else:
+            self.log_dir = Path(cfg.log_dir)
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs = {}
+        self.monitor = None
+        self.stop_requested = False
+        self.plant_finished = False
+        self.exit_codes = {}
+        self.record_summary = None
+
+    # -- processes ----------------------------------------------------------------------------
+    def _spawn(self, name):
+        log = open(self.log_dir / f'{name}.log', 'wb')
+        command = recorder_command(self.cfg) if name == RECORDER else \
+            node_command(self.cfg, name, self.period_s)
+        try:
+            self.procs[name] = subprocess.Popen(
+                command, stdin=subprocess.DEVNULL,
+                stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+        finally:
+            log.close()
+
+    def label(self, name):
+        """How errors name process ``name`` (the player stands in for trajectory_node)."""
+        if name == 'trajectory_node' and self.cfg.replay:
+            return 'bag_play (replacing trajectory_node)'
+        return name
+
+    @property
+    def process_names(self):
+        """The node names, and the recorder's with ``record``."""
+        return NODE_NAMES + ((RECORDER,) if self.cfg.record else ())
+
+    def log_tail(self, name, lines=1):
+        """The last ``lines`` non-empty lines of node ``name``'s output."""
+        try:
+            text = (self.log_dir / f'{name}.log').read_text(errors='replace')
+        except OSError:
+            return ''
+        kept = [ln.strip() for ln in text.splitlines() if ln.strip()]
+        return ' | '.join(kept[-lines:])
+
+    def _check_alive(self, names):
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is not None:
+                raise NodeFailedError(f'{self.label(name)} exited with status '
+                                      f'{proc.returncode}: '
+                                      f'{self.log_tail(name) or "(no output)"}')
+
+    def request_stop(self):
+        """Ask :meth:`run` to stop (safe from a signal handler)."""
+        self.stop_requested = True
+
+    def start(self):
+        """Start the monitor and the four nodes, and wait for the first ``leg_state``.
+
+        All four start at once: in lockstep the plant itself waits until the others are
+        matched (``wait_for_controller``, ``wait_for_subscribers``,
+        ``wait_for_clock_subscribers``). With ``sync`` the plant starts only once the graph
+        also shows the setpoint chain (``pose_command``, ``leg_length_setpoint``) connected.
+
+        :returns: ``False`` if a stop was requested meanwhile.
+        :raises NodeFailedError: a node exited, or no ``leg_state`` arrived within
+            ``start_timeout_s``.
+        """
+        cfg = self.cfg
+        self._check_bags()
+        self.monitor = Monitor(cfg.namespace, cfg.executor, cfg.raw)
+        end = time.monotonic() + cfg.start_timeout_s
+        if cfg.record:
+            # first: the plant's start gate counts its leg_state and /clock subscriptions
+            self._spawn(RECORDER)
+        if cfg.sync:
+            # the setpoint chain must be connected before sample 0 (the plant's gate sees only
+            # its own endpoints): start the plant once the graph shows it
+            for name in NODE_NAMES[:3]:
+                self._spawn(name)
+            m = self.monitor
+            chain = [('pose_command', True), ('pose_command', False),
+                     ('leg_length_setpoint', True), ('leg_length_setpoint', False)]
+            while not all(m.count(topic, pub) >= 1 for topic, pub in chain):
+                self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
+                if self.stop_requested:
+                    return False
+                if time.monotonic() > end:
+                    raise NodeFailedError(f'the setpoint chain was not connected within '
+                                          f'{cfg.start_timeout_s:g} s of the start')
+                m.executor.spin_once(timeout_sec=0.02)
+            self._spawn('plant_node')
+        else:
+            for name in NODE_NAMES:
+                self._spawn(name)
+        while not self.monitor.leg_state:
+            self._check_alive(self.process_names)
+            if self.stop_requested:
+                return False
+            if time.monotonic() > end:
+                raise NodeFailedError(f'no leg_state within {cfg.start_timeout_s:g} s of the '
+                                      'start (nodes not connected)')
+            self.monitor.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def loop(self, wall_timeout_s=None):
+        """Spin the monitor until the plant is done or a stop is requested.
+
+        :param wall_timeout_s: also stop after this much wall time [s] (``None``: no limit).
+        :raises NodeFailedError: a node died during the run.
+        """
+        plant = self.procs['plant_node']
+        end = math.inf if wall_timeout_s is None else time.monotonic() + wall_timeout_s
+        while not self.stop_requested and time.monotonic() < end:
+            self.monitor.executor.spin_once(timeout_sec=0.02)
+            if plant.poll() is not None or self._plant_done():
+                if plant.poll() is not None and plant.returncode != 0:
+                    self._check_alive(['plant_node'])
+                self.monitor.spin_for(0.3)                # the last samples in flight
+                self.plant_finished = True
+                return
+            self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
+
+    def _check_bags(self):
+        """Bad ``record`` / ``replay`` bags fail before anything starts (one-line BagError)."""
+        cfg = self.cfg
+        if cfg.record:
+            from stewart_platform.app.bag.bagio import STORAGES, BagError
+            from stewart_platform.app.bag.record import _check_output
+            if cfg.record_storage not in STORAGES:
+                raise BagError(f'storage {cfg.record_storage!r} is not one of '
+                               f'{", ".join(STORAGES)}')
+            _check_output(cfg.record, cfg.record_force)
+            if cfg.replay and os.path.abspath(cfg.replay) == os.path.abspath(cfg.record):
+                raise BagError(f'--record {cfg.record} would replace the --replay bag')
+        if cfg.replay:
+            from stewart_platform.app.bag.bagio import open_bag
+            from stewart_platform.app.bag.play import plan
+            with open_bag(cfg.replay) as bag:     # what the player will play, or BagError
+                plan(bag, ['pose_command'], namespace=cfg.namespace, follow_clock=True)
+
+    def _plant_done(self):
+        """With ``record`` the plant lingers after its last sample: done is what the monitor
+        saw (every sample, or the plant's final diagnostics)."""
+        k = max_samples(self.cfg, self.period_s)
+        m = self.monitor
+        return bool(self.cfg.record and k and (len(m.leg_state) >= k or
+                                               m.plant_diag.get('message') == 'done'))
+
+    def _stop_recorder(self):
+        """SIGINT to the recorder once the nodes are stopped: it writes what it received, closes
+        the bag and prints its summary (kept in :attr:`record_summary`)."""
+        proc = self.procs.get(RECORDER)
+        if proc is None or RECORDER in self.exit_codes:
+            return
+        self.exit_codes[RECORDER] = stop_process(proc, timeout_s=RECORDER_DRAIN_S + 10.0)
+        self.record_summary = self.log_tail(RECORDER)
+
+    def shutdown(self):
+        """Stop every node process (SIGINT, SIGTERM, SIGKILL), then the recorder, and close the
+        monitor. A run that finished stops the recorder first, while the (lingering) plant's
+        writers still hold what the recorder has not taken yet."""
+        if self.plant_finished:
+            self._stop_recorder()
+        for name in reversed(NODE_NAMES):
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        for name in reversed(NODE_NAMES):
+            proc = self.procs.get(name)
+            if proc is not None:
+                self.exit_codes[name] = stop_process(proc, sigint_sent=True)
+        self._stop_recorder()
+        if self.monitor is not None:
+            self.monitor.close()
+
+    def close(self):
+        """Remove the temporary log directory."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    # -- results ------------------------------------------------------------------------------
+    def result(self):
+        """The :class:`RunResult` of what the monitor recorded."""
+        return RunResult.from_bringup(self)
+
+
+def run(cfg, platform, env=None, on_started=None):
+    """Run one bring-up to the end (see :class:`Bringup`); returns the :class:`RunResult`.
+
+    SIGINT and SIGTERM to this process request a clean stop while it runs.
+
+    :param on_started: called with the :class:`Bringup` once every process is started.
+    """
+    b = Bringup(cfg, platform, env)
+    previous = {}
+
+    def handler(signum, frame):
+        b.request_stop()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+    try:
+        try:
+            if b.start():
+                if on_started is not None:
+                    on_started(b)
+                b.loop()
+        finally:
+            b.shutdown()
+        return b.result()
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        b.close()
