@@ -36,8 +36,11 @@ def test_bench_quick_runs_and_writes_json(repo_root, tmp_path):
     # the Python-loop baseline does the same arithmetic as the compiled integrator
     assert data['plant']['baseline_max_abs_diff_length_m'] < 1e-9
     for target in data['targets']:
-        assert {'name', 'target', 'best', 'median', 'met'} <= set(target)
-        assert isinstance(target['met'], bool)
+        assert {'name', 'target', 'op', 'best', 'median', 'met'} <= set(target)
+        # the verdict is the comparison of the numbers it prints (no timing is judged here)
+        better = target['best'] >= target['target'] if target['op'] == '>=' else \
+            target['best'] <= target['target']
+        assert target['met'] is better and target['best'] > 0
     # the baselines compute what the library computes (correctness, not speed)
     assert data['ik']['max_abs_diff_loop_m'] < 1e-12
     assert data['id']['baseline_max_rel_diff_vs_legs_none'] < 1e-9

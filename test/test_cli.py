@@ -191,6 +191,8 @@ def test_experiment_leg_dynamics(tmp_path):
     assert set(data['shares']['leg_dynamics']) >= {'per_leg', 'max', 'under_10_percent'}
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_demo_writes_report_and_summary(tmp_path):
     out = tmp_path / 'demo'
     out.mkdir()
@@ -231,6 +233,11 @@ def test_demo_writes_report_and_summary(tmp_path):
     assert {'leg-dynamics', 'identify', 'modes', 'x-sine', 'bandwidth-heave', 'p-unstable'} <= ids
     for row in summary['claims']:
         assert (out / row['figure']).is_file(), row
-        assert row['holds'] in (True, False, None)
+        # a verdict wherever the paper (or the analysis) states a claim; none where it does not
+        assert (row['holds'] is None) == row['paper'].startswith('not studied'), row
+    # the paper's claims that the model reproduces whatever the preset's reconstruction
+    holds = {row['id'] for row in summary['claims'] if row['holds']}
+    assert {'identify', 'modes', 'p-unstable', 'sway-peak', 'x-sine',
+            'bandwidth-single-leg'} <= holds
     links = re.findall(r'\]\(([^)]+\.(?:png|md))\)', text)
     assert links and all((out / rel).is_file() for rel in links)

@@ -189,3 +189,33 @@ def test_the_rule_catches_a_violation(tmp_path):
     project, external = imports_of(bad, 'stewart_platform.kinematics', modules)
     assert project == {'stewart_sim.plant'} and 'rclpy' in external
     assert layer_of('stewart_sim.plant') not in ALLOWED['model']
+
+
+def _marks(tree):
+    """The marker names of a test module's ``pytestmark``."""
+    names = set()
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == 'pytestmark' for t in node.targets):
+            for sub in ast.walk(node.value):
+                if isinstance(sub, ast.Attribute) and isinstance(sub.value, ast.Attribute) \
+                        and sub.value.attr == 'mark':
+                    names.add(sub.attr)
+    return names
+
+
+def test_model_tests_import_no_ros(graph):
+    """A test under the ``model`` marker runs in the venv without ROS: no ROS import at all."""
+    modules, _ = graph
+    ros_glue = {m for m in modules if layer_of(m) in ('ros', 'nodes')} - \
+        {'stewart_platform.ros', 'stewart_platform.ros.topics', 'stewart_platform.ros.dds'}
+    bad = []
+    for path in sorted((ROOT / 'test').glob('test_*.py')):
+        tree = ast.parse(path.read_text())
+        if 'model' not in _marks(tree):
+            continue
+        project, external = imports_of(path, path.stem, modules)
+        hits = sorted((external & ROS_PACKAGES) | (project & ros_glue))
+        if hits:
+            bad.append(f'{path.name}: {hits}')
+    assert not bad, '\n'.join(bad)

@@ -88,16 +88,13 @@ def test_colcon_build_layout(colcon_ws, repo_root):
     assert (prefix / 'share' / PKG / 'msg_docs' / 'leg_state.md').is_file()
     assert (prefix / 'share/ament_index/resource_index/packages' / PKG).is_file()
     assert (prefix / 'share' / PKG / 'package.xml').is_file()
-    if not (repo_root / 'config' / 'ubc_1997.yaml').is_file():
-        pytest.skip('config/ubc_1997.yaml is not in the repo yet')
     assert (prefix / 'share' / PKG / 'config' / 'ubc_1997.yaml').is_file()
+    assert (prefix / 'share' / PKG / 'config' / 'fastdds_profile.xml').is_file()
 
 
 @needs_colcon
 @not_nested
 def test_installed_executable_runs(colcon_ws, repo_root):
-    if not (repo_root / PKG / 'cli.py').is_file():
-        pytest.skip(f'{PKG}/cli.py is not written yet')
     prefix = colcon_ws / 'install' / PKG
     site = glob.glob(str(prefix / 'lib' / 'python3*' / 'site-packages'))
     assert len(site) == 1, f'no single site-packages under {prefix}/lib: {site}'
