@@ -19,15 +19,13 @@ import time
 
 import numpy as np
 from scipy.optimize import least_squares
+from timing import compare
 
 from stewart_platform import dynamics as D
 from stewart_platform import kernels
 from stewart_platform import kinematics as K
 
-from timing import compare
-
-
-# --------------------------------------------------------------------------------------------------
+# -------------------------------------------------------------------------------------------------
 # Baselines: plain numpy, one pose at a time (and one vectorised numpy reference for IK)
 
 
@@ -77,8 +75,8 @@ def numpy_leg_lengths_vectorised(b, p, poses):
 def numpy_eq14(b, p, mass, p_inertia, p_com, gravity, pose, twist, twist_dot):
     """Eq. 14 for one pose, platform only: ``J^T f = [m (a_c - g); I alpha + w x I w + r_c x F]``.
 
-    ``twist`` is (v, omega) of the {p} origin in {b}; the wrench is taken about the {p} origin, so a
-    CoM offset ``r_c = R p_com`` adds its moment (zero for a CoM at the origin).
+    ``twist`` is (v, omega) of the {p} origin in {b}; the wrench is taken about the {p} origin, so
+    a CoM offset ``r_c = R p_com`` adds its moment (zero for a CoM at the origin).
     """
     rot = rpy_matrix_np(pose[3], pose[4], pose[5])
     r = (rot @ p.T).T
@@ -103,7 +101,7 @@ def numpy_eq14_loop(platform, poses, twists, twist_dots):
     return out
 
 
-# --------------------------------------------------------------------------------------------------
+# -------------------------------------------------------------------------------------------------
 # Inputs
 
 
@@ -125,7 +123,7 @@ def _pose_errors(est, true):
     return float(err[:, :3].max()), float(np.degrees(err[:, 3:].max()))
 
 
-# --------------------------------------------------------------------------------------------------
+# -------------------------------------------------------------------------------------------------
 # 1. Inverse kinematics throughput
 
 
@@ -160,7 +158,7 @@ def bench_ik(platform, n_batch, n_loop, repeat, seed=1):
     return out
 
 
-# --------------------------------------------------------------------------------------------------
+# -------------------------------------------------------------------------------------------------
 # 2. Forward kinematics along a 1 kHz trajectory
 
 
@@ -244,7 +242,8 @@ def bench_fk(platform, n_samples, ls_stride, repeat):
                            ls_t.median_per_item / tm.median_per_item,
                        'timing': tm.as_dict(1e6, 'us')}
     cases['per_call'].update(accuracy(per_pose, true, per_res, per_ok))
-    cases['per_call'].update(iterations_mean=float(per_it.mean()), iterations_max=int(per_it.max()),
+    cases['per_call'].update(iterations_mean=float(per_it.mean()),
+                             iterations_max=int(per_it.max()),
                              latency_us_p50=float(np.percentile(lat, 50) * 1e6),
                              latency_us_p99=float(np.percentile(lat, 99) * 1e6),
                              latency_us_max=float(lat.max() * 1e6))
@@ -259,7 +258,7 @@ def bench_fk(platform, n_samples, ls_stride, repeat):
             'n_least_squares': int(len(ls_idx)), 'cases': cases}
 
 
-# --------------------------------------------------------------------------------------------------
+# -------------------------------------------------------------------------------------------------
 # 3. Inverse dynamics per pose
 
 

@@ -15,10 +15,9 @@ pressures and the platform all move.
 """
 
 import numpy as np
-
-from stewart_sim.plant import Plant, PlantBatch, STATE_SIZE
-
 from timing import compare
+
+from stewart_sim.plant import STATE_SIZE, Plant, PlantBatch
 
 
 def _commands(plant, n, rng, rms=0.03):

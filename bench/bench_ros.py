@@ -85,8 +85,8 @@ def ping_pong(executor, n, namespace):
     import rclpy
     from std_msgs.msg import Float64MultiArray
 
-    from stewart_platform.ros import qos
     from stewart_platform.app.bringup import stop_process
+    from stewart_platform.ros import qos
     child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), '--echo',
                               '--executor', executor, '--namespace', namespace],
                              start_new_session=True, stdin=subprocess.DEVNULL)

@@ -26,14 +26,13 @@ try:
 except ImportError:  # a bare checkout: use the source tree
     sys.path.insert(1, str(HERE.parent))
 
+import bench_model as bm  # noqa: E402
+import bench_plant as bp  # noqa: E402
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 
 from stewart_platform.preset import load_preset  # noqa: E402
-
-import bench_model as bm  # noqa: E402
-import bench_plant as bp  # noqa: E402
 
 #: Sizes: full run and --quick.
 SIZES = {

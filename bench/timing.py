@@ -23,18 +23,22 @@ class Timing:
 
     @property
     def best(self):
+        """Shortest time of the repeats [s]."""
         return min(self.times)
 
     @property
     def median(self):
+        """Median time of the repeats [s]."""
         return statistics.median(self.times)
 
     @property
     def best_per_item(self):
+        """Shortest time per item [s]."""
         return self.best / self.items
 
     @property
     def median_per_item(self):
+        """Median time per item [s]."""
         return self.median / self.items
 
     def as_dict(self, scale=1.0, unit='s'):

@@ -36,13 +36,13 @@ Feed-forward conversion (``model_based``): ``P_c,ff = static_pressures(f + F_fri
 only after a new setpoint (and, for ``model_based`` once a feed-forward has been seen, a new
 feed-forward) has arrived since the previous sample; the sample is kept pending and answered from
 the setpoint callback. With ``sync_every_n`` = n > 1 (a trajectory at the plant rate / n) only
-samples 0, n, 2n, ... (counted from the first received) wait; the others are answered at once
-with the latest setpoint, which in lockstep is the one of the last grid sample. If none arrives within ``sync_timeout_s`` (wall clock; sim time stands
-still while the plant waits), the sample is answered with the latest setpoint (or the safe hold)
-and diagnostics say so; further samples are answered at once until setpoints arrive again. With
-a trajectory at the plant rate this makes a lockstep run equal bit for bit to
-:func:`stewart_sim.closed_loop.run_closed_loop` with ``setpoint(k)`` = the setpoint computed from
-the pose of tick ``k``.
+samples 0, n, 2n, ... (counted from the first received) wait; the others are answered at once with
+the latest setpoint, which in lockstep is the one of the last grid sample. If none arrives within
+``sync_timeout_s`` (wall clock; sim time stands still while the plant waits), the sample is
+answered with the latest setpoint (or the safe hold) and diagnostics say so; further samples are
+answered at once until setpoints arrive again. With a trajectory at the plant rate this makes a
+lockstep run equal bit for bit to :func:`stewart_sim.closed_loop.run_closed_loop` with
+``setpoint(k)`` = the setpoint computed from the pose of tick ``k``.
 
 Start::
 
@@ -63,14 +63,12 @@ from std_msgs.msg import Float64MultiArray
 from stewart_control.feedforward import friction
 from stewart_control.laws import LAW_NAMES, make_law
 from stewart_control.setpoint import SetpointGate
-from stewart_platform.ros import qos
-from stewart_platform.ros import runtime
-from stewart_platform.ros import messages as ros_io
 from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.dynamics import static_leg_forces
-from stewart_platform.errors import InputError
+from stewart_platform.errors import InputError, ParameterError
 from stewart_platform.hydraulics import operating_point, static_pressures
-from stewart_platform.errors import ParameterError
+from stewart_platform.ros import messages as ros_io
+from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
 

@@ -21,9 +21,9 @@ Inverse kinematics, per accepted ``pose_command``:
    (their stamps; ``dt`` capped at :data:`LIMITER_MAX_DT_S`): the step is taken along the straight
    line in leg space towards the target, at a speed (largest leg) no more than
    ``max_leg_velocity_mps``, no more than the braking speed (about ``sqrt(2 a_max e)``, see
-   :class:`stewart_control.setpoint.RateLimiter`) for the remaining largest error ``e`` once a limit acts, and with the
-   change of the leg-velocity vector no more than ``max_leg_acceleration_mps2 dt`` (largest
-   leg). 0 disables a limit. When no limit acts, the
+   :class:`stewart_control.setpoint.RateLimiter`) for the remaining largest error ``e`` once a
+   limit acts, and with the change of the leg-velocity vector no more than
+   ``max_leg_acceleration_mps2 dt`` (largest leg). 0 disables a limit. When no limit acts, the
    setpoint is exactly the IK of the pose; when one acts, the setpoint lags the command (counted
    and reported on diagnostics) and may overshoot a stopped target by about ``a_max dt^2``.
 
@@ -61,17 +61,23 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from stewart_platform.ros import qos
-from stewart_platform.ros import runtime
-from stewart_platform.ros import messages as ros_io
+from stewart_control.setpoint import LIMITER_MAX_DT_S, RateLimiter
 from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics, pack_params
 from stewart_platform.errors import StewartError, WorkspaceError
-from stewart_platform.kinematics import (FK_MAX_ITER, FK_TOL, FKResult, check_workspace,
-                                         forward_kinematics, jacobian, leg_lengths)
+from stewart_platform.kinematics import (
+    FK_MAX_ITER,
+    FK_TOL,
+    FKResult,
+    check_workspace,
+    forward_kinematics,
+    jacobian,
+    leg_lengths,
+)
+from stewart_platform.ros import messages as ros_io
+from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
-from stewart_platform.schema import Param
 from stewart_platform.rotations import wrap_angle
-from stewart_control.setpoint import LIMITER_MAX_DT_S, RateLimiter
+from stewart_platform.schema import Param
 
 PARAMS = (
     Param('workspace_margin_m', 'float', 0.0, 'm', 0.0, 1.0,

@@ -208,7 +208,9 @@ class SetpointGate:
         return self._release()
 
     def on_sample(self, y, wall_s):
-        """A valid ``leg_state`` sample (6, 3) at wall time ``wall_s``; returns samples to answer."""
+        """A valid ``leg_state`` sample (6, 3) at wall time ``wall_s``; returns the samples to
+        answer.
+        """
         on_grid = self.samples % self.sync_every == 0
         self.samples += 1
         out = []
@@ -225,7 +227,8 @@ class SetpointGate:
 
     def on_timer(self, wall_s):
         """Check the sync wait at wall time ``wall_s``: a sample waiting longer than
-        ``sync_timeout_s`` is returned (and the gate answers at once until setpoints return)."""
+        ``sync_timeout_s`` is returned (and the gate answers at once until setpoints return).
+        """
         if self.pending is not None and wall_s - self.pending_wall > self.sync_timeout_s:
             y, self.pending = self.pending, None
             self.sync_lost = True

@@ -21,8 +21,9 @@ at 0 with the plant).
   published right after ``/clock(t_k)`` and before the kinematics node computes setpoint ``k``.
   A clock that jumps backwards restarts the grid (a restarted simulation).
 
-:class:`stewart_control.setpoint.PoseSource` (ROS-free) evaluates the generator one sample at a time; a reference
-computation that calls it with the same ``tau`` (``ns * 1e-9``) gets the node's poses bit for bit.
+:class:`stewart_control.setpoint.PoseSource` (ROS-free) evaluates the generator one sample at a
+time; a reference computation that calls it with the same ``tau`` (``ns * 1e-9``) gets the node's
+poses bit for bit.
 
 Start::
 
@@ -39,15 +40,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from stewart_platform.ros import qos
-from stewart_platform.ros import runtime
-from stewart_platform.ros import messages as ros_io
-from stewart_platform.errors import StewartError
-from stewart_platform.errors import ParameterError
-from stewart_platform.ros.params import NodeParameters
-from stewart_platform.schema import Param
 from stewart_control import trajectories
 from stewart_control.setpoint import GENERATORS, PoseSource
+from stewart_platform.errors import ParameterError, StewartError
+from stewart_platform.ros import messages as ros_io
+from stewart_platform.ros import qos, runtime
+from stewart_platform.ros.params import NodeParameters
+from stewart_platform.schema import Param
 
 #: Most grid points published for one clock message (a larger jump publishes the latest only).
 MAX_CATCH_UP = 1000

@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Rigid-body dynamics of the platform and legs (paper eq. 7-14), batched over trajectories.
 
-The equations of motion in the platform twist ``nu = (v, omega)`` (both in {b}, v of the {p} origin)
-are written once, in :func:`stewart_platform.kernels.rigid_body_terms`::
+The equations of motion in the platform twist ``nu = (v, omega)`` (both in {b}, v of the {p}
+origin) are written once, in :func:`stewart_platform.kernels.rigid_body_terms`::
 
     M(q) nu_dot + h(q, nu) = J(q)^T f + w_ext
 
@@ -157,7 +157,11 @@ def energy(platform, poses, twists, *, legs='exact', payload_mass=0.0):
     check of the equations of motion through the power balance ``sum(f l_dot) = dE/dt``. With
     ``legs='none'`` the legs are massless.
     """
-    from stewart_platform.kinematics import inverse_kinematics, leg_velocity_jacobians, rotation_matrix
+    from stewart_platform.kinematics import (
+        inverse_kinematics,
+        leg_velocity_jacobians,
+        rotation_matrix,
+    )
     _leg_model(legs)
     q, single = as_poses(poses)
     nu = _as_twists(twists, q.shape[0], 'twists')

@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Exception classes of the model library.
 
-Each subclasses the builtin that a caller would naturally catch, and carries the offending value so a
-command-line tool can print one line that names it.
+Each subclasses the builtin that a caller would naturally catch, and carries the offending value so
+a command-line tool can print one line that names it.
 """
 
 

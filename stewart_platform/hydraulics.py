@@ -283,7 +283,8 @@ class LegLinearModel:
                                        [1.0 / wh ** 2, 2.0 * xh / wh, 1.0])
 
     def volume_tf(self, p_s_annulus=0.0):
-        """Eq. 36: ``(l - L) / V_u = K_v / (s^2/w_n^2 + 2 xi s/w_n + 1)``, K_v = (1 - P_s a/(A beta))/A.
+        """Eq. 36: ``(l - L) / V_u = K_v / (s^2/w_n^2 + 2 xi s/w_n + 1)``,
+        ``K_v = (1 - P_s a / (A beta)) / A``.
 
         :param p_s_annulus: ``P_s a`` [N]; 0 gives the ``beta >> P_c`` limit.
         """

@@ -7,8 +7,8 @@ The public, checked API is in :mod:`stewart_platform.kinematics` and
 and are called from other kernels (the plant's right-hand side) as well as from Python.
 
 Conventions: a pose is (x, y, z, roll, pitch, yaw) of {p} in {b}, ``R = Rz(yaw) Ry(pitch)
-Rx(roll)``; a twist is ``nu = (v, omega)``: velocity of the {p} origin and angular velocity, both in
-{b}. ``b`` are the base joints in {b} and ``p`` the platform joints in {p}, shape (6, 3).
+Rx(roll)``; a twist is ``nu = (v, omega)``: velocity of the {p} origin and angular velocity, both
+in {b}. ``b`` are the base joints in {b} and ``p`` the platform joints in {p}, shape (6, 3).
 """
 
 import math
@@ -300,8 +300,8 @@ def condition_1(mat, lu, piv):
 def fk_newton(b, p, target, d, rot, tol, max_iter, cond_max, max_step_m, max_step_rad):
     """Newton-Raphson forward kinematics from the seed (``d``, ``rot``), updated in place.
 
-    The pose is iterated as a translation and a rotation matrix (rotation updates by the exponential
-    map), so no Euler-angle singularity enters the iteration.
+    The pose is iterated as a translation and a rotation matrix (rotation updates by the
+    exponential map), so no Euler-angle singularity enters the iteration.
 
     :param target: measured leg lengths (6,) [m].
     :param tol: convergence when ``max |l(q) - target| <= tol`` [m].
@@ -429,7 +429,8 @@ def fk_robust(b, p, target, seed, home, tol, max_iter, cond_max, restarts, out_p
 @njit(**_OPTS)
 def fk_checked(b, p, target, seed, home, tol, max_iter, cond_max, restarts, out_pose):
     """:func:`fk_robust` after checking the inputs: status -1 if a length is not finite and
-    positive or the seed is not finite (nothing solved)."""
+    positive or the seed is not finite (nothing solved).
+    """
     for i in range(6):
         if not (math.isfinite(target[i]) and target[i] > 0.0 and math.isfinite(seed[i])):
             return -1, 0, np.inf, np.nan
@@ -517,7 +518,8 @@ def leg_kinematics(b, p, d, rot, nu, lu_, ll_, r, a, ln, n_hat, ldot, jac, g_mat
         aa1 = w2 * c0 - w0 * c2
         aa2 = w0 * c1 - w1 * c0
         ab_a[i, 0], ab_a[i, 1], ab_a[i, 2] = aa0, aa1, aa2
-        # l_ddot bias = n_dot . a_dot + n . a_ddot_bias ; n_ddot = (a_ddot - 2 n_dot l_dot - n l_ddot)/l
+        # l_ddot bias = n_dot . a_dot + n . a_ddot_bias;
+        # n_ddot = (a_ddot - 2 n_dot l_dot - n l_ddot) / l
         lddb = nd0 * ad0 + nd1 * ad1 + nd2 * ad2 + n0 * aa0 + n1 * aa1 + n2 * aa2
         ab_n[i, 0] = (aa0 - 2.0 * nd0 * ld - n0 * lddb) * il
         ab_n[i, 1] = (aa1 - 2.0 * nd1 * ld - n1 * lddb) * il
@@ -532,8 +534,8 @@ def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, j
     Platform (eq. 10, 11 about the CoM ``c = d + R p_com``), written at the {p} origin in {b}:
     ``M_p = [[m I, -m S(r_c)], [m S(r_c), I_b - m S(r_c)^2]]``, ``I_b = R I_p R^T``.
 
-    Legs, by ``legs_model``: :data:`LEGS_NONE` (eq. 14), :data:`LEGS_PAPER` (eq. 13: gravity through
-    ``h_il``, ``h_iu``; inertia ``t_i^T (I_l(l) + I_u) alpha_i`` about the base joint with
+    Legs, by ``legs_model``: :data:`LEGS_NONE` (eq. 14), :data:`LEGS_PAPER` (eq. 13: gravity
+    through ``h_il``, ``h_iu``; inertia ``t_i^T (I_l(l) + I_u) alpha_i`` about the base joint with
     ``I_l(l) = I_l,cm + m_l (l - l_l)^2`` and ``I_u = I_u,cm + m_u l_u^2``), or :data:`LEGS_EXACT`
     (cylinder and rod as slender rigid bodies: also the rod's axial inertia and Coriolis terms).
 
@@ -541,8 +543,8 @@ def rigid_body_terms(b, p, params, legs_model, d, rot, nu, mass_out, bias_out, j
     eq. 4-6: ``h_iu = l_u N_i``, ``h_il = G_i - l_l N_i``, ``t_i = S(n_i) N_i``,
     ``N_i = (I - n n^T) G_i / l_i``), i.e. a force ``phi`` at the platform joint. So the legs add
     ``G_i^T K_i G_i`` to M with ``K_i = c_i I + (m_ax - c_i) n n^T``,
-    ``c_i = (m_u l_u^2 + I_u,cm + I_l,cm + m_l (l_i - l_l)^2) / l_i^2`` and ``m_ax = m_l`` (exact) or
-    0 (paper, which neglects the rod's inertia along the leg).
+    ``c_i = (m_u l_u^2 + I_u,cm + I_l,cm + m_l (l_i - l_l)^2) / l_i^2`` and ``m_ax = m_l`` (exact)
+    or 0 (paper, which neglects the rod's inertia along the leg).
 
     :param params: packed parameters (see ``dynamics.pack_params``), (N_PARAMS,).
     :param nu: twist (v, omega) in {b}, (6,).
@@ -707,7 +709,7 @@ def inverse_dynamics_batch(b, p, params, legs_model, poses, twists, twist_dots, 
 
 @njit(**_OPTS)
 def quat_to_matrix(x, i, out):
-    """Rotation matrix of the unit quaternion (x, y, z, w) stored at ``x[i:i + 4]``, into ``out``."""
+    """Rotation matrix of the unit quaternion (x, y, z, w) at ``x[i:i + 4]``, into ``out``."""
     qx, qy, qz, qw = x[i], x[i + 1], x[i + 2], x[i + 3]
     out[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
     out[0, 1] = 2.0 * (qx * qy - qz * qw)

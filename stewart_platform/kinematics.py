@@ -2,10 +2,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Kinematics of the Stewart platform (paper eq. 1-6), batched over poses.
 
-A pose is ``(x, y, z, roll, pitch, yaw)`` of {p} in {b} [m, rad], ``R = Rz(yaw) Ry(pitch) Rx(roll)``
-(REP 103 fixed axes, as ``scipy.spatial.transform.Rotation.from_euler('xyz', rpy)``). A twist is
-``(v, omega)`` in {b}: velocity of the {p} origin and angular velocity. Functions accept one pose
-``(6,)`` or a batch ``(N, 6)`` and return matching leading shapes.
+A pose is ``(x, y, z, roll, pitch, yaw)`` of {p} in {b} [m, rad], ``R = Rz(yaw) Ry(pitch)
+Rx(roll)`` (REP 103 fixed axes, as ``scipy.spatial.transform.Rotation.from_euler('xyz', rpy)``). A
+twist is ``(v, omega)`` in {b}: velocity of the {p} origin and angular velocity. Functions accept
+one pose ``(6,)`` or a batch ``(N, 6)`` and return matching leading shapes.
 
 The arithmetic is in :mod:`stewart_platform.kernels` (compiled); this module checks inputs.
 """
@@ -28,7 +28,8 @@ FK_COND_MAX = 1e8
 
 
 def as_poses(poses, name='pose'):
-    """Return ``(poses (N, 6) float64 C-contiguous, single)``; reject bad shapes and non-finite values.
+    """Return ``(poses (N, 6) float64 C-contiguous, single)``; reject bad shapes and non-finite
+    values.
 
     :raises InputError: naming the argument and the problem.
     """
@@ -90,7 +91,7 @@ def leg_lengths(geometry, poses):
 
 
 def check_workspace(geometry, lengths, margin=0.0):
-    """Raise :class:`WorkspaceError` if any leg length is outside ``[l_min + margin, l_max - margin]``.
+    """Raise :class:`WorkspaceError` if a leg is outside ``[l_min + margin, l_max - margin]``.
 
     :param lengths: (6,) or (N, 6) [m].
     :param margin: safety margin inside each end of the stroke [m].

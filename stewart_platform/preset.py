@@ -2,13 +2,15 @@
 # SPDX-License-Identifier: Apache-2.0
 """Platform presets: frozen dataclasses and the YAML loader that validates them.
 
-A preset file uses the ROS parameter-file layout (``/**: ros__parameters: ...``, nested groups) so the
-same file configures the nodes. :func:`load_preset` accepts a preset name (a file in ``config/``) or
-a path; every field is checked against :data:`stewart_platform.schema.PRESET_FIELDS` and the
-geometry is checked as a whole (six distinct joints, home inside the stroke, non-singular Jacobian).
+A preset file uses the ROS parameter-file layout (``/**: ros__parameters: ...``, nested groups) so
+the same file configures the nodes. :func:`load_preset` accepts a preset name (a file in
+``config/``) or a path; every field is checked against
+:data:`stewart_platform.schema.PRESET_FIELDS` and the geometry is checked as a whole (six distinct
+joints, home inside the stroke, non-singular Jacobian).
 
 Frames: {b} base at the centroid of the ceiling joints, z up; {p} platform at the centroid of its
-joints. Arrays of legs are ``(6,)`` or ``(6, 3)``, legs A..F in the order of the preset's joint table.
+joints. Arrays of legs are ``(6,)`` or ``(6, 3)``, legs A..F in the order of the preset's joint
+table.
 """
 
 import math
@@ -95,8 +97,8 @@ class LegBodies:
 class Actuator:
     """Cylinder, supply, fluid and valve of one leg (the same on all six).
 
-    Derived quantities are properties: bore area ``A``, annulus area ``a``, the length ``L`` at which
-    the blind chamber's volume would be zero, and ``omega_e`` in rad/s.
+    Derived quantities are properties: bore area ``A``, annulus area ``a``, the length ``L`` at
+    which the blind chamber's volume would be zero, and ``omega_e`` in rad/s.
     """
 
     bore_diameter: float
@@ -356,7 +358,8 @@ def _check_platform(platform, source):
     if act.tank_pressure >= act.supply_pressure:
         raise PresetError(
             f'{source}: supply.tank_pressure_pa = {act.tank_pressure!r} must be below '
-            f'supply.supply_pressure_pa = {act.supply_pressure!r}', field='supply.tank_pressure_pa',
+            f'supply.supply_pressure_pa = {act.supply_pressure!r}',
+            field='supply.tank_pressure_pa',
             value=act.tank_pressure, allowed=f'[0, {act.supply_pressure:g}) Pa')
     eig = np.linalg.eigvalsh(platform.body.p_inertia)
     if eig.min() <= 0.0 or eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):

@@ -91,7 +91,8 @@ def quaternion_to_rpy(quat):
 
 def pose7_of_poses(poses):
     """Poses (6,) or (N, 6) ``(x, y, z, roll, pitch, yaw)`` -> (7,) or (N, 7) ``(x, y, z, qx,
-    qy, qz, qw)``."""
+    qy, qz, qw)``.
+    """
     p = _stack(poses, 6, 'pose')
     return np.concatenate([p[..., :3], quaternion_from_rpy(p[..., 3:6])], axis=-1)
 

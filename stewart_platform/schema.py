@@ -155,7 +155,8 @@ PRESET_FIELDS = (
     _f('geometry.leg_max_length_m', 'm', 0.0, 50.0, True,
        description='pin-to-pin leg length fully extended'),
     _a('geometry.home_pose', 'm, rad', 6, -20.0, 20.0,
-       description='home pose (x, y, z, roll, pitch, yaw) of {p} in {b}; z < 0: the platform hangs'),
+       description='home pose (x, y, z, roll, pitch, yaw) of {p} in {b}; z < 0: the platform '
+                   'hangs'),
     # platform rigid body
     _f('platform.mass_kg', 'kg', 0.0, 1e5, True, description='mass of the moving platform m_p'),
     _a('platform.inertia_kgm2', 'kg m^2', 6, -1e5, 1e5,

@@ -92,7 +92,7 @@ class SimBackend(Backend):
     OPTIONS = {'legs': 'legs', 'payload_mass': 'payload_mass_kg'}
 
     def __init__(self, platform, period_s=None, *, legs='exact', payload_mass=0.0):
-        from stewart_sim.plant import Plant, SL_POS, SL_QUAT
+        from stewart_sim.plant import SL_POS, SL_QUAT, Plant
         period = platform.control.sample_period if period_s is None else period_s
         super().__init__(platform, period)
         self.plant = Plant(platform, legs=legs, payload_mass=payload_mass,

@@ -42,11 +42,10 @@ from typing import NamedTuple
 import numpy as np
 
 from stewart_platform import dynamics
-from stewart_platform.errors import InputError
 from stewart_platform.conventions import AXES, LEG_NAMES
+from stewart_platform.errors import InputError
 from stewart_platform.kinematics import jacobian
 from stewart_platform.rotations import quaternion_exp, quaternion_multiply
-
 from stewart_sim import plant as plant_mod
 
 TANGENT_SIZE = 30
@@ -342,7 +341,8 @@ def pose_jacobian(plant, x0=None):
 # -- the hand method of parameters.md and the heave mass ---------------------------------------
 def oil_volume(platform, length=None):
     """Blind-end oil volume ``V_0 = A (l - l_min) + V_dead`` [m^3] at ``length`` (default
-    mid-stroke) [m]."""
+    mid-stroke) [m].
+    """
     act, geo = platform.actuator, platform.geometry
     length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
     return act.bore_area * (length - geo.l_min) + act.dead_volume

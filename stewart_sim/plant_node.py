@@ -69,11 +69,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64MultiArray
 
-from stewart_platform.ros import qos
-from stewart_platform.ros import runtime
+from stewart_platform.errors import ParameterError, StewartError
 from stewart_platform.ros import messages as ros_io
-from stewart_platform.errors import StewartError
-from stewart_platform.errors import ParameterError
+from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
 from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, make_backend

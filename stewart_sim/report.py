@@ -131,7 +131,8 @@ def save_figure(fig, path, dpi=120):
 
 def style_leg_axis(ax, leg, ylabel):
     """Title, grid and labels of one panel of a 3 x 2 grid of legs A..F (left column: y label;
-    bottom row: time label)."""
+    bottom row: time label).
+    """
     ax.set_title(f'leg {LEG_NAMES[leg]}', fontsize=10)
     ax.grid(True, alpha=0.3)
     if leg % 2 == 0:
@@ -142,7 +143,8 @@ def style_leg_axis(ax, leg, ylabel):
 
 def finish_bode_axes(axes, f, coherence, band, ylabel, coherence_min, fmax=300.0):
     """Coherence panel, analysis band, grids and labels of a magnitude / phase / coherence
-    figure (``axes``: the three panels, shared frequency axis [Hz])."""
+    figure (``axes``: the three panels, shared frequency axis [Hz]).
+    """
     sel = f > 0
     axes[2].semilogx(f[sel], coherence[sel], color='0.2', lw=1.0)
     axes[2].axhline(coherence_min, color='r', lw=0.6, ls=':')

@@ -21,7 +21,6 @@ from numba import njit
 
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
-
 from stewart_sim.plant import DEFAULT_STEP_S, STABILITY
 
 _OPTS = dict(cache=True, nogil=True)

@@ -259,7 +259,7 @@ class _SecondOrderFit:
 
     @property
     def frequency_hz(self):
-        """omega / 2 pi [Hz]."""
+        """Omega / 2 pi [Hz]."""
         return self.omega / (2.0 * math.pi)
 
 
@@ -537,7 +537,8 @@ class ValveCylinderFit:
 
 def valve_cylinder_response(f, gain, omega_e, xi_e, omega_h, xi_h, hold_s=0.0, delay_s=0.0):
     """``K / (s E(s) C(s))`` at ``f`` (F,) [Hz]: the valve's (eq. 30) and the cylinder's (eq. 31)
-    second orders, an integrator, and an optional zero-order hold and delay [s]."""
+    second orders, an integrator, and an optional zero-order hold and delay [s].
+    """
     s = 2j * math.pi * np.asarray(f, dtype=np.float64)
     with np.errstate(divide='ignore', invalid='ignore'):
         return (gain / s * _second_order(s, omega_e, xi_e) * _second_order(s, omega_h, xi_h)

@@ -209,7 +209,7 @@ class LegMotion:
 
 
 def generalized_force_exact(bod, traj, t, legs=True):
-    """d'Alembert generalized force ``Q`` (6,) conjugate to the twist, so that ``J^T f = Q``.
+    """D'Alembert generalized force ``Q`` (6,) conjugate to the twist, so that ``J^T f = Q``.
 
     ``Q = Q_platform + sum_i [m_u h_u^T (a_u - g) + m_l h_l^T (a_l - g)
     + t_i^T (i_u + i_l) alpha_i]``

@@ -21,8 +21,8 @@ from stewart_platform.app.bag import synthetic as syn
 from stewart_platform.errors import StewartError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
-from stewart_platform.rotations import pose7_of_poses, poses_of_pose7
 from stewart_platform.ros.topics import ARRAY_DIMS
+from stewart_platform.rotations import pose7_of_poses, poses_of_pose7
 
 pytestmark = pytest.mark.model
 
@@ -132,7 +132,8 @@ def test_fk_matches_ground_truth_and_command(analysed, closed_loop):
 
 def test_fk_error_against_known_poses(platform, tmp_path):
     """Lengths of known poses; pose_command offset by a known amount (at half the rate, so
-    it is interpolated): the Cartesian error is the offset."""
+    it is interpolated): the Cartesian error is the offset.
+    """
     k = 1000
     t = np.arange(k) * T_S
     poses = np.tile(platform.geometry.home_pose, (k, 1))
@@ -274,7 +275,8 @@ def test_setpoint_as_the_controller_saw_it(platform, tmp_path):
         for i in range(k):
             if i % 10 == 5:
                 w.write('/leg_length_setpoint', i * 1_000_000,
-                        bagio.array_message(l0 + steps[i // 10], ARRAY_DIMS['leg_length_setpoint']))
+                        bagio.array_message(l0 + steps[i // 10],
+                                            ARRAY_DIMS['leg_length_setpoint']))
             w.write('/leg_state', i * 1_000_000,
                     bagio.array_message(ls[i], ARRAY_DIMS['leg_state']))
     s = an.analyze(path, tmp_path / 'out', platform, plots=False)
@@ -432,7 +434,8 @@ def test_ros_free():
 
 def test_fit_valve_cylinder_exact_response():
     """The chain fit recovers the five parameters of a noise-free response, from its own
-    closed-form start (no guesses)."""
+    closed-form start (no guesses).
+    """
     from stewart_sim import sysid as ident
     f = np.arange(1, 1200) * 0.25
     h = ident.valve_cylinder_response(f, 1.3, 2 * np.pi * 70.0, 0.7, 2 * np.pi * 38.0, 0.11,

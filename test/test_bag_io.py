@@ -85,7 +85,8 @@ def test_reads_bags_written_by_rosbag2(name):
 
 def test_rosbags_reader_alone_misses_the_fixture_messages():
     """Why bagio reads through the storage's own connections: rosbags' Reader.messages()
-    matches them to metadata.yaml's by QoS, and these rosbag2 bags disagree."""
+    matches them to metadata.yaml's by QoS, and these rosbag2 bags disagree.
+    """
     from rosbags.rosbag2 import Reader
     with Reader(FIXTURES / 'talker_mcap') as reader:
         assert reader.message_count == 20
@@ -171,7 +172,8 @@ def test_vectorised_decoders_equal_rosbags(tmp_path, storage):
 @pytest.mark.ros
 def test_decoder_ignores_uninitialised_padding_of_wire_bytes():
     """Fast CDR leaves the alignment padding uninitialised: rclpy's bytes differ from
-    rosbags' exactly there, and the vectorised decoder must not read that as a new layout."""
+    rosbags' exactly there, and the vectorised decoder must not read that as a new layout.
+    """
     from rclpy.serialization import serialize_message
 
     from stewart_platform.ros import messages as ros_io
@@ -282,7 +284,8 @@ def test_bag_without_the_needed_topics(tmp_path):
 
 def test_unknown_message_types(tmp_path):
     """A bag whose leg_state has a type this install does not know: info lists it, analyze
-    refuses it in one line."""
+    refuses it in one line.
+    """
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     ts = get_typestore(Stores.ROS2_JAZZY)

@@ -27,16 +27,16 @@ pytest.importorskip('rclpy')
 yaml = pytest.importorskip('yaml')
 
 from stewart_platform.app import bringup  # noqa: E402
-from stewart_platform.ros import qos  # noqa: E402
-from stewart_platform.ros import runtime  # noqa: E402
 from stewart_platform.app.bag import bagio  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
+from stewart_platform.ros import qos, runtime  # noqa: E402
 
 # Separate node processes on a shared 2-core machine: a rare scheduling stall is retried once.
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
 
 REPO = Path(__file__).resolve().parent.parent
 from test_bag_io import FIXTURES  # noqa: E402  (one place that finds the fixtures)
+
 PLATFORM = load_preset()
 _RUN = itertools.count()
 
@@ -242,7 +242,7 @@ def test_lockstep_replay_reproduces_the_recorded_leg_state(tmp_path):
     t0 = time.monotonic()
     result = bringup.run(cfg, PLATFORM)
     print(f'replay: {result.samples} samples in {time.monotonic() - t0:.1f} s wall')
-    assert result.exit_codes == {n: 0 for n in bringup.NODE_NAMES}
+    assert result.exit_codes == dict.fromkeys(bringup.NODE_NAMES, 0)
     assert result.samples == result_a.samples == 1000
     assert np.array_equal(_bits(result.leg_state), _bits(result_a.leg_state))
     with bagio.open_bag(bag) as b:
@@ -351,7 +351,8 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
 
 def _play(node, bag, *args):
     """Run ``stewart bag play BAG ARGS`` (once ``node``'s subscription is matched) while
-    spinning ``node``; returns its (stdout, stderr), asserting exit status 0."""
+    spinning ``node``; returns its (stdout, stderr), asserting exit status 0.
+    """
     proc = subprocess.Popen(_module('play', bag, '--delay', 0.5, '--wait-for-subscribers', 1,
                                     *args),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -429,7 +430,7 @@ def test_record_into_an_existing_output_without_force(tmp_path):
 
 
 def test_record_of_an_unknown_topic_type(node, tmp_path):
-    from nav_msgs.msg import Goals        # installed, but unknown to the Jazzy typestore
+    from nav_msgs.msg import Goals  # installed, but unknown to the Jazzy typestore
     ns = _ns('unk')
     node.node.create_publisher(Goals, f'/{ns}/goals', qos.reliable(10))
     proc = subprocess.run(_module('record', tmp_path / 'b', '--topics', f'/{ns}/goals'),

@@ -70,7 +70,7 @@ def test_run_for_a_duration_prints_the_figures_and_leaves_no_process():
     assert proc.returncode == 0, proc.stderr
     fig = json.loads(proc.stdout)
     assert fig['samples'] == 1000 and fig['commands'] == 1000
-    assert fig['exit_codes'] == {name: 0 for name in NODE_NAMES}
+    assert fig['exit_codes'] == dict.fromkeys(NODE_NAMES, 0)
     assert len(fig['leg_rms_error_m']) == len(fig['leg_peak_error_m']) == 6
     # tracking: the legs follow the 0.05 m x-sine to a small fraction of it
     assert 0.0 < max(fig['leg_peak_error_m']) < 0.25 * 0.05

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 import pytest
+import reference_dynamics as ref
 import scipy.linalg
 
-import reference_dynamics as ref
 from stewart_platform import dynamics as dyn
 from stewart_platform import kinematics as kin
 from stewart_platform.errors import InputError
@@ -68,7 +68,8 @@ def test_static_leg_forces_eq14_at_home(platform):
 
 def test_static_operating_point_of_parameters_md(platform):
     """parameters.md 4.1: null pressure, flow gains, leakage and no-load flows follow from the
-    static leg force and the preset's actuator values."""
+    static leg force and the preset's actuator values.
+    """
     act = platform.actuator
     f = dyn.static_leg_forces(platform, legs='none')[0]
     A, a, ps, rho = act.bore_area, act.annulus_area, act.supply_pressure, act.density
@@ -118,7 +119,8 @@ def _leg_weight_load_on_platform(platform, pose):
 @pytest.mark.parametrize('offset', [np.zeros(6), np.array([0.1, -0.05, 0.08, 0.1, -0.15, 0.3])])
 def test_eq13_adds_the_leg_weight_share_carried_by_the_platform_joints(platform, offset):
     """At rest, J^T (f13 - f14) is the wrench that lifts the legs' weight share off the platform
-    joints: -sum_i [E_i; r_i x E_i], E_i from moments about each base joint."""
+    joints: -sum_i [E_i; r_i x E_i], E_i from moments about each base joint.
+    """
     pose = np.asarray(platform.geometry.home_pose) + offset
     f14 = dyn.static_leg_forces(platform, pose, legs='none')
     f13 = dyn.static_leg_forces(platform, pose, legs='paper')
@@ -142,8 +144,9 @@ def test_eq13_adds_the_leg_weight_share_carried_by_the_platform_joints(platform,
 
 @pytest.mark.parametrize('which', ['default', 'offset'])
 def test_eq14_matches_newton_euler(platform, offset_platform, which):
-    """f = J^-T [m (a_c - g); I_b alpha + omega x I_b omega + r_c x F] with a_c, omega, alpha
-    all from differences of positions and rotation matrices."""
+    """F = J^-T [m (a_c - g); I_b alpha + omega x I_b omega + r_c x F] with a_c, omega, alpha
+    all from differences of positions and rotation matrices.
+    """
     plat = platform if which == 'default' else offset_platform
     bod = ref.Bodies(plat)
     traj = _trajectory(plat)
@@ -174,8 +177,9 @@ def exact_cases(platform, offset_platform):
 def test_exact_legs_match_dalembert_reference(exact_cases):
     """'exact' = d'Alembert with the platform and, per leg, a slender cylinder (CoM b_i + l_u n_i)
     and rod (CoM at platform joint - l_l n_i), inertia i_u, i_l perpendicular to the axis and none
-    about it, all turning with omega_i = n x n_dot. f = J^-T Q."""
-    for plat, bod, traj, t, q_ref, lm in exact_cases:
+    about it, all turning with omega_i = n x n_dot. f = J^-T Q.
+    """
+    for plat, _bod, traj, t, q_ref, lm in exact_cases:
         pose, nu, nud = _library_state(traj, t)
         want = np.linalg.solve(lm.jac.T, q_ref)
         got = dyn.inverse_dynamics(plat, pose, nu, nud, legs='exact')
@@ -197,7 +201,8 @@ def test_paper_differs_from_exact_by_the_rod_axial_terms(exact_cases):
     only the last two terms: it neglects the rod's axial inertia, centripetal and Coriolis terms,
     so f_exact - f_paper = J^-T sum_i m_l [J_i^T (l_ddot_i - s_i |omega_i|^2)
     + 2 s_i l_dot_i t_i^T omega_i]. The cylinder (fixed distance l_u) loses nothing. Checked
-    with leg motion from differences of positions; what remains is at difference accuracy."""
+    with leg motion from differences of positions; what remains is at difference accuracy.
+    """
     for plat, bod, traj, t, q_ref, lm in exact_cases:
         pose, nu, nud = _library_state(traj, t)
         f_exact = dyn.inverse_dynamics(plat, pose, nu, nud, legs='exact')
@@ -242,7 +247,7 @@ def test_energy_matches_plain_body_sums(platform, offset_platform):
 
 
 def _power_residuals(plat, legs, energy_legs):
-    """max |sum(f l_dot) - dE/dt| along the trajectory, and the power scale."""
+    """Max |sum(f l_dot) - dE/dt| along the trajectory, and the power scale."""
     traj = _trajectory(plat)
     geo = plat.geometry
 
@@ -267,7 +272,8 @@ def _power_residuals(plat, legs, energy_legs):
 @pytest.mark.parametrize('which', ['default', 'offset'])
 def test_power_balance(platform, offset_platform, which):
     """sum(f l_dot) = dE/dt for eq. 14 (massless legs) and for the exact legs; eq. 13 violates it
-    by the power of the terms it neglects, orders of magnitude above the exact model's residual."""
+    by the power of the terms it neglects, orders of magnitude above the exact model's residual.
+    """
     plat = platform if which == 'default' else offset_platform
     res_none, scale = _power_residuals(plat, 'none', 'none')
     res_exact, scale_exact = _power_residuals(plat, 'exact', 'exact')

@@ -11,8 +11,8 @@ from scipy import signal
 
 from stewart_platform.errors import InputError
 from stewart_platform.preset import load_preset
-from stewart_sim import sysid as ident
 from stewart_sim import linearize as lin
+from stewart_sim import sysid as ident
 from stewart_sim.experiments import noise_identification as ident_exp
 from stewart_sim.plant import Plant
 

@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 import pytest
+import reference_dynamics as ref
 from scipy.spatial.transform import Rotation
 
-import reference_dynamics as ref
 from stewart_platform import kinematics as kin
 from stewart_platform.errors import InputError, WorkspaceError
 from stewart_platform.preset import Geometry, load_preset
@@ -102,8 +102,9 @@ def test_jacobian_matches_central_differences_of_ik(geo):
 # --------------------------------------------------------------------------- eq. 4-6
 
 def test_leg_velocity_jacobians_match_differences_of_positions(platform):
-    """eq. 4 (t: omega_i = n x n_dot), eq. 6 (h_u: d/dt of b_i + l_u n_i), eq. 5 (h_l: d/dt of
-    the platform joint - l_l n_i), all against differences of plain-numpy positions."""
+    """Eq. 4 (t: omega_i = n x n_dot), eq. 6 (h_u: d/dt of b_i + l_u n_i), eq. 5 (h_l: d/dt of
+    the platform joint - l_l n_i), all against differences of plain-numpy positions.
+    """
     geo, legs = platform.geometry, platform.legs
     b, p = np.asarray(geo.b_b_i), np.asarray(geo.p_p_i)
     rng = np.random.default_rng(3)
@@ -208,7 +209,8 @@ def test_workspace_extents_are_tight_and_cover_the_table(geo):
 
 def test_workspace_extents_when_home_is_outside_the_margin(geo):
     """Home legs are 1.250 m; a 0.31 m margin leaves the empty range [1.26, 1.24]: nothing is
-    reachable, so no axis may report any extent (raising a ValueError would also do)."""
+    reachable, so no axis may report any extent (raising a ValueError would also do).
+    """
     assert not kin.in_workspace(geo, geo.home_pose, margin=0.31)
     try:
         bounds, _ = kin.workspace_extents(geo, margin=0.31)
@@ -221,7 +223,8 @@ def test_workspace_extents_when_home_is_outside_the_margin(geo):
 
 def test_fk_round_trip_10000_random_poses_seeded_from_home(geo):
     """FK(IK(q)) = q for >= 10,000 poses in a +/-0.25 m, +/-0.25 rad box, every one seeded from
-    home (one call per sample, so no warm start)."""
+    home (one call per sample, so no warm start).
+    """
     rng = np.random.default_rng(4)
     poses = _random_poses(geo, rng, 16000)
     assert len(poses) >= 10000
@@ -250,7 +253,8 @@ def _aggressive_trajectory(geo, seconds=3.0, rate_hz=1000.0):
 
 def test_fk_tracks_aggressive_1khz_trajectory_warm_started(geo):
     """0.15 m / 15 deg, 2 Hz on all six axes, 1 kHz, 3 s; batch call = warm start from the
-    previous sample. Always converged, <= 3 Newton iterations, pose error < 1e-9."""
+    previous sample. Always converged, <= 3 Newton iterations, pose error < 1e-9.
+    """
     poses = _aggressive_trajectory(geo)
     lengths = kin.leg_lengths(geo, poses)
     res = kin.forward_kinematics(geo, lengths, guess=poses[0])
@@ -265,7 +269,8 @@ def test_fk_tracks_aggressive_1khz_trajectory_warm_started(geo):
 
 def test_fk_from_perturbed_seeds_converges_to_the_true_pose(geo):
     """Seeds 0.1 m and 15 deg away (random directions): >= 99 % find the true pose, and no
-    converged result is a wrong pose."""
+    converged result is a wrong pose.
+    """
     rng = np.random.default_rng(5)
     poses = _random_poses(geo, rng, 2500, half_m=0.2, half_rad=0.2)[:1200]
     assert len(poses) >= 1000
@@ -292,7 +297,8 @@ def test_fk_from_perturbed_seeds_converges_to_the_true_pose(geo):
 def _mirror(pose):
     """The mirror image through the base plane z = 0 (platform above the base): M R M with
     M = diag(1, 1, -1) is Rz(yaw) Ry(-pitch) Rx(-roll); legs keep their lengths because every
-    joint lies in its frame's z = 0 plane."""
+    joint lies in its frame's z = 0 plane.
+    """
     x, y, z, roll, pitch, yaw = pose
     return np.array([x, y, -z, -roll, -pitch, yaw])
 
@@ -324,7 +330,8 @@ def test_mirrored_assembly_is_never_returned(geo):
 
 def test_near_singular_jacobian_is_reported_not_raised(geo):
     """Yaw 90 deg at home height is the classical singularity of the crossed 6-6 layout: seeded
-    there with restarts off, FK must stop with status 2 (no exception, no NaN)."""
+    there with restarts off, FK must stop with status 2 (no exception, no NaN).
+    """
     singular = np.array(geo.home_pose, dtype=float)
     singular[5] = math.pi / 2
     j = kin.jacobian(geo, singular)
@@ -347,7 +354,8 @@ def test_near_singular_jacobian_is_reported_not_raised(geo):
 
 def test_singular_architecture_fk_reports_status_2(geo):
     """Platform joints = 0.55 x base joints: every leg is radial at a pure-z pose, so yaw does not
-    change any length (zero Jacobian column). Built as a raw Geometry (a preset is rejected)."""
+    change any length (zero Jacobian column). Built as a raw Geometry (a preset is rejected).
+    """
     b = np.array(geo.b_b_i, dtype=float)
     p = 0.55 * b
     home = np.array([0.0, 0.0, -1.1662, 0.0, 0.0, 0.0])

@@ -8,13 +8,18 @@ import numpy as np
 import pytest
 
 from stewart_control import feedforward as ffm
-from stewart_control.laws import (LAW_NAMES, ModelBasedLaw, PressureFeedbackLaw,
-                                  ProportionalLaw, make_law)
+from stewart_control import trajectories as tr
+from stewart_control.laws import (
+    LAW_NAMES,
+    ModelBasedLaw,
+    PressureFeedbackLaw,
+    ProportionalLaw,
+    make_law,
+)
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
-from stewart_control import trajectories as tr
 
 pytestmark = pytest.mark.model
 

@@ -4,16 +4,16 @@
 
 Layers, bottom to top (``docs/architecture.md``):
 
-========  ================================================  ==========================================
+========  ================================================  ========================
 layer     modules                                           may import (project)
-========  ================================================  ==========================================
+========  ================================================  ========================
 model     ``stewart_platform.<module>`` (top level)         model
 ros       ``stewart_platform.ros.*``                        model, ros
 control   ``stewart_control.*`` except ``*_node``           model, control
 sim       ``stewart_sim.*`` except ``*_node``               model, control, sim
 nodes     ``stewart_control.*_node``, ``stewart_sim.*_node`` model, ros, control, sim
 app       ``stewart_platform.app.*``                        everything
-========  ================================================  ==========================================
+========  ================================================  ========================
 
 ROS packages (rclpy and the message packages) may be imported only by ``ros``, ``nodes`` and
 ``app``. Every import counts, also those inside functions. The test parses files only: it imports

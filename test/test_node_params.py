@@ -15,14 +15,15 @@ pytest.importorskip('rclpy')
 from rcl_interfaces.msg import ParameterType  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-
 from ros_rig import Rig  # noqa: E402
+
 from stewart_platform.errors import ParameterError  # noqa: E402
-from stewart_platform.ros.params import (COMMON_PARAMS, NodeParameters, descriptor,  # noqa: E402
-                                         preset_params)
-from stewart_platform.schema import Param  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
-from stewart_platform.schema import PRESET_FIELDS  # noqa: E402
+from stewart_platform.ros.params import COMMON_PARAMS, NodeParameters, descriptor, preset_params  # noqa: E402
+from stewart_platform.schema import (
+    PRESET_FIELDS,  # noqa: E402
+    Param,  # noqa: E402
+)
 
 pytestmark = pytest.mark.ros
 
@@ -175,8 +176,8 @@ def test_run_time_changes_are_validated(rig):
 
 def test_common_params_are_declared_by_every_node_type():
     from stewart_control.controller_node import PARAMS as C
-    from stewart_control.trajectory_node import PARAMS as T
     from stewart_control.kinematics_node import PARAMS as K
+    from stewart_control.trajectory_node import PARAMS as T
     from stewart_sim.plant_node import PARAMS as P
     common = {p.name for p in COMMON_PARAMS}
     preset = {f.name for f in PRESET_FIELDS}

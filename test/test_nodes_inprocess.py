@@ -17,29 +17,31 @@ pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
+from ros_rig import Rig  # noqa: E402
 from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 
-from ros_rig import Rig  # noqa: E402
 from stewart_control.controller_node import ControllerNode  # noqa: E402
 from stewart_control.feedforward import friction  # noqa: E402
+from stewart_control.kinematics_node import KinematicsNode  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
 from stewart_control.setpoint import PoseSource  # noqa: E402
+from stewart_control.trajectories import sine, to_csv  # noqa: E402
 from stewart_control.trajectory_node import TrajectoryNode  # noqa: E402
-from stewart_platform.ros import qos  # noqa: E402
-from stewart_platform.ros import runtime  # noqa: E402
-from stewart_platform.ros import messages as ros_io  # noqa: E402
 from stewart_platform.dynamics import inverse_dynamics  # noqa: E402
 from stewart_platform.hydraulics import static_pressures  # noqa: E402
 from stewart_platform.kinematics import leg_lengths  # noqa: E402
-from stewart_control.kinematics_node import KinematicsNode  # noqa: E402
-from stewart_platform.ros.params import ParameterError  # noqa: E402
 from stewart_platform.preset import load_preset  # noqa: E402
+from stewart_platform.ros import messages as ros_io  # noqa: E402
+from stewart_platform.ros import (
+    qos,  # noqa: E402
+    runtime,  # noqa: E402
+)
+from stewart_platform.ros.params import ParameterError  # noqa: E402
 from stewart_sim import plant_node  # noqa: E402
 from stewart_sim.closed_loop import run_closed_loop  # noqa: E402
 from stewart_sim.plant import Plant  # noqa: E402
 from stewart_sim.plant_node import PlantNode  # noqa: E402
-from stewart_control.trajectories import sine, to_csv  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -352,7 +354,7 @@ def test_controller_tracks_a_fresh_setpoint_and_latches_when_it_goes_stale(rig):
     assert np.array_equal(_sample(rig, pubs, cmds, y3), law.update(y2[:, 0], y3))
     _setpoint(rig, node, pubs, sp)                                # fresh again: tracks
     assert np.array_equal(_sample(rig, pubs, cmds, y3), law.update(sp, y3))
-    assert not node.gate.holding and node.gate.counts['holds'] == 1        # latched once when stale
+    assert not node.gate.holding and node.gate.counts['holds'] == 1   # latched once when stale
 
 
 def test_controller_gains_change_at_run_time_and_are_validated(rig):

@@ -78,7 +78,7 @@ def test_two_platforms_in_two_namespaces_follow_their_own_trajectories():
         res = b.result()
         b.close()
         assert res.samples == 1000
-        assert res.exit_codes == {name: 0 for name in bringup.NODE_NAMES}
+        assert res.exit_codes == dict.fromkeys(bringup.NODE_NAMES, 0)
         # each platform swings along x by about its own amplitude ...
         assert 0.7 * 2 * amplitude < np.ptp(res.pose[:, 1]) < 1.3 * 2 * amplitude
         # ... and its legs are exactly those of its own trajectory's offline closed loop

@@ -63,7 +63,7 @@ def test_every_sample_is_recorded_and_every_node_stops_cleanly(runs):
     for _, res in runs:
         assert res.samples == k_total
         assert res.commands == k_total
-        assert res.exit_codes == {name: 0 for name in bringup.NODE_NAMES}
+        assert res.exit_codes == dict.fromkeys(bringup.NODE_NAMES, 0)
         assert 0.0 < res.command_abs_max <= 1.0
         assert res.plant_diag.get('timeouts', '0') == '0'
 
@@ -96,7 +96,8 @@ def test_the_platform_follows_the_sine(runs, reference):
 
 def test_sync_every_10_equals_the_offline_loop_with_held_setpoints():
     """Poses at 100 Hz, the controller waiting on every 10th sample: still the offline closed
-    loop bit for bit, with each grid sample's setpoint held for 10 samples."""
+    loop bit for bit, with each grid sample's setpoint held for 10 samples.
+    """
     cfg = _config(sync_every=10, duration_s=1.0)
     res = bringup.run(cfg, PLATFORM)
     k_total = bringup.max_samples(cfg, PLATFORM.control.sample_period)

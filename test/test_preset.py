@@ -410,7 +410,8 @@ def _own_jacobian(b, p, pose):
 
 def test_singular_at_home_radial_layout(values):
     """Platform joints = 0.55 x base joints: at a pure-z home every leg lies in a plane through
-    the z axis, so yaw changes no length (zero Jacobian column): architecturally singular."""
+    the z axis, so yaw changes no length (zero Jacobian column): architecturally singular.
+    """
     raw = dict(values)
     for axis in 'xy':
         raw[f'geometry.platform_joint_{axis}_m'] = [0.55 * v for v in
@@ -429,7 +430,8 @@ def test_singular_at_home_radial_layout(values):
 
 def test_singular_at_home_classical_yaw_90(values):
     """The crossed 6-6 layout turned by yaw 90 deg is singular; a longer stroke lets it pass the
-    stroke check so that only the Jacobian check can reject it."""
+    stroke check so that only the Jacobian check can reject it.
+    """
     raw = dict(values)
     raw['geometry.leg_max_length_m'] = 1.9
     raw['geometry.home_pose'] = [0.0, 0.0, -1.0501, 0.0, 0.0, math.pi / 2]

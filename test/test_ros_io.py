@@ -1,6 +1,8 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""Message conversion (stewart_platform.ros.messages): layouts, checks, poses, stamps, diagnostics."""
+"""Message conversion (stewart_platform.ros.messages): layouts, checks, poses, stamps,
+diagnostics.
+"""
 
 import math
 
@@ -13,8 +15,8 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 
-from stewart_platform.ros import messages as ros_io  # noqa: E402
 from stewart_platform.kinematics import rotation_matrix  # noqa: E402
+from stewart_platform.ros import messages as ros_io  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

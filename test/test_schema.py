@@ -1,7 +1,8 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
 """The one parameter schema (stewart_platform.schema.Param): the check every node parameter and
-every preset field gets, without ROS."""
+every preset field gets, without ROS.
+"""
 
 import math
 

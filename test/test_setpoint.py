@@ -1,7 +1,8 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
 """The nodes' ROS-free setpoint logic (stewart_control.setpoint): rate limiter, pose sources,
-the controller's hold / latch / sync gate."""
+the controller's hold / latch / sync gate.
+"""
 
 import numpy as np
 import pytest

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from stewart_control import trajectories as tr
 from stewart_platform.errors import InputError
 from stewart_platform.preset import load_preset
-from stewart_control import trajectories as tr
 
 pytestmark = pytest.mark.model
 

@@ -33,8 +33,16 @@ import math
 import sys
 from pathlib import Path
 
-from stewart_platform.app.argtypes import (EXIT_USAGE, OneLineParser, one_line, finite_float, nonnegative_float, nonnegative_int,
-                       positive_float, positive_int)
+from stewart_platform.app.argtypes import (
+    EXIT_USAGE,
+    OneLineParser,
+    finite_float,
+    nonnegative_float,
+    nonnegative_int,
+    one_line,
+    positive_float,
+    positive_int,
+)
 from stewart_platform.conventions import AXES, LEG_NAMES
 from stewart_platform.errors import StewartError
 
@@ -425,8 +433,8 @@ def cmd_bag(args):
 #: ``configure_parser(parser)`` and ``command(args[, platform])``), and their help.
 BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify'}
 BAG_HELP = {
-    'record': 'record the project\'s topics into a rosbag2 bag (mcap or sqlite3) until Ctrl-C',
-    'play': 'republish a bag\'s topics with their original timing (and /clock)',
+    'record': "record the project's topics into a rosbag2 bag (mcap or sqlite3) until Ctrl-C",
+    'play': "republish a bag's topics with their original timing (and /clock)",
     'analyze': 'tracking, pressures, spool usage and events of a bag: report.md, PNGs, '
                'summary.json',
     'identify': 'identify the hydraulics (valve and cylinder) from valve_command and '
@@ -436,9 +444,10 @@ BAG_WITH_PRESET = ('analyze', 'identify')
 
 def _add_bag_parser(sub, common, argv=None):
     """Add ``stewart bag``; only the subcommand ``argv`` selects imports its module (the
-    recorder and the player import rclpy, which the other subcommands must not pay for)."""
+    recorder and the player import rclpy, which the other subcommands must not pay for).
+    """
     bag = sub.add_parser('bag', help='rosbag2 bags: record, play, info, analyze, identify',
-                         description='rosbag2 bags of the platform\'s topics, compatible with '
+                         description="rosbag2 bags of the platform's topics, compatible with "
                                      '"ros2 bag" (written and read with the rosbags library).')
     bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True,
                                  parser_class=_Parser)
@@ -493,8 +502,8 @@ def build_parser(argv=None):
     :param argv: the command line it will parse (default ``sys.argv[1:]``): selects which
         ``stewart bag`` subcommand gets its full options.
     """
-    from stewart_sim.experiments.registry import EXPERIMENTS
     from stewart_platform.kinematics import FK_MAX_ITER, FK_TOL
+    from stewart_sim.experiments.registry import EXPERIMENTS
     common = _common_options()
     parser = _Parser(prog='stewart', description=_DESCRIPTION, epilog=_EPILOG)
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True,
@@ -559,7 +568,7 @@ def build_parser(argv=None):
         description='The main job. Run the ROS pipeline (the four nodes as processes, lockstep, '
                     'the x-sine) with the recorder into DIR/pipeline/run_bag, analyse the bag '
                     'into DIR/pipeline/analysis, then every experiment, and write DIR/report.md '
-                    '(the paper\'s claims measured, the pipeline run, home pose, leg lengths, '
+                    "(the paper's claims measured, the pipeline run, home pose, leg lengths, "
                     'cond(J), workspace, each experiment with its plots) and DIR/summary.json. '
                     'Existing files of the same names are replaced; nothing else in DIR is '
                     'touched.', epilog=_EPILOG)
@@ -603,7 +612,7 @@ def build_parser(argv=None):
                      help='extra parameter of one node (repeatable), e.g. '
                           'controller_node:kp_per_m2:=40.0')
     run.add_argument('--log-dir', default=None, metavar='DIR',
-                     help='keep each node\'s output in DIR/<node>.log (default: discarded)')
+                     help="keep each node's output in DIR/<node>.log (default: discarded)")
     run.add_argument('--record', default=None, metavar='BAG',
                      help='record every topic of the run into the rosbag2 bag BAG (no sample '
                           'missed: the plant waits for the recorder)')
@@ -611,7 +620,7 @@ def build_parser(argv=None):
                      help='storage of the --record bag (default mcap)')
     run.add_argument('--force', action='store_true', help='replace an existing --record bag')
     run.add_argument('--replay', default=None, metavar='BAG',
-                     help='replay the pose_command of BAG in lockstep with the plant\'s /clock '
+                     help="replay the pose_command of BAG in lockstep with the plant's /clock "
                           'instead of the trajectory node (bit-exact with a --sync recording)')
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)

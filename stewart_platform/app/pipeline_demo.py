@@ -9,7 +9,8 @@ Everything the report says about the run is read back from the bag, so the demo 
 end-to-end check of recording and analysis.
 
 Files, under ``DIR``: ``run_bag/`` (the rosbag2 bag, mcap), ``analysis/`` (``report.md``, PNGs,
-``summary.json`` of :func:`~stewart_platform.app.bag.analyze.analyze`), ``nodes/`` (each node's log).
+``summary.json`` of :func:`~stewart_platform.app.bag.analyze.analyze`), ``nodes/`` (each node's
+log).
 """
 
 import math
@@ -66,11 +67,10 @@ def compare_offline(cfg, platform, bag_path):
     import numpy as np
 
     from stewart_control.laws import make_law
-    from stewart_sim.closed_loop import run_closed_loop
-    from stewart_sim.plant import Plant
-
     from stewart_platform.app import bringup
     from stewart_platform.app.bag import bagio
+    from stewart_sim.closed_loop import run_closed_loop
+    from stewart_sim.plant import Plant
     with bagio.open_bag(bag_path) as bag:
         _, datas = bag.raw(bag.resolve('leg_state', cfg.namespace))
     recorded, _ = bagio.float64_arrays(datas, (6, 3), 'leg_state')
@@ -106,13 +106,13 @@ def report_section(run, prefix):
     :param run: :func:`run_pipeline`'s result.
     :param prefix: the pipeline directory relative to the report (e.g. ``'pipeline/'``).
     """
-    from stewart_platform.conventions import AXES
-    from stewart_platform.conventions import LEG_NAMES
+    from stewart_platform.conventions import AXES, LEG_NAMES
     fig, a = run['run'], run['analysis']
     counts = a['counts']
     lines = ['## The ROS 2 pipeline, recorded and analysed', '',
              f'The four nodes (`trajectory_node`, `kinematics_node`, `controller_node`, '
-             f'`plant_node`) ran as separate processes over DDS on loopback, in lockstep with `--sync`, with '
+             f'`plant_node`) ran as separate processes over DDS on loopback, in lockstep with '
+             f'`--sync`, with '
              f'the paper\'s 1 Hz, 0.05 m sine along x for {run["duration_s"]:g} s of sim time, '
              f'and `stewart bag record` beside them wrote the rosbag2 bag '
              f'[`{prefix}{run["bag"]}`]({prefix}{run["bag"]}) (mcap). Everything below except '
@@ -129,9 +129,9 @@ def report_section(run, prefix):
              f'{run["offline"]["samples"]} samples'
              f'{", bit for bit" if run["offline"]["bit_identical"] else ""} (`--sync`: '
              'trajectory at the plant rate, the controller waits for each setpoint).',
-             f'- Sample times from {a["time_source"]} '
-             f'({"one /clock per leg_state: exact" if a["time_source"] == "clock" else "log times"}'
-             ').', '']
+             f'- Sample times from {a["time_source"]} ('
+             + ('one /clock per leg_state: exact' if a['time_source'] == 'clock' else 'log times')
+             + ').', '']
     rows = _rms_peak_rows(a['legs'], (('vs_setpoint', 'setpoint received - measured'),
                                       ('vs_pose_command_ik', 'IK(pose_command) - measured')))
     if rows:
@@ -164,7 +164,8 @@ def report_section(run, prefix):
 
 def _rms_peak_rows(stats, comparisons):
     """Table rows (an RMS and a peak row [mm, mrad] per comparison) of analysis ``stats`` for
-    ``comparisons`` = ``((key, label), ...)``; comparisons without samples are left out."""
+    ``comparisons`` = ``((key, label), ...)``; comparisons without samples are left out.
+    """
     rows = []
     for key, what in comparisons:
         v = stats.get(key)

@@ -31,7 +31,8 @@ def profile_path():
 def use_fastdds_profile(env):
     """Point ``env`` (a dict, or ``os.environ`` before the process's first participant) at the
     project's profile, with the LOCALHOST discovery range, Fast DDS, and no profile of the
-    user's; returns the profile's path, or ``None`` when ``env`` is left alone."""
+    user's; returns the profile's path, or ``None`` when ``env`` is left alone.
+    """
     if env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST' or \
             env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') != 'rmw_fastrtps_cpp' or \
             env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE'):

@@ -43,10 +43,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from stewart_platform.errors import StewartError
 from stewart_platform.conventions import BASE_FRAME
-from stewart_platform.rotations import quaternion_from_rpy, quaternion_to_rpy
+from stewart_platform.errors import StewartError
 from stewart_platform.ros.topics import FEEDFORWARD_DIMS, LEG_STATE_DIMS, LEG_VECTOR_DIMS
+from stewart_platform.rotations import quaternion_from_rpy, quaternion_to_rpy
 
 #: Largest accepted ``|norm(q) - 1|`` of an incoming quaternion (smaller deviations: normalised).
 QUATERNION_TOLERANCE = 1e-3

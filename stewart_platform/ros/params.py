@@ -32,8 +32,13 @@ otherwise reject the INTEGER before any callback runs.
 import dataclasses
 import math
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.parameter import Parameter
 
 from stewart_platform.errors import ParameterError, PresetError  # noqa: F401 (ParameterError: API)
@@ -48,7 +53,8 @@ _FLOAT_MAX = 1.7976931348623157e308
 
 def descriptor(param):
     """The ``ParameterDescriptor`` of a :class:`~stewart_platform.schema.Param` (type, range,
-    read-only, description with unit, the allowed values as text)."""
+    read-only, description with unit, the allowed values as text).
+    """
     unit = '' if param.unit in ('', '-') else f' [{param.unit}]'
     desc = ParameterDescriptor(
         name=param.name, type=_TYPES[param.kind], read_only=param.read_only,
@@ -66,7 +72,8 @@ def descriptor(param):
 
 def coerce_parameter(param, value):
     """Return the rclpy ``Parameter`` ``value`` with an INTEGER (array) made a DOUBLE (array)
-    when ``param`` is a float (array) parameter."""
+    when ``param`` is a float (array) parameter.
+    """
     if param.kind == 'float' and value.type_ == Parameter.Type.INTEGER:
         return Parameter(value.name, Parameter.Type.DOUBLE, float(value.value))
     if param.kind == 'float_array' and value.type_ == Parameter.Type.INTEGER_ARRAY:

@@ -51,7 +51,8 @@ def clock_topic(namespace):
 
 def resolve_topic(name, namespace=''):
     """Fully qualified name of ``name``: absolute as given; relative in ``namespace``;
-    ``/clock`` moves to ``/<ns>/clock`` with a namespace."""
+    ``/clock`` moves to ``/<ns>/clock`` with a namespace.
+    """
     ns = namespace.strip('/')
     if name == '/clock':
         return clock_topic(ns)

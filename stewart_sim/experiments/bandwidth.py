@@ -46,10 +46,9 @@ from stewart_control import analysis
 from stewart_control.laws import PressureFeedbackLaw
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
-
-from stewart_sim.experiments import gain_margin as gm
 from stewart_sim import report
 from stewart_sim.closed_loop import run_closed_loop
+from stewart_sim.experiments import gain_margin as gm
 from stewart_sim.plant import pose_of_state
 
 NAME = 'bandwidth'
@@ -212,7 +211,8 @@ def frequency_response(plant, make, freqs=FREQS_HZ, axis=None, opts=None):
 # -- the cases -------------------------------------------------------------------------------
 def case_list(platform):
     """The measured cases: dicts ``key``, ``model``, ``law``, ``kp``, ``axis``, ``payload``,
-    ``valve``, ``damped``, ``label``."""
+    ``valve``, ``damped``, ``label``.
+    """
     kp_pf = platform.control.kp_pressure_feedback
     kp_p = platform.control.kp_p_only
     cases = [

@@ -107,7 +107,7 @@ def _bandwidth(s):
     if u0 is not None:
         out.append(dict(
             id='bandwidth-heave-u0', claim='9 Hz vertical bandwidth (critically lapped valve)',
-            setting='as above with U = 0 (the linear analysis\' valve)', paper='9 Hz (analysis '
+            setting="as above with U = 0 (the linear analysis' valve)", paper='9 Hz (analysis '
             '8.86 Hz)', measured=f'{u0["f_3db_hz"]:.3f} Hz, peak {u0["peak_db"]:+.1f} dB',
             holds=bool(c['pf_heave_u0_at_least_9hz_no_peak_over_3db']),
             figure='bandwidth/bandwidth_platform_u0.png'))

@@ -51,7 +51,6 @@ import numpy as np
 from stewart_control import analysis
 from stewart_control.laws import make_law
 from stewart_platform.errors import InputError
-
 from stewart_sim import report
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.plant import Plant

@@ -52,11 +52,10 @@ from pathlib import Path
 
 import numpy as np
 
+from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics
 from stewart_platform.errors import InputError, WorkspaceError
-from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.kinematics import check_workspace, leg_lengths
-
 from stewart_sim import report
 
 NAME = 'leg-dynamics'
@@ -483,9 +482,9 @@ def report_section(summary, prefix=''):
     lines += ['', 'Shares (each per leg; the table shows the per-leg value, "max" the worst leg, '
               '"global" both maxima over all legs and times):', '']
     rows = []
-    for key, label in (('leg_dynamics', 'leg dynamics (the paper\'s claim)'),
-                       ('leg_weight', 'legs\' weight only'),
-                       ('leg_inertia', 'legs\' inertia only (weight removed)'),
+    for key, label in (('leg_dynamics', "leg dynamics (the paper's claim)"),
+                       ('leg_weight', "legs' weight only"),
+                       ('leg_inertia', "legs' inertia only (weight removed)"),
                        ('paper_vs_exact', 'exact legs vs eq. 13 (what eq. 13 neglects)'),
                        ('leg_dynamics_exact', 'leg dynamics, exact legs')):
         s = sh[key]
@@ -500,10 +499,10 @@ def report_section(summary, prefix=''):
     verdict_i = 'holds' if claim['holds_inertia_only'] else 'does not hold'
     lines += [
         '',
-        f'With this preset the paper\'s claim (< 10 % of the leg forces) **{verdict}** for the '
+        f"With this preset the paper's claim (< 10 % of the leg forces) **{verdict}** for the "
         f'leg dynamics part as a whole (worst leg {sh["leg_dynamics"]["max_leg"]}: '
         f'{_pct(sh["leg_dynamics"]["max"])}; global {_pct(sh["leg_dynamics"]["global"])}), and '
-        f'**{verdict_i}** for the legs\' inertial part alone (worst leg '
+        f"**{verdict_i}** for the legs' inertial part alone (worst leg "
         f'{sh["leg_inertia"]["max_leg"]}: {_pct(sh["leg_inertia"]["max"])}; global '
         f'{_pct(sh["leg_inertia"]["global"])}). At rest at home the legs\' weight alone '
         f'accounts for {weight_a:.1f} N (more tension) of leg A\'s {static["paper"][0]:.1f} N.',

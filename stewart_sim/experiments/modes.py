@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from stewart_platform import hydraulics
-
 from stewart_sim import linearize as lin
 from stewart_sim import report
 from stewart_sim.plant import Plant
@@ -137,7 +136,7 @@ def run(platform, out_dir, args=None):
     explanation = [
         f'(b) reproduces parameters.md: {hand_hz} Hz (k_h = {k_h:.4g} N/m, V_0 = {volume:.4g} '
         'm^3).',
-        'Leg rotational inertia: with legs=\'exact\' the cylinder and the rod also rotate about '
+        "Leg rotational inertia: with legs='exact' the cylinder and the rod also rotate about "
         'their joints as the platform moves, which the hand method leaves out (it adds only '
         f'm_rod J^T J). The heave modal mass per leg rises from '
         f'{masses["exact"]["parameters"]:.2f} kg to {masses["exact"]["modal"]:.2f} kg, so heave '
@@ -146,7 +145,7 @@ def run(platform, out_dir, args=None):
         f'drop most ({lateral["leg_inertia_effect_pct"]:+.2f} % for x/y, '
         f'{yaw["leg_inertia_effect_pct"]:+.2f} % yaw, against '
         f'{tilt["leg_inertia_effect_pct"]:+.2f} % for roll/pitch).',
-        'Pressure/valve coupling: the valve\'s flow-pressure coefficient K_c = '
+        "Pressure/valve coupling: the valve's flow-pressure coefficient K_c = "
         f'{k_c:.3g} m^3/(s Pa) (inside the underlap, both lands open) leaks flow in proportion '
         'to the load pressure. It adds damping, K_c / (2 A) sqrt(beta M / V_0) = '
         f'{xi_kc:.4f} in heave (full plant {heave["full_plant_exact_damping"]:.4f} vs B-only '
@@ -154,9 +153,9 @@ def run(platform, out_dir, args=None):
         f'= {100.0 * (stiffening - 1.0):.2f} % (full plant vs exact-mass hand method: '
         f'{heave["coupling_effect_pct"]:+.2f} % in heave). The spool dynamics do not shift '
         'the oil-spring modes: the spool is driven by the command only (one-way coupling); they '
-        'appear as six separate 70 Hz pairs. The weight\'s geometric stiffness is negligible '
+        "appear as six separate 70 Hz pairs. The weight's geometric stiffness is negligible "
         '(it only sets the six slow leg-drift modes).',
-        'legs=\'paper\' (eq. 13 as written) omits the rod\'s inertia along the leg, so its modes '
+        "legs='paper' (eq. 13 as written) omits the rod's inertia along the leg, so its modes "
         f'lie above both (a) and (b) ({heave["full_plant_paper_hz"]:.2f} Hz in heave); '
         f'legs=\'none\' (platform only, massless legs) gives {heave["full_plant_none_hz"]:.2f} '
         'Hz.',

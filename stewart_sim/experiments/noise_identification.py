@@ -51,13 +51,12 @@ from pathlib import Path
 import numpy as np
 
 from stewart_platform import hydraulics
-from stewart_platform.errors import InputError
 from stewart_platform.conventions import LEG_NAMES
-
-from stewart_sim import sysid as ident
+from stewart_platform.errors import InputError
 from stewart_sim import linearize as lin
 from stewart_sim import report
-from stewart_sim.plant import Plant, SL_P, SL_XV
+from stewart_sim import sysid as ident
+from stewart_sim.plant import SL_P, SL_XV, Plant
 
 NAME = 'identify'
 HELP = 'Figures 6 and 7: valve and cylinder identified from low-pass noise (and the 6x6 FRF)'

@@ -64,8 +64,14 @@ def run_experiment(name, platform, out_dir, args=None):
 
 
 def _register_builtin():
-    from stewart_sim.experiments import (bandwidth, gain_margin, leg_dynamics, modes,
-                                         noise_identification, x_sine)
+    from stewart_sim.experiments import (
+        bandwidth,
+        gain_margin,
+        leg_dynamics,
+        modes,
+        noise_identification,
+        x_sine,
+    )
     for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),

@@ -47,16 +47,15 @@ import numpy as np
 
 from stewart_control.feedforward import leg_references
 from stewart_control.laws import make_law
+from stewart_control.trajectories import AXES, sample_times, sine
+from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.dynamics import LEG_MODELS, static_leg_forces
 from stewart_platform.errors import InputError
 from stewart_platform.hydraulics import operating_point, static_pressures
-from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.kinematics import check_workspace, forward_kinematics
+from stewart_sim import report
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.plant import Plant, pose_of_state
-from stewart_control.trajectories import AXES, sample_times, sine
-
-from stewart_sim import report
 
 NAME = 'x-sine'
 HELP = 'Figures 8 and 9: 1.0 Hz, 0.05 m sine along x on the platform, leg and Cartesian tracking'

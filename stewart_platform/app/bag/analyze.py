@@ -30,7 +30,7 @@ Files: ``report.md`` (with the plots), ``summary.json`` (every number, also retu
 ``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``. Long runs
 are decimated for plotting only (min / max envelopes); every number uses every sample.
 
-A bag without ``leg_state`` is a :class:`~stewart_platform.app.bag.bagio.BagError`; missing optional
+A bag without ``leg_state`` is a :class:`~stewart_platform.app.bag.BagError`; missing optional
 topics are listed in the report, not errors.
 """
 
@@ -42,11 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart_platform.conventions import LEG_NAMES
-
-from stewart_platform.kinematics import forward_kinematics, leg_lengths
 from stewart_platform.app.bag import bagio
-from stewart_platform.conventions import AXES, AXIS_UNITS
+from stewart_platform.conventions import AXES, AXIS_UNITS, LEG_NAMES
+from stewart_platform.kinematics import forward_kinematics, leg_lengths
 from stewart_platform.rotations import poses_of_pose7, wrap_angle
 from stewart_sim.metrics import error_stats
 
@@ -302,7 +300,8 @@ def diagnostics_events(log_ns, datas, t0_ns=0, max_events=MAX_EVENTS):
 # -- the analysis ------------------------------------------------------------------------------
 def compute(run, platform):
     """Every number of the analysis from :func:`read_run`'s arrays (a dict; plot data under
-    ``'_plot'``)."""
+    ``'_plot'``).
+    """
     geo, act = platform.geometry, platform.actuator
     ls = run['leg_state']
     n = ls.shape[0]
@@ -750,7 +749,8 @@ def command(args, platform):
 
 def print_summary(summary, args, text):
     """Print a bag tool's summary (one JSON object with ``--json``, else ``text(summary)``);
-    returns 0."""
+    returns 0.
+    """
     import json
     summary['out'] = str(args.out)
     if getattr(args, 'json', False):

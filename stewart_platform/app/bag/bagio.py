@@ -31,13 +31,26 @@ from pathlib import Path
 import numpy as np
 
 from stewart_platform.app.argtypes import one_line
-from stewart_platform.app.bag import BagError, TopicTypeError  # noqa: F401 (the module's API)
-from stewart_platform.app.bag import mcap_index
-from stewart_platform.app.bag.cdr import (array_message, clock_message, clock_ns,  # noqa: F401
-                                          decode, encode, float64_arrays, known_type,
-                                          pose_arrays, pose_message, typestore)
-from stewart_platform.ros.topics import (CLOCK, FLOAT64_ARRAY, POSE_STAMPED,  # noqa: F401
-                                         PROJECT_TOPICS, PROJECT_TYPES)
+from stewart_platform.app.bag import BagError, TopicTypeError, mcap_index  # noqa: F401 (the module's API)
+from stewart_platform.app.bag.cdr import (  # noqa: F401
+    array_message,
+    clock_message,
+    clock_ns,
+    decode,
+    encode,
+    float64_arrays,
+    known_type,
+    pose_arrays,
+    pose_message,
+    typestore,
+)
+from stewart_platform.ros.topics import (  # noqa: F401
+    CLOCK,
+    FLOAT64_ARRAY,
+    POSE_STAMPED,
+    PROJECT_TOPICS,
+    PROJECT_TYPES,
+)
 
 #: Storage plugins of :class:`BagWriter`, and the storage file suffix of each.
 STORAGES = {'mcap': '.mcap', 'sqlite3': '.db3'}
@@ -53,8 +66,14 @@ def _qos_time(ns):
 def qos_profile(reliability='reliable', durability='volatile', history='keep_last', depth=10,
                 deadline_ns=0, lifespan_ns=0, liveliness='automatic', lease_ns=0):
     """A rosbags ``Qos`` as rosbag2 stores offered QoS profiles (names as in rclpy's policies)."""
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
     return Qos(history=QosHistory[history.upper()], depth=int(depth),
                reliability=QosReliability[reliability.upper()],
                durability=QosDurability[durability.upper()],
@@ -70,8 +89,14 @@ def qos_from_rclpy(profile):
 
     The policy enums of rclpy, rmw and rosbag2 share their numbering.
     """
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
 
     def value(policy):
         return int(getattr(policy, 'value', policy))
@@ -302,7 +327,8 @@ class Bag:
 
     def raw(self, topic):
         """All messages of ``topic``: times (N,) int64 [ns] and a list of N ``bytes``
-        (:meth:`read` of one topic)."""
+        (:meth:`read` of one topic).
+        """
         return self.read([topic])[topic]
 
     def decode(self, topic):

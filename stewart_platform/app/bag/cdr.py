@@ -183,11 +183,13 @@ def clock_ns(datas):
 
 def array_message(values, dims):
     """CDR bytes of a Float64MultiArray of ``values`` with layout ``dims``
-    (``((label, size, stride), ...)``, e.g. :data:`stewart_platform.ros.messages.LEG_STATE_DIMS`)."""
+    (``((label, size, stride), ...)``, e.g. :data:`stewart_platform.ros.messages.LEG_STATE_DIMS`).
+    """
     ts = typestore()
     dim_t = ts.types['std_msgs/msg/MultiArrayDimension']
     layout = ts.types['std_msgs/msg/MultiArrayLayout'](
-        dim=[dim_t(label=label, size=int(size), stride=int(stride)) for label, size, stride in dims],
+        dim=[dim_t(label=label, size=int(size), stride=int(stride))
+             for label, size, stride in dims],
         data_offset=0)
     msg = ts.types[FLOAT64_ARRAY](layout=layout,
                                   data=np.ascontiguousarray(values, dtype=np.float64).ravel())

@@ -11,10 +11,11 @@ The input is ``valve_command`` (``u``, normalised spool command), the output ``l
     l / u = K / (s (s^2/w_e^2 + 2 xi_e s/w_e + 1) (s^2/w_h^2 + 2 xi_h s/w_h + 1)) H_0(s) e^{-s D}
 
 with the zero-order hold ``H_0`` of the ``T_s`` command and ``K = X_max K_q / A``. The same H1
-estimate with coherence (:func:`stewart_sim.sysid.frequency_response`, Welch, linearly
-detrended segments) and weighted log fit as the identification experiment
-(:mod:`stewart_sim.experiments.noise_identification`), on the **heave coordinate**: the six-leg means of
-``u``, the length and the pressure (the experiment's heave run excites all six valves alike).
+estimate with coherence (:func:`stewart_sim.sysid.frequency_response`, Welch, linearly detrended
+segments) and weighted log fit as the identification experiment
+(:mod:`stewart_sim.experiments.noise_identification`), on the **heave coordinate**: the six-leg
+means of ``u``, the length and the pressure (the experiment's heave run excites all six valves
+alike).
 
 Timing: the plant applies the command answering sample k over ``[t_{k+d}, t_{k+d+1})``
 (``d = control.delay_samples``, ``msg_docs/valve_command.md``). Each ``valve_command`` is
@@ -22,9 +23,9 @@ matched to the latest ``leg_state`` logged at or before it (the sample it answer
 applied command of sample i is the answer to sample ``i - d``; ``--delay-samples`` overrides
 ``d``. Sample times as :mod:`.analyze` takes them (``/clock`` in lockstep).
 
-Model values (as the experiment computes them, with its functions): ``omega_e``, ``xi_e`` of
-the preset; ``omega_h``, ``xi_h`` of the linearised leg with the valve's null flow-pressure
-coefficient ``K_c`` (:func:`stewart_sim.experiments.noise_identification.leaky_cylinder`) carrying the heave
+Model values (as the experiment computes them, with its functions): ``omega_e``, ``xi_e`` of the
+preset; ``omega_h``, ``xi_h`` of the linearised leg with the valve's null flow-pressure coefficient
+``K_c`` (:func:`stewart_sim.experiments.noise_identification.leaky_cylinder`) carrying the heave
 modal mass (:func:`stewart_sim.linearize.heave_modal_mass`), at the record's mean length and
 pressure; the gain against ``X_max K_q / A`` in the lap, outside it, and the statistical
 linearisation over the recorded pressures and the spool the valve model predicts from ``u``.
@@ -42,11 +43,16 @@ import time
 import numpy as np
 
 from stewart_platform.app.argtypes import positive_float
-from stewart_platform.errors import StewartError
-from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.app.bag import bagio
-from stewart_platform.app.bag.analyze import (add_bag_out_options, latest_at_or_before, prepare_out_dir,
-                      print_summary, read_run)
+from stewart_platform.app.bag.analyze import (
+    add_bag_out_options,
+    latest_at_or_before,
+    prepare_out_dir,
+    print_summary,
+    read_run,
+)
+from stewart_platform.conventions import LEG_NAMES
+from stewart_platform.errors import StewartError
 
 #: Fitted band [Hz] (the resonance and the valve's corner), and the coherence band.
 BAND_HZ = (1.0, 150.0)
@@ -86,7 +92,8 @@ def applied_commands(ls_log_ns, vc_log_ns, vc, delay):
 
 def model_values(platform, length_m, pressure_pa, u=None, fs=None, legs='exact'):
     """The model's parameters of the heave chain, with the identification experiment's
-    functions (see the module docstring); a dict."""
+    functions (see the module docstring); a dict.
+    """
     from stewart_platform import hydraulics
     from stewart_sim import linearize as lin
     from stewart_sim.experiments import noise_identification as exp
@@ -124,7 +131,9 @@ def _spool_estimate(platform, u, fs):
 def equivalent_gain(platform, u, pressure, fs, model):
     """``X_max K_q,eq / A`` with ``K_q,eq`` the mean local flow gain over the recorded pressures
     and the spool the valve model predicts from ``u`` (the experiment's statistical
-    linearisation, :func:`stewart_sim.experiments.noise_identification.equivalent_flow_coefficients`)."""
+    linearisation,
+    :func:`stewart_sim.experiments.noise_identification.equivalent_flow_coefficients`).
+    """
     from stewart_sim.experiments import noise_identification as exp
     x_v = _spool_estimate(platform, u, fs)
     stride = max(10, len(u) // 6000)
@@ -147,7 +156,8 @@ def identify_run(platform, t_ns, log_ns, leg_state, vc_log_ns, vc, *, delay=None
                  fmin=BAND_HZ[0], fmax=BAND_HZ[1], nperseg=NPERSEG, per_leg=True,
                  legs='exact'):
     """The identification of arrays as :func:`.analyze.read_run` gives them (a dict; plot
-    data under ``'_plot'``)."""
+    data under ``'_plot'``).
+    """
     from stewart_sim import sysid as ident
     delay = int(platform.control.delay_samples if delay is None else delay)
     if delay < 0:
@@ -266,8 +276,8 @@ def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1
 
 def write_plots(out, result):
     """``identify_length.png`` and ``identify_pressure.png`` into ``out``."""
-    from stewart_sim import sysid as ident
     from stewart_sim import report
+    from stewart_sim import sysid as ident
     p = result['_plot']
     fr, fr_p, fit, hold = p['fr'], p['fr_p'], p['fit'], p['hold']
     model = ident.valve_cylinder_response(fr.f, *p['model'], hold_s=hold)
@@ -326,7 +336,7 @@ def report_markdown(s):
              f'![u to length]({s["files"]["length_plot"]})', '',
              f'![u to pressure]({s["files"]["pressure_plot"]})', '']
     if s['per_leg']:
-        lines += ['Per leg (each leg\'s own command and length):', '',
+        lines += ["Per leg (each leg's own command and length):", '',
                   markdown_table(['leg', 'omega_e [Hz]', 'xi_e', 'omega_h [Hz]', 'xi_h',
                                   'coherence min'],
                                  [[row['leg'], _f(row['omega_e_hz']), _f(row['xi_e']),
@@ -395,7 +405,7 @@ def configure_parser(parser):
                         help=f'Welch segment length in samples (default {NPERSEG})')
     parser.add_argument('--delay-samples', type=int, default=None, metavar='D',
                         help='samples from a leg_state to the application of the command '
-                             'answering it (default: the preset\'s control.delay_samples)')
+                             "answering it (default: the preset's control.delay_samples)")
 
 
 def text_summary(s):

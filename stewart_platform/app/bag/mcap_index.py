@@ -79,7 +79,7 @@ def file_messages(path, topics):
     wanted = {cid: t for cid, t in channels.items() if t in topics}
     out = {t: ([], []) for t in topics}
     decompress = None
-    for start, index, compression, csize, usize in chunks:
+    for start, index, _compression, _csize, _usize in chunks:
         if data[start] != 0x06:
             raise NoFastPath('chunk offset')
         body = start + 9

@@ -32,8 +32,8 @@ Two ways to play:
   is then not republished (two clock sources). ``--loop`` starts over at the end.
 * ``--follow-clock``: lockstep replay into a running pipeline. No ``/clock`` of its own (the
   recorded one is not republished either); the player subscribes the pipeline's ``/clock``
-  (RELIABLE, :data:`stewart_platform.ros.qos.CLOCK`) and on each clock message ``t`` publishes every
-  selected message whose header stamp (stamped types; the bag log time otherwise) is in
+  (RELIABLE, :data:`stewart_platform.ros.qos.CLOCK`) and on each clock message ``t`` publishes
+  every selected message whose header stamp (stamped types; the bag log time otherwise) is in
   ``(t_last, t]``, exactly as ``trajectory_node`` does with ``use_sim_time`` for its grid: a
   ``pose_command`` recorded from a ``--sync`` run replays bit for bit. A clock that jumps back
   starts the bag over. It runs until SIGINT / SIGTERM.
@@ -176,9 +176,9 @@ def plan(bag, topics=None, remaps=(), namespace='', clock=True, follow_clock=Fal
         info = bag.topics[src]
         if _is_clock(info) and (own_clock or follow_clock):
             del out[src]
-            warnings.append(f'{src}: the recorded clock is not republished ('
-                            f'{"--follow-clock" if follow_clock else "the player publishes /clock"}'
-                            '; give --no-clock to play it)')
+            why = '--follow-clock' if follow_clock else 'the player publishes /clock'
+            warnings.append(f'{src}: the recorded clock is not republished ({why}; give '
+                            '--no-clock to play it)')
     for a, b in remaps:
         a_full = resolve_topic(a, ns)
         b_full = resolve_topic(b, ns)
@@ -227,7 +227,7 @@ class Player:
         self.executor_kind = executor
         ns = namespace.strip('/')
         self.clock_topic = resolve_topic('/clock', ns)
-        self.counts = {s: 0 for s in self.out}
+        self.counts = dict.fromkeys(self.out, 0)
         self.first_wall = self.last_wall = None
         self.first_bag = self.last_bag = None
         self.stop_requested = False
@@ -249,6 +249,7 @@ class Player:
             self.pub_clock = None
             if self.clock:
                 from rosgraph_msgs.msg import Clock
+
                 from stewart_platform.ros import qos
                 self.pub_clock = self.node.create_publisher(Clock, self.clock_topic, qos.CLOCK)
                 self._clock_msg = Clock()
@@ -329,8 +330,8 @@ class Player:
         """Publish on each pipeline ``/clock`` the messages stamped in ``(t_last, t]``."""
         from rosgraph_msgs.msg import Clock
 
-        from stewart_platform.ros import qos
         from stewart_platform.ros import messages as ros_io
+        from stewart_platform.ros import qos
         items = self._load_keyed()
         state = {'i': 0, 'last': None}
 
@@ -364,7 +365,8 @@ class Player:
 
     def wait_for_acks(self, timeout_s):
         """Wait up to ``timeout_s`` until every subscriber acknowledged every message (a
-        process that exits at once would lose what is still in flight); whether all did."""
+        process that exits at once would lose what is still in flight); whether all did.
+        """
         from rclpy.duration import Duration
         end = time.monotonic() + timeout_s
         ok = True
@@ -434,7 +436,8 @@ def command(args):
 
 def main(argv=None):
     """Standalone entry point (``python -m stewart_platform.app.bag.play``): one line
-    ``stewart bag play: error: ...`` and status 2 on bad input."""
+    ``stewart bag play: error: ...`` and status 2 on bad input.
+    """
     return standalone_main(PROG, 'python -m stewart_platform.app.bag.play',
                            'Republish a rosbag2 bag (see stewart bag play).',
                            configure_parser, command, argv)

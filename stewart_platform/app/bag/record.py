@@ -47,8 +47,7 @@ from stewart_platform.app.argtypes import nonnegative_float, standalone_main
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.bagio import BagError
 from stewart_platform.ros.dds import use_fastdds_profile
-from stewart_platform.ros.topics import (PROJECT_TOPICS, message_class, project_types,
-                                         resolve_topic)
+from stewart_platform.ros.topics import PROJECT_TOPICS, message_class, project_types, resolve_topic
 
 PROG = 'stewart bag record'
 #: Idle time that ends the drain after a stop request [s].
@@ -73,7 +72,7 @@ def configure_parser(parser):
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='executor (default events: the EventsExecutor, spun with timeouts)')
     parser.add_argument('--discovery-timeout', type=nonnegative_float, default=10.0, metavar='S',
-                        help='wait this long for a publisher of a topic outside the project\'s '
+                        help="wait this long for a publisher of a topic outside the project's "
                              'list, to learn its type (default 10)')
     parser.add_argument('--wait-for', nargs='+', type=_wait_for, default=None,
                         metavar='TOPIC[=N]',
@@ -186,7 +185,7 @@ class Recorder:
             self.executor = runtime.make_executor(executor, self.context)
             self.executor.add_node(self.node)
             self.writer = bagio.BagWriter(out, storage, force=force)
-            self.counts = {t: 0 for t in self.topics}
+            self.counts = dict.fromkeys(self.topics, 0)
             self.received = 0
             self._system = not use_sim_time
             self._clock = self.node.get_clock()
@@ -211,7 +210,8 @@ class Recorder:
 
     def wait_ready(self, until):
         """Spin until every ``wait_for`` topic has its publishers (or ``until()``), then
-        subscribe the gated clock topic; returns whether it is ready."""
+        subscribe the gated clock topic; returns whether it is ready.
+        """
         while self.context.ok() and self.waiting():
             if until():
                 return False
@@ -359,7 +359,8 @@ def command(args):
 
 def main(argv=None):
     """Standalone entry point (``python -m stewart_platform.app.bag.record``): one line
-    ``stewart bag record: error: ...`` and status 2 on bad input."""
+    ``stewart bag record: error: ...`` and status 2 on bad input.
+    """
     return standalone_main(PROG, 'python -m stewart_platform.app.bag.record',
                            'Record topics into a rosbag2 bag (see stewart bag record).',
                            configure_parser, command, argv)

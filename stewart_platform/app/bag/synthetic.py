@@ -33,8 +33,8 @@ import numpy as np
 
 from stewart_platform.app.bag import bagio, cdr
 from stewart_platform.conventions import BASE_FRAME
-from stewart_platform.rotations import pose7_of_poses
 from stewart_platform.ros.topics import ARRAY_DIMS, CLOCK, FLOAT64_ARRAY, POSE_STAMPED
+from stewart_platform.rotations import pose7_of_poses
 
 #: DiagnosticStatus levels (``diagnostic_msgs/DiagnosticStatus``).
 LEVELS = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
@@ -260,8 +260,8 @@ def closed_loop_bag(path, platform, result, poses6=None, pose_stamps_ns=None, **
 
 def heave_noise_bag(path, platform, duration_s=60.0, seed=1, noise_rms=None, cutoff_hz=None,
                     position_gain_per_s=None, legs='exact', **kwargs):
-    """The identification experiment's heave run (:mod:`stewart_sim.experiments.noise_identification`) on
-    the nonlinear plant, written as a bag.
+    """The identification experiment's heave run
+    (:mod:`stewart_sim.experiments.noise_identification`) on the nonlinear plant, written as a bag.
 
     The record's command ``u_k`` is applied over ``[t_k, t_{k+1})``; a controller's answer to
     sample k is applied ``d = control.delay_samples`` samples later, so ``valve_command(k)`` is

@@ -41,10 +41,29 @@ with the same parameters), ``l`` the measured lengths of ``leg_state``.
 """
 
 from stewart_platform.app.bringup.commands import (  # noqa: F401 (the package's API)
-    EXIT_NODE_FAILED, NODE_NAMES, NODES, RECORDER, RECORDER_DRAIN_S, SYNC_COMMAND_TIMEOUT_S,
-    SYNC_TIMEOUT_S, NodeFailedError, RunConfig, expected_publishers, max_samples, node_command,
-    player_command, recorded_topics, recorder_command, ros_args)
+    EXIT_NODE_FAILED,
+    NODE_NAMES,
+    NODES,
+    RECORDER,
+    RECORDER_DRAIN_S,
+    SYNC_COMMAND_TIMEOUT_S,
+    SYNC_TIMEOUT_S,
+    NodeFailedError,
+    RunConfig,
+    expected_publishers,
+    max_samples,
+    node_command,
+    player_command,
+    recorded_topics,
+    recorder_command,
+    ros_args,
+)
 from stewart_platform.app.bringup.figures import (  # noqa: F401
-    RunResult, desired_lengths, format_figures, pose_source, reference_setpoints)
+    RunResult,
+    desired_lengths,
+    format_figures,
+    pose_source,
+    reference_setpoints,
+)
 from stewart_platform.app.bringup.monitor import Monitor  # noqa: F401
 from stewart_platform.app.bringup.supervisor import Bringup, run, stop_process  # noqa: F401

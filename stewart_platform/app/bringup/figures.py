@@ -1,7 +1,8 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
 """The tracking figures of a ``stewart run``: what the monitor recorded against the desired
-motion (:func:`reference_setpoints`, :func:`desired_lengths`)."""
+motion (:func:`reference_setpoints`, :func:`desired_lengths`).
+"""
 
 import math
 from dataclasses import dataclass
@@ -28,8 +29,8 @@ def reference_setpoints(cfg, platform, k_total):
     rounded down to a multiple of ``sync_every``: exactly what the trajectory and kinematics
     nodes compute for the last grid sample, held in between.
     """
-    from stewart_platform.ros import messages as ros_io
     from stewart_platform.kinematics import leg_lengths
+    from stewart_platform.ros import messages as ros_io
     src = pose_source(cfg, platform)
     period_ns = int(round(platform.control.sample_period * 1e9))
     n = int(cfg.sync_every)

@@ -8,6 +8,7 @@ import numpy as np
 
 from stewart_platform.ros.topics import clock_topic
 
+
 class Monitor:
     """A node in a private context that records a platform's topics.
 
@@ -26,8 +27,8 @@ class Monitor:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import Float64MultiArray
 
-        from stewart_platform.ros import qos
         from stewart_platform.ros import messages as ros_io
+        from stewart_platform.ros import qos
         self._rclpy = rclpy
         self._ros_io = ros_io
         self.context = rclpy.Context()

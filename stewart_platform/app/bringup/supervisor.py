@@ -10,12 +10,19 @@ import tempfile
 import time
 from pathlib import Path
 
-from stewart_platform.app.bringup.commands import (NODE_NAMES, RECORDER, RECORDER_DRAIN_S,
-                                                   NodeFailedError, max_samples, node_command,
-                                                   recorder_command)
+from stewart_platform.app.bringup.commands import (
+    NODE_NAMES,
+    RECORDER,
+    RECORDER_DRAIN_S,
+    NodeFailedError,
+    max_samples,
+    node_command,
+    recorder_command,
+)
 from stewart_platform.app.bringup.figures import RunResult
 from stewart_platform.app.bringup.monitor import Monitor
 from stewart_platform.ros.dds import use_fastdds_profile
+
 
 def stop_process(proc, timeout_s=5.0, sigint_sent=False):
     """SIGINT to ``proc``'s process group, then SIGTERM and SIGKILL after ``timeout_s`` each.
@@ -200,7 +207,8 @@ class Bringup:
 
     def _plant_done(self):
         """With ``record`` the plant lingers after its last sample: done is what the monitor
-        saw (every sample, or the plant's final diagnostics)."""
+        saw (every sample, or the plant's final diagnostics).
+        """
         k = max_samples(self.cfg, self.period_s)
         m = self.monitor
         return bool(self.cfg.record and k and (len(m.leg_state) >= k or
@@ -208,7 +216,8 @@ class Bringup:
 
     def _stop_recorder(self):
         """SIGINT to the recorder once the nodes are stopped: it writes what it received, closes
-        the bag and prints its summary (kept in :attr:`record_summary`)."""
+        the bag and prints its summary (kept in :attr:`record_summary`).
+        """
         proc = self.procs.get(RECORDER)
         if proc is None or RECORDER in self.exit_codes:
             return
@@ -218,7 +227,8 @@ class Bringup:
     def shutdown(self):
         """Stop every node process (SIGINT, SIGTERM, SIGKILL), then the recorder, and close the
         monitor. A run that finished stops the recorder first, while the (lingering) plant's
-        writers still hold what the recorder has not taken yet."""
+        writers still hold what the recorder has not taken yet.
+        """
         if self.plant_finished:
             self._stop_recorder()
         for name in reversed(NODE_NAMES):
