@@ -1,6 +1,6 @@
 # Default platform preset `ubc_1997`: a reconstruction of the platform of Li and Salcudean (1997).
 # Every value, its source (paper / derived / chosen) and the arithmetic that checks it:
-# ../shared/parameters.md sections 2 and 3 (copied into the README's "Preset" section).
+# docs/preset.md (the values in sections 2 and 3, the checks in sections 4 and 5).
 # Units are SI. Loadable by the nodes with `--ros-args --params-file config/ubc_1997.yaml`.
 /**:
   ros__parameters:
@@ -8,7 +8,7 @@
 
     geometry:
       # Joint circles R_b = 1.00 m, R_p = 0.55 m; pairs split +/-10 deg about 0/120/240 deg (base)
-      # and 60/180/300 deg (platform): the crossed 6-6 layout of parameters.md section 3.2.
+      # and 60/180/300 deg (platform): the crossed 6-6 layout of docs/preset.md section 3.2.
       base_joint_x_m: [0.984807753012, -0.342020143326, -0.642787609687, -0.642787609687, -0.342020143326, 0.984807753012]
       base_joint_y_m: [0.173648177667, 0.939692620786, 0.766044443119, -0.766044443119, -0.939692620786, -0.173648177667]
       base_joint_z_m: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

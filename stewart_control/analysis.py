@@ -1,6 +1,6 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""Discrete-time linear analysis of one digital leg loop (../shared/parameters.md 4.3, 4.6, 5).
+"""Discrete-time linear analysis of one digital leg loop (docs/preset.md 4.3, 4.6, 5).
 
 The plant is the paper's linear single-cylinder model (eq. 31) with the 70 Hz valve (eq. 30),
 states ``(l, l_dot, P_c, X_v, X_v_dot)``::
@@ -15,15 +15,15 @@ sample at ``t_k`` is held over ``[t_{k+1}, t_{k+2})``, exactly as
 feedback on the sampled ``l`` and ``P_c`` (deviations from the operating point)::
 
     'p':                  X_c = K_p A (l_d - l)
-    'pressure_feedback':  X_c = K_p [A (l_d - l) - g_p V_0 p / beta]     (parameters.md 4.3)
+    'pressure_feedback':  X_c = K_p [A (l_d - l) - g_p V_0 p / beta]     (docs/preset.md 4.3)
 
 ``K_v = K_p K_q`` with ``K_q`` the flow gain just *outside* the valve's lap at the static pressure
-(parameters.md 4.4), so a gain given as ``K_v`` converts to the same ``K_p`` as the nonlinear
+(docs/preset.md 4.4), so a gain given as ``K_v`` converts to the same ``K_p`` as the nonlinear
 experiments use. ``underlap_gain`` multiplies the plant's flow gain, not ``K_p``: with
 ``underlap_gain = K_q(null) / K_q(outside)`` (about 2.04 for a 5 um underlap, where both lands
 act) the same ``K_p`` gives the small-signal loop inside the lap. ``K_c`` is ``kc_scale`` times
 the null value of the preset's valve (2.75e-12 m^3/(s Pa) for the 5 um underlap, zero for a
-critically lapped valve). parameters.md's tables (4.3, 4.6 and the rows of 5 with U > 0) are
+critically lapped valve). docs/preset.md's tables (4.3, 4.6 and the rows of 5 with U > 0) are
 reproduced to 0.1 % with ``kc_scale = 0.5``, i.e. with half the null ``K_c`` it quotes in 4.1;
 its U = 0 row needs no scaling. The default (1) is the valve's own null ``K_c``.
 ``g_p`` (``pressure_gain``, default 1) is the paper's law; ``g_p > 1`` over-compensates the oil
@@ -34,7 +34,7 @@ The absolute-pressure law of :mod:`stewart_control.laws` differs from this linea
 a static factor ``1 - P_c0 / beta`` (0.995) on ``l_d``: it does not change the poles, and the
 bandwidth here is taken relative to the DC gain.
 
-For the platform (parameters.md 4.6) each oil-spring mode behaves as a single leg with its modal
+For the platform (docs/preset.md 4.6) each oil-spring mode behaves as a single leg with its modal
 mass ``m_j = k_h / omega_j^2``: :func:`oil_spring_modes` and :func:`modal_table`.
 """
 
@@ -230,7 +230,7 @@ def discrete_loop(platform, law, kv, mass=None, *, underlap_gain=1.0, p_c=None, 
     :param period: sample period [s] (default the preset's).
     :param delay: computation delay [samples] (default the preset's).
     :param kc_scale: multiplier of the valve's null flow-pressure coefficient ``K_c`` (0: none;
-        0.5 reproduces parameters.md's tables, see the module docstring).
+        0.5 reproduces docs/preset.md's tables, see the module docstring).
     :param pressure_gain: multiplier ``g_p`` of the PF pressure term (1: the paper's law).
     :returns: :class:`DiscreteLoop`.
     """
@@ -341,7 +341,7 @@ def bandwidth(platform, law, kv, mass=None, *, f_min=0.05, f_max=None, n=4000, *
     return out
 
 
-# -- the platform's oil-spring modes (parameters.md 4.2 and 4.6) -------------------------------
+# -- the platform's oil-spring modes (docs/preset.md 4.2 and 4.6) -------------------------------
 @dataclass(frozen=True)
 class OilSpringMode:
     """One undamped oil-spring mode of the platform on its six oil columns.
@@ -384,7 +384,7 @@ def oil_spring_modes(platform, payload_mass=0.0, mass_model='parameters'):
     """The six modes of ``K = k_h J^T J`` against the platform's mass matrix at home.
 
     :param payload_mass: extra mass at the platform CoM [kg].
-    :param mass_model: ``'parameters'``: the platform alone plus ``m_rod J^T J`` (parameters.md
+    :param mass_model: ``'parameters'``: the platform alone plus ``m_rod J^T J`` (docs/preset.md
         4.2); ``'exact'`` or ``'paper'``: the plant's mass matrix with that leg model (the legs'
         rotation about their joints adds inertia to the sway modes).
     :returns: list of :class:`OilSpringMode`, by increasing frequency.

@@ -31,8 +31,8 @@ the mode (participation factors: ``'oil-spring'``, ``'valve'`` or the slow real 
 modes of the leaking valves), and the pose coordinate that dominates the mode's motion
 (kinetic-energy shares with :func:`pose_weights`).
 
-:func:`oil_spring_modes` is the hand method of ``parameters.md`` section 4.2: the undamped modes of
-``K = k_h J^T J`` (``k_h = beta A^2 / V_0``) against a mass matrix, with proportional damping
+:func:`oil_spring_modes` is the hand method of ``docs/preset.md`` section 4.2: the undamped modes
+of ``K = k_h J^T J`` (``k_h = beta A^2 / V_0``) against a mass matrix, with proportional damping
 ``C = B J^T J``; :func:`heave_modal_mass` is the single-leg mass that the heave mode sees.
 """
 
@@ -339,7 +339,7 @@ def pose_jacobian(plant, x0=None):
     return jac
 
 
-# -- the hand method of parameters.md and the heave mass ---------------------------------------
+# -- the hand method of docs/preset.md and the heave mass ---------------------------------------
 def oil_volume(platform, length=None):
     """Blind-end oil volume ``V_0 = A (l - l_min) + V_dead`` [m^3] at ``length`` (default
     mid-stroke) [m]."""
@@ -362,7 +362,7 @@ def oil_spring_modes(platform, mass='parameters', pose=None, payload_mass=0.0):
 
     :param platform: :class:`stewart_platform.preset.Platform`.
     :param mass: ``'parameters'``: the platform's own mass matrix plus ``m_rod J^T J`` (the rods
-        move with the legs' length), as ``parameters.md`` section 4.2 does; ``'exact'``,
+        move with the legs' length), as ``docs/preset.md`` section 4.2 does; ``'exact'``,
         ``'paper'``, ``'none'``: the plant's mass matrix with that leg model.
     :param pose: pose (6,) (default home); ``k_h`` uses the mean leg length at the pose.
     :param payload_mass: extra mass at the platform CoM [kg].
@@ -400,11 +400,11 @@ def oil_spring_modes(platform, mass='parameters', pose=None, payload_mass=0.0):
 
 
 def heave_modal_mass(platform, legs='exact', pose=None, payload_mass=0.0):
-    """Single-leg equivalent mass of the heave mode [kg], and the parameters.md value.
+    """Single-leg equivalent mass of the heave mode [kg], and the docs/preset.md value.
 
     The leg-space mass matrix is ``M_l = J^-T M J^-1``; in heave every leg moves by the same
     amount, so each leg carries ``m_eq = 1^T M_l 1 / 6`` (with ``legs='exact'`` this includes the
-    legs' rotation about their joints as the platform heaves). ``parameters.md`` uses
+    legs' rotation about their joints as the platform heaves). ``docs/preset.md`` uses
     ``m_p / (6 cos^2 alpha) + m_rod`` (platform plus sliding rod, no leg rotation).
 
     :returns: dict with ``modal`` (the above), ``parameters`` (the formula), ``cos_alpha`` (mean

@@ -4,7 +4,7 @@
 
 "The control study presented here addresses only the single cylinder control" (paper, section 4):
 one actuator (eq. 15-30, the same kernels as the platform's legs) driving a mass ``M`` (for the
-platform's heave, the heave-equivalent mass per leg, ../shared/parameters.md section 4.2) against a
+platform's heave, the heave-equivalent mass per leg, docs/preset.md section 4.2) against a
 constant load ``f_load`` (the leg's static force, tension negative)::
 
     M l_ddot = F_leg(P_c, l, l_dot) - f_load - f_ext
@@ -77,7 +77,7 @@ class SingleLegPlant:
 
     :param platform: preset (actuator and stroke).
     :param mass: moving mass M [kg]; default the heave-equivalent mass of the preset,
-        ``m_p / (6 cos^2 alpha) + m_rod`` (../shared/parameters.md section 4.2).
+        ``m_p / (6 cos^2 alpha) + m_rod`` (docs/preset.md section 4.2).
     :param f_load: static leg force [N] (tension negative); default the eq. 14 force of the
         platform hanging at home.
     :param control_period_s: controller period, default the preset's.

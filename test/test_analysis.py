@@ -1,10 +1,11 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""The discrete linear leg-loop analysis against closed forms and parameters.md 4.3, 4.6, 5.
+"""The discrete linear leg-loop analysis against closed forms and docs/preset.md 4.3, 4.6, 5.
 
-The numbers of parameters.md are independent results of its own script (check_params.py); the
-code here recomputes them from the preset. parameters.md's tables use half the valve's null
-K_c (``kc_scale=0.5``, see :mod:`stewart_control.analysis`); its U = 0 row needs no scaling.
+The numbers of docs/preset.md are independent results of its own script (not in this
+repository); the code here recomputes them from the preset. docs/preset.md's tables use half the
+valve's null K_c (``kc_scale=0.5``, see :mod:`stewart_control.analysis`); its U = 0 row needs no
+scaling.
 """
 
 import math
@@ -36,7 +37,7 @@ def critically_lapped(platform):
 
 
 def test_operating_point_numbers(platform):
-    # parameters.md 4.1 / 4.2: heave mass 38.1 kg, K_q 1.853 outside the lap, 2x inside
+    # docs/preset.md 4.1 / 4.2: heave mass 38.1 kg, K_q 1.853 outside the lap, 2x inside
     assert close(an.heave_mass(platform), 38.1, 0.01)
     assert close(an.heave_mass(platform, 80.0), 57.0, 0.01)
     assert close(an.static_pressure(platform), 3.591e6, 0.005)
@@ -49,7 +50,7 @@ def test_operating_point_numbers(platform):
 
 def test_routh_limit_of_the_ideal_loop(platform):
     # ideal valve, no K_c, no delay, fast sampling: s^3 + 2 xi w s^2 + w^2 s + K_v w^2 is
-    # stable iff K_v < 2 xi_h w_h = B / M (parameters.md 4.3: 52.5 1/s)
+    # stable iff K_v < 2 xi_h w_h = B / M (docs/preset.md 4.3: 52.5 1/s)
     fast = platform.replace(valve__natural_frequency_hz=1.0e4)
     mass = an.heave_mass(platform)
     k = an.kv_max(fast, 'p', mass, kc_scale=0.0, period=1e-5, delay=0)
@@ -60,7 +61,7 @@ def test_routh_limit_of_the_ideal_loop(platform):
 
 
 def test_pf_loop_factorises_in_the_ideal_limit(platform):
-    # l / l_d = K_v / (s + K_v) * w_h^2 / (s^2 + 2 xi_h w_h s + w_h^2)  (parameters.md 4.3)
+    # l / l_d = K_v / (s + K_v) * w_h^2 / (s^2 + 2 xi_h w_h s + w_h^2)  (docs/preset.md 4.3)
     fast = platform.replace(valve__natural_frequency_hz=1.0e4)
     mass = an.heave_mass(platform)
     model = an.leg_model(platform, mass)
@@ -143,7 +144,7 @@ def test_modes_are_k_over_m(platform):
     for mode in an.oil_spring_modes(platform, mass_model='exact'):
         w = 2 * math.pi * mode.frequency_hz
         assert mode.modal_mass == pytest.approx(k_h / w ** 2, rel=1e-9)
-    # the legs' rotation (exact model) adds inertia: every mode is lower than parameters.md's
+    # the legs' rotation (exact model) adds inertia: every mode is lower than docs/preset.md's
     doc = an.oil_spring_modes(platform)
     exact = an.oil_spring_modes(platform, mass_model='exact')
     assert all(e.frequency_hz < d.frequency_hz for e, d in zip(exact, doc))

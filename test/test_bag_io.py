@@ -20,7 +20,7 @@ import yaml
 
 from stewart_platform.app.bag import bagio
 
-#: Copies of ../shared/fixtures/rosbag2 (rosbag2's own test bags, Apache-2.0): the tests run
+#: Copies of rosbag2's own test bags (test resources of ros2/rosbag2, Apache-2.0): the tests run
 #: from any clone.
 FIXTURES = Path(__file__).resolve().parent / 'fixtures' / 'rosbag2'
 TALKERS = ('talker_mcap', 'talker_sqlite3')

@@ -44,7 +44,7 @@ def test_fit_sine_recovers_phasor():
 
 
 def test_single_leg_pf_bandwidth_critically_lapped(platform):
-    # the single cylinder with a critically lapped valve: within 5 % of parameters.md's 8.87 Hz
+    # the single cylinder with a critically lapped valve: within 5 % of docs/preset.md's 8.87 Hz
     r = measure(platform, 'single_leg_pf_u0', (1.0, 5.0, 8.0, 8.5, 9.0, 9.5, 10.0, 12.0))
     m = r['measured']
     assert m['f_3db_hz'] == pytest.approx(8.87, rel=0.05)

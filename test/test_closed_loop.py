@@ -19,7 +19,7 @@ from stewart_sim.single_leg import SingleLegPlant
 
 pytestmark = pytest.mark.model
 
-# Hand values of the default preset (../shared/parameters.md section 2)
+# Hand values of the default preset (docs/preset.md section 2)
 AREA = math.pi / 4 * 0.0381 ** 2
 ANNULUS = AREA - math.pi / 4 * 0.0254 ** 2
 P_S = 6.895e6

@@ -5,7 +5,7 @@
 The references (``reference_dynamics``) are Newton-Euler and d'Alembert's principle written from
 plain-numpy body positions; velocities and accelerations come from finite differences, never from
 the library's Jacobians. Energy conservation, leg statics by moments, and the numbers of
-``parameters.md`` sections 4.1-4.2 complete the picture.
+``docs/preset.md`` sections 4.1-4.2 complete the picture.
 """
 
 import math
@@ -22,7 +22,7 @@ from stewart_platform.preset import load_preset
 
 pytestmark = pytest.mark.model
 
-#: parameters.md 2.1 alternative: CoM 0.25 m below the joint plane; here also off-axis.
+#: docs/preset.md 2.1 alternative: CoM 0.25 m below the joint plane; here also off-axis.
 OFFSET_COM = (0.05, -0.03, -0.25)
 
 
@@ -57,7 +57,7 @@ def _library_state(traj, t):
 # --------------------------------------------------------------------------- statics
 
 def test_static_leg_forces_eq14_at_home(platform):
-    """parameters.md 4.1: hanging at home every leg carries -272.5 N (tension)."""
+    """docs/preset.md 4.1: hanging at home every leg carries -272.5 N (tension)."""
     f14 = dyn.static_leg_forces(platform, legs='none')
     np.testing.assert_allclose(f14, -272.5, atol=1.0)
     # Independent: the six vertical components carry the weight, by symmetry equally.
@@ -67,7 +67,7 @@ def test_static_leg_forces_eq14_at_home(platform):
 
 
 def test_static_operating_point_of_parameters_md(platform):
-    """parameters.md 4.1: null pressure, flow gains, leakage and no-load flows follow from the
+    """docs/preset.md 4.1: null pressure, flow gains, leakage and no-load flows follow from the
     static leg force and the preset's actuator values."""
     act = platform.actuator
     f = dyn.static_leg_forces(platform, legs='none')[0]
@@ -329,7 +329,7 @@ def test_mass_matrix_and_bias_reproduce_inverse_dynamics(offset_platform):
 
 
 def test_oil_spring_modes_of_parameters_md(platform):
-    """parameters.md 4.2: K = k_h J^T J against M_platform + m_rod J^T J at home."""
+    """docs/preset.md 4.2: K = k_h J^T J against M_platform + m_rod J^T J at home."""
     act, geo = platform.actuator, platform.geometry
     v0 = act.bore_area * (1.25 - act.zero_volume_length(geo.l_min))
     k_h = act.bulk_modulus * act.bore_area ** 2 / v0

@@ -66,7 +66,7 @@ def test_platform_trim_and_perturbation(platform):
 
 def test_single_leg_critically_lapped_matches_analysis_and_paper(lapped):
     # U = 0 is what the linear analysis models: the local limits agree with it, and they give
-    # the paper's 4-5x and parameters.md's margins at K_v = 40 (P under 2, PF over 5)
+    # the paper's 4-5x and docs/preset.md's margins at K_v = 40 (P under 2, PF over 5)
     plant = gm.make_plant(lapped, 'single_leg')
     p = limit(plant, 'p', 'local', 'single_leg', 70.0)['kv_max']
     pf = limit(plant, 'pressure_feedback', 'local', 'single_leg', 340.0)['kv_max']
@@ -91,7 +91,7 @@ def test_single_leg_underlap_halves_the_local_limits(platform):
 
 
 def test_buzz_and_clean_steps(platform, lapped):
-    # 1 mm steps, residual peak-to-peak over 0.4-0.5 s: the lap's limit cycle (parameters.md 4.4)
+    # 1 mm steps, residual peak-to-peak over 0.4-0.5 s: the lap's limit cycle (docs/preset.md 4.4)
     def residual(pl, law, kv):
         run = gm.step_run(gm.make_plant(pl, 'single_leg'), law, kv, [1e-3], 0.5)
         return float(gm.window_peak_to_peak(run['t'], run['deviation'], 0.4, 0.5)[0])

@@ -4,7 +4,7 @@
 
 References: the turbulent orifice law ``C_d w x sqrt(2 dp / rho)`` written here from the preset's
 raw fields, central differences of the library's own flow function, the numbers of
-``parameters.md`` sections 4.1-4.2 (derived there by hand from the parameter table), and the
+``docs/preset.md`` sections 4.1-4.2 (derived there by hand from the parameter table), and the
 transfer functions of eq. 30-31 multiplied out by hand.
 """
 
@@ -20,7 +20,7 @@ from stewart_platform.schema import FIELDS_BY_NAME
 
 pytestmark = pytest.mark.model
 
-#: parameters.md 4.1: loaded null pressure at home P_c0 [Pa].
+#: docs/preset.md 4.1: loaded null pressure at home P_c0 [Pa].
 P_C0 = 3.591e6
 M3S_TO_LPM = 60000.0
 
@@ -105,7 +105,7 @@ def test_null_spool_gives_zero_flow(platform, hp):
 
 
 def test_flow_gain_inside_lap_is_twice_outside(platform, hp):
-    """parameters.md 4.1: K_q = 1.853 m^2/s outside the lap, 3.785 inside (both lands), +/-2 %.
+    """docs/preset.md 4.1: K_q = 1.853 m^2/s outside the lap, 3.785 inside (both lands), +/-2 %.
 
     The library's ``operating_point`` gains are checked against central differences of
     ``valve_flow`` at the null (inside the lap) and at 0.2 mm (outside), and against the numbers.
@@ -131,7 +131,7 @@ def test_flow_gain_inside_lap_is_twice_outside(platform, hp):
 
 
 def test_flow_pressure_coefficient_at_null(platform, hp):
-    """parameters.md 4.1: K_c(null) = -dQ/dP_c = 2.75e-12 m^3/(s Pa) (5 %) at P_c0 = 3.591 MPa.
+    """docs/preset.md 4.1: K_c(null) = -dQ/dP_c = 2.75e-12 m^3/(s Pa) (5 %) at P_c0 = 3.591 MPa.
 
     Also equal to a central difference of ``valve_flow`` in P_c, and positive (flow falls as the
     chamber pressure rises).
@@ -148,7 +148,7 @@ def test_flow_pressure_coefficient_at_null(platform, hp):
 def test_flow_saturates_and_no_load_flows(platform, hp):
     """The spool opening saturates at +/- X_max; full-opening flows are +56.1 / -58.5 L/min.
 
-    parameters.md 4.1 computes those "no-load" flows at the loaded null pressure P_c0 = 3.591 MPa
+    docs/preset.md 4.1 computes those "no-load" flows at the loaded null pressure P_c0 = 3.591 MPa
     (lands seeing P_s - P_c0 = 3.30 MPa in and P_c0 = 3.59 MPa out, i.e. the static weight held,
     no extra load), with the opening U + X_max of the one open land; +/- 2 %.
     """
@@ -173,7 +173,7 @@ def test_flow_saturates_and_no_load_flows(platform, hp):
 
 @pytest.mark.parametrize('mass, omega_h, xi_h', [(38.1, 246.9, 0.106), (57.0, 201.9, 0.087)])
 def test_leg_linear_model_numbers(platform, mass, omega_h, xi_h):
-    """parameters.md 4.2: omega_h, xi_h at the heave-equivalent mass (nominal, 80 kg rider), 1 %.
+    """docs/preset.md 4.2: omega_h, xi_h at the heave-equivalent mass (nominal, 80 kg rider), 1 %.
 
     Also omega_h = sqrt(k_h / M) with k_h = beta A^2 / V_0 and V_0 = A (l_home - L) written from
     the preset here.

@@ -182,7 +182,7 @@ def test_identify_experiment_recovers_the_model(experiment):
     # the fitted flow gain lies between the outside-lap and in-lap values
     model = heave['cylinder']['model']
     assert model['gain_per_s_outside_lap'] < fitted['gain_per_s'] < model['gain_per_s_in_lap']
-    # heave modal mass with rotating legs is above parameters.md's m_p/(6 cos^2) + m_rod
+    # heave modal mass with rotating legs is above docs/preset.md's m_p/(6 cos^2) + m_rod
     assert model['mass_kg'] > model['parameters_md']['mass_kg']
     for name in ('valve', 'cylinder'):
         assert heave['coherence'][name]['min'] > 0.9

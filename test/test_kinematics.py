@@ -3,7 +3,7 @@
 """Kinematics (paper eq. 1-6, Newton forward kinematics) against independent references.
 
 References are plain numpy / scipy positions (``reference_dynamics``), finite differences, and the
-independent numbers of ``parameters.md`` section 3.
+independent numbers of ``docs/preset.md`` section 3.
 """
 
 import math
@@ -128,10 +128,10 @@ def test_leg_velocity_jacobians_match_differences_of_positions(platform):
     np.testing.assert_allclose(single.h_l, lvj.h_l[0], rtol=0, atol=0)
 
 
-# --------------------------------------------------------------------------- parameters.md 3.3
+# --------------------------------------------------------------------------- docs/preset.md 3.3
 
 def test_home_numbers_of_parameters_md(geo):
-    """parameters.md 3.3: home legs 1.250 m, 32.9 deg from vertical, cond(J) 2.97."""
+    """docs/preset.md 3.3: home legs 1.250 m, 32.9 deg from vertical, cond(J) 2.97."""
     lengths = kin.leg_lengths(geo, geo.home_pose)
     np.testing.assert_allclose(lengths, 1.250, atol=1e-3)
     n = kin.inverse_kinematics(geo, geo.home_pose).directions
@@ -145,7 +145,7 @@ def test_home_numbers_of_parameters_md(geo):
     np.testing.assert_allclose(n, table, atol=6e-4)
 
 
-# pose offset from home along one axis, leg-length range [m] of parameters.md section 3.3
+# pose offset from home along one axis, leg-length range [m] of docs/preset.md section 3.3
 POSE_TABLE = [
     ('x +0.30', 0, 0.30, 1.129, 1.404),
     ('y +0.30', 1, 0.30, 1.118, 1.433),
@@ -197,7 +197,7 @@ def test_workspace_extents_are_tight_and_cover_the_table(geo):
             ln = kin.leg_lengths(geo, beyond)
             out = (ln < geo.l_min) | (ln > geo.l_max)
             assert out[legs[axis, side]]
-    # parameters.md 3: the stroke covers +/-0.30 m and +/-20 deg (the table's poses)
+    # docs/preset.md 3: the stroke covers +/-0.30 m and +/-20 deg (the table's poses)
     for axis, need in ((0, 0.30), (1, 0.30), (2, 0.25), (3, math.radians(20)),
                        (4, math.radians(20)), (5, math.radians(30))):
         assert bounds[axis, 0] <= -need and bounds[axis, 1] >= need, axis

@@ -18,7 +18,7 @@ from stewart_control import trajectories as tr
 
 pytestmark = pytest.mark.model
 
-# Hand values of the default preset (../shared/parameters.md section 2)
+# Hand values of the default preset (docs/preset.md section 2)
 BORE = 0.0381
 ROD = 0.0254
 AREA = math.pi / 4 * BORE ** 2                      # 1.1401e-3 m^2

@@ -21,7 +21,7 @@ from stewart_sim.plant import Plant
 
 pytestmark = pytest.mark.model
 
-#: parameters.md section 4.2: the six oil-spring modes of the hand method [Hz].
+#: docs/preset.md section 4.2: the six oil-spring modes of the hand method [Hz].
 PARAMETERS_MD_HZ = (17.7, 17.7, 27.5, 34.3, 34.3, 39.3)
 
 

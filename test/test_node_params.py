@@ -89,7 +89,7 @@ def test_preset_params_cover_the_schema_with_the_default_preset():
         got = spec.default
         assert (list(want) if isinstance(want, tuple) else want) == got
         if spec.kind == 'float':
-            assert isinstance(got, float)       # float defaults, see ROS2_ON_PYPI.md
+            assert isinstance(got, float)       # float defaults, see docs/ros2_on_pypi.md
 
 
 # -- declared on a node ---------------------------------------------------------------------

@@ -23,9 +23,9 @@ from stewart_sim.plant import Plant, PlantBatch, StepSizeError, pose_of_state
 
 pytestmark = pytest.mark.model
 
-#: parameters.md 4.1: blind-end pressure hanging at home (platform only) [Pa].
+#: docs/preset.md 4.1: blind-end pressure hanging at home (platform only) [Pa].
 P_C0 = 3.591e6
-#: parameters.md 4.2: heave oil-spring mode [Hz].
+#: docs/preset.md 4.2: heave oil-spring mode [Hz].
 F_HEAVE = 39.3
 
 
@@ -64,7 +64,7 @@ def _rhs_scales(platform):
 # --------------------------------------------------------------------------- equilibrium
 
 def test_equilibrium_pressures_at_home(platform):
-    """Hanging at home: P_c = 3.591 MPa (+/- 0.5 %) without legs (parameters.md 4.1).
+    """Hanging at home: P_c = 3.591 MPa (+/- 0.5 %) without legs (docs/preset.md 4.1).
 
     With the exact legs the pressure is ``(a P_s + f) / A``, f = static_leg_forces(legs='exact'):
     lower than without legs (the legs' weight adds tension), by less than the legs' full weight;
@@ -288,7 +288,7 @@ def test_small_signal_response_matches_linear_model(platform, plant):
     an integrator). The linear model is ``leg_linear_model`` at the plant's equilibrium pressure
     and length, with the mass M the heave modal mass per leg of the exact leg model,
     ``1^T J^-T M(q) J^-1 1 / 6`` (platform, plus each rod along its axis and both leg bodies'
-    rotation: more than parameters.md's 38.1 kg, which omits the rotation), its 5th-order state
+    rotation: more than docs/preset.md's 38.1 kg, which omits the rotation), its 5th-order state
     space with K_c, times the ZOH of the 1 ms command ``(1 - e^{-jwT}) / (jwT)``.
 
     Agreement: 1 dB and 10 degrees from 0.5 to 30 Hz. The heave mode measured on the nonlinear

@@ -1,6 +1,6 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-"""The default preset against parameters.md sections 2-3, and the validation contract.
+"""The default preset against docs/preset.md sections 2-3, and the validation contract.
 
 Every failure of a preset is a :class:`PresetError` (a ``ValueError``) whose message names the
 field, the offending value and the allowed range.

@@ -14,7 +14,7 @@ from them (:func:`declare_platform`). So a preset file loads with
 ``--ros-args --params-file config/ubc_1997.yaml`` (``/**: ros__parameters:`` with nested groups,
 which ROS flattens to dotted names).
 
-Rules (see ``ROS2_ON_PYPI.md``):
+Rules (see ``docs/ros2_on_pypi.md``):
 
 * float parameters are declared with float defaults; an INTEGER given for a float parameter
   (``-p rate_hz:=20``, ``mass_kg: 150`` in a file, ``ros2 param set ... 20``) is accepted and

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """QoS profiles, defined once for every node.
 
-Measured on these machines (``ROS2_ON_PYPI.md``): lockstep needs RELIABLE on both ends (best
+Measured on these machines (``docs/ros2_on_pypi.md``): lockstep needs RELIABLE on both ends (best
 effort depth 1 drops samples at 1 kHz); the SingleThreadedExecutor sustains about 5 kHz; the
 EventsExecutor about 20 kHz but runs callbacks only when spun with a timeout; the
 MultiThreadedExecutor loses most samples at 1 kHz and is not used.

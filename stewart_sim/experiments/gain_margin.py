@@ -5,7 +5,7 @@
 The paper (section 5): "the proportional gain position controller can be operated with gains that
 are as much as four or five times higher than without pressure feedback". This experiment
 measures the largest stable loop gain ``K_v = K_p K_q`` (``K_q``: the flow gain just outside the
-valve's lap, ../shared/parameters.md 4.4, so ``K_v = 40`` is ``K_p = 21.6``) of both laws on the
+valve's lap, docs/preset.md 4.4, so ``K_v = 40`` is ``K_p = 21.6``) of both laws on the
 nonlinear models, by bisection on ``K_v``, and puts the discrete linear analysis
 (:mod:`stewart_control.analysis`) alongside.
 
@@ -13,7 +13,7 @@ Why there is more than one "largest stable gain": the preset's valve is underlap
 Inside the lap both lands meter and the small-signal flow gain is twice the large-signal one
 (3.78 vs 1.85 m^2/s), so a loop that is stable for motions that open the valve past the lap can
 be unstable about its equilibrium; its oscillation then grows until it spends enough time outside
-the lap and settles into a limit cycle (the "buzz" of parameters.md 4.4) of a few hundred
+the lap and settles into a limit cycle (the "buzz" of docs/preset.md 4.4) of a few hundred
 micrometres. The definitions measured, each on the closed loop of
 :func:`stewart_sim.closed_loop.run_closed_loop` (ZOH, one sample of delay), started at rest at
 the law's own equilibrium (the setpoint is trimmed so that the law's command at rest is the
@@ -65,7 +65,7 @@ PAPER_CLAIM = ('the proportional gain position controller can be operated with g
 FILES = {'data': 'gain_margin.json', 'single_leg_plot': 'gain_margin_single_leg.png',
          'platform_plot': 'gain_margin_platform.png', 'limits_plot': 'gain_margin_limits.png'}
 LAW_KEYS = {'p': 'p', 'pf': 'pressure_feedback'}
-#: Reference gain for the margins [1/s] (parameters.md 4.3).
+#: Reference gain for the margins [1/s] (docs/preset.md 4.3).
 KV_REF = 40.0
 #: Stability criteria (see the module docstring).
 DEFINITIONS = {
@@ -305,7 +305,7 @@ def measure_limit(plant, law_name, definition, model, guess, resolution=0.02, ke
 def analysis_values(platform):
     """The linear discrete analysis for the single leg and per platform mode (JSON-ready).
 
-    ``parameters_md``: as parameters.md computes it (half the null K_c, see
+    ``parameters_md``: as docs/preset.md computes it (half the null K_c, see
     :mod:`stewart_control.analysis`); ``full_kc``: with the valve's null K_c; ``in_lap``: the
     small-signal loop inside the 5 um lap (flow gain x 2.04); ``critically_lapped``: U = 0.
     """

@@ -9,10 +9,10 @@
   valve pairs (70 Hz, driven by the command only, so they do not couple back) and six slow real
   leg-drift modes (the legs creep through the valves' leakage ``K_c`` against the small
   geometric stiffness of the hanging platform's weight).
-* **(b) The hand method of parameters.md section 4.2**: ``K = k_h J^T J`` with ``k_h = beta A^2 /
+* **(b) The hand method of docs/preset.md section 4.2**: ``K = k_h J^T J`` with ``k_h = beta A^2 /
   V_0`` against the platform's mass matrix plus ``m_rod J^T J``, proportional damping
   ``C = B J^T J`` (:func:`stewart_sim.linearize.oil_spring_modes`); it reproduces the table of
-  parameters.md (17.7, 17.7, 27.5, 34.3, 34.3, 39.3 Hz). The same stiffness against the plant's
+  docs/preset.md (17.7, 17.7, 27.5, 34.3, 34.3, 39.3 Hz). The same stiffness against the plant's
   ``'exact'`` mass matrix separates the two causes of the difference from (a): the legs' rotational
   inertia (mass matrix) and the valve's flow-pressure coupling (damping and a small stiffening).
 
@@ -32,7 +32,7 @@ from stewart_sim.plant import Plant
 
 NAME = 'modes'
 HELP = 'linear modes at home: full-plant linearisation vs the K = k_h J^T J hand method'
-#: parameters.md section 4.2, the six oil-spring modes [Hz] (its table, 3 significant digits).
+#: docs/preset.md section 4.2, the six oil-spring modes [Hz] (its table, 3 significant digits).
 REFERENCE_HZ = (17.7, 17.7, 27.5, 34.3, 34.3, 39.3)
 LEG_MODELS = ('exact', 'paper', 'none')
 DEFAULTS = {'payload_mass_kg': 0.0, 'eps': 1e-6}

@@ -28,10 +28,11 @@ The virtual experiment, on the nonlinear plant (:class:`stewart_sim.plant.Plant`
   volume and static pressure with the single-leg mass of the heave mode from the plant's mass
   matrix (:func:`stewart_sim.linearize.heave_modal_mass`: 39.6 kg with ``legs='exact'``, because
   the legs rotate about their joints as the platform heaves) and, for reference, the
-  ``parameters.md`` mass ``m_p / (6 cos^2 alpha) + m_rod`` (38.1 kg). Eq. 31 as the paper writes it
-  neglects the valve's flow-pressure coefficient ``K_c``; the linearised valve has it, and it adds
-  damping: ``l / X_v = (K_q/A) / (s (a_2 s^2 + a_1 s + a_0))`` with ``a_2 = V_0 M / (beta A^2)``,
-  ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``. Both are reported; the
+  ``docs/preset.md`` mass ``m_p / (6 cos^2 alpha) + m_rod`` (38.1 kg). Eq. 31 as the paper
+  writes it neglects the valve's flow-pressure coefficient ``K_c``; the linearised valve has it,
+  and it adds damping: ``l / X_v = (K_q/A) / (s (a_2 s^2 + a_1 s + a_0))`` with
+  ``a_2 = V_0 M / (beta A^2)``, ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``,
+  ``a_0 = 1 + K_c B / A^2``. Both are reported; the
   pass/fail check uses the model with ``K_c`` (at the null), the paper's ``xi_h`` is listed too.
   The flow gain of a noise record lies between the in-lap and outside-lap values (the underlap is
   1 % of ``X_max``); the reference for the fitted ``G`` is its statistical linearisation, the mean

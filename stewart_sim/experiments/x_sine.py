@@ -31,7 +31,7 @@ signal's command: +90 deg is a pure velocity error; axes without a command are r
 command), the phase lag of the measured motion behind the command, and the RMS of what the fit
 leaves (harmonics).
 
-Predictions (../shared/parameters.md section 4.4): a first-order velocity lag ``K_v / (s + K_v)``
+Predictions (docs/preset.md section 4.4): a first-order velocity lag ``K_v / (s + K_v)``
 gives an error amplitude ``a w / sqrt(w^2 + K_v^2)`` (``a``: amplitude of the leg or axis) and a
 lag ``atan(w / K_v)``; the absolute-``P_c`` form of eq. 39 holds a static offset
 ``l - l_d = -(l_d - L) P_c0 / beta`` (about -1.8 mm), which the model-based law removes.
@@ -87,7 +87,7 @@ _OPTION_HELP = {
 _FLOAT_OPTIONS = ('amplitude_m', 'frequency_hz', 'duration_s', 'settle_s', 'smooth_start_s',
                   'kp_pf', 'kp_p')
 
-#: Numbers to compare with, ../shared/parameters.md sections 3.3 and 4.4.
+#: Numbers to compare with, docs/preset.md sections 3.3 and 4.4.
 REFERENCE = {
     'leg_amplitudes_mm': [25.2, 21.2, 4.0, 4.0, 21.2, 25.2],
     'peak_leg_speed_mps': 0.159,

@@ -15,7 +15,7 @@ the recorder waits up to ``--discovery-timeout`` seconds for a publisher of it; 
 not installed, or that the rosbags typestore does not know, is refused with one line.
 
 Every subscription is ``raw=True`` (the CDR bytes off the wire are what is written: rclpy's
-re-serialisation is not byte-identical, see ``ROS2_ON_PYPI.md``), RELIABLE with a deep reader
+re-serialisation is not byte-identical, see ``docs/ros2_on_pypi.md``), RELIABLE with a deep reader
 history (:data:`stewart_platform.ros.qos.DEEP_READER`), so nothing is lost at 1 kHz. A topic's
 connection is added to the bag with its first message, with the offered QoS profiles of its
 publishers then in the graph (``get_publishers_info_by_topic``), else the project's profile.
