@@ -45,9 +45,10 @@ import numpy as np
 from scipy import linalg
 
 from stewart_platform import hydraulics
-from stewart_platform.dynamics import mass_matrix_and_bias, pack_params, static_leg_forces
+from stewart_platform.dynamics import (heave_mass, mass_matrix_and_bias, pack_params,
+                                       static_leg_forces)
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import inverse_kinematics, leg_lengths
+from stewart_platform.kinematics import leg_lengths
 
 LAWS = ('p', 'pressure_feedback')
 #: Magnitude of the -3 dB point, 10^(-3/20).
@@ -60,17 +61,6 @@ def _law(law):
     if law not in LAWS:
         raise InputError(f'law must be one of {LAWS} (or model_based), got {law!r}')
     return law
-
-
-def heave_mass(platform, payload_mass=0.0):
-    """Heave-equivalent mass per leg ``(m_p + m_payload) / (6 cos^2 alpha) + m_rod`` [kg].
-
-    :param platform: :class:`stewart_platform.preset.Platform`.
-    :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
-    """
-    ik = inverse_kinematics(platform.geometry, platform.geometry.home_pose)
-    cos_a = float(np.mean(np.abs(ik.directions[:, 2])))
-    return (platform.body.mass + payload_mass) / (6.0 * cos_a ** 2) + platform.legs.m_l
 
 
 def static_pressure(platform, payload_mass=0.0):
@@ -156,7 +146,8 @@ def leg_model(platform, mass=None, p_c=None):
     """The eq. 31 model at home with the outside-lap flow gain and the null ``K_c``.
 
     :param platform: preset.
-    :param mass: moving mass [kg]; default the heave-equivalent mass (:func:`heave_mass`).
+    :param mass: moving mass [kg]; default the heave-equivalent mass
+        (:func:`stewart_platform.dynamics.heave_mass`).
     :param p_c: static pressure [Pa]; default :func:`static_pressure`.
     :returns: :class:`stewart_platform.hydraulics.LegLinearModel`.
     """

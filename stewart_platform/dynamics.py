@@ -25,7 +25,7 @@ import numpy as np
 
 from stewart_platform import kernels
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import as_poses
+from stewart_platform.kinematics import as_poses, mean_leg_cosine
 
 LEG_MODELS = {'none': kernels.LEGS_NONE, 'paper': kernels.LEGS_PAPER,
               'exact': kernels.LEGS_EXACT}
@@ -131,6 +131,22 @@ def static_leg_forces(platform, pose=None, *, legs='paper', payload_mass=0.0):
     pose = platform.geometry.home_pose if pose is None else pose
     zero = np.zeros(6)
     return inverse_dynamics(platform, pose, zero, zero, legs=legs, payload_mass=payload_mass)
+
+
+def heave_mass(platform, payload_mass=0.0, pose=None):
+    """Heave-equivalent mass per leg ``(m_p + m_payload) / (6 cos^2 alpha) + m_rod`` [kg].
+
+    ``parameters.md`` section 4.2: the platform (and payload) shared by six legs inclined at
+    ``alpha`` to the vertical, plus the rod sliding with each leg; no leg rotation (the plant's
+    heave modal mass with ``legs='exact'`` is :func:`stewart_sim.linearize.heave_modal_mass`).
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
+    :param pose: pose (6,) [m, rad] of ``cos alpha`` (:func:`.kinematics.mean_leg_cosine`),
+        default home.
+    """
+    cos_a = mean_leg_cosine(platform.geometry, pose)
+    return (platform.body.mass + payload_mass) / (6.0 * cos_a ** 2) + platform.legs.m_l
 
 
 def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):

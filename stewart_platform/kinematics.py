@@ -89,6 +89,17 @@ def leg_lengths(geometry, poses):
     return lengths[0] if single else lengths
 
 
+def mean_leg_cosine(geometry, pose=None):
+    """Mean ``cos alpha_i = |n_i . z_b|`` of the legs' angles to the vertical at ``pose`` [-].
+
+    :param geometry: :class:`stewart_platform.preset.Geometry`.
+    :param pose: one pose (6,) [m, rad], default home.
+    :returns: the mean over the six legs of ``|z|`` of the unit leg vectors ``n_i`` (eq. 1).
+    """
+    pose = geometry.home_pose if pose is None else pose
+    return float(np.mean(np.abs(inverse_kinematics(geometry, pose).directions[:, 2])))
+
+
 def check_workspace(geometry, lengths, margin=0.0):
     """Raise :class:`WorkspaceError` if any leg length is outside ``[l_min + margin, l_max - margin]``.
 

@@ -44,7 +44,7 @@ import numpy as np
 from stewart_platform import dynamics
 from stewart_platform.errors import InputError
 from stewart_platform.conventions import AXES, LEG_NAMES
-from stewart_platform.kinematics import jacobian
+from stewart_platform.kinematics import mean_leg_cosine
 from stewart_platform.rotations import quaternion_exp, quaternion_multiply
 
 from stewart_sim import plant as plant_mod
@@ -405,10 +405,11 @@ def heave_modal_mass(platform, legs='exact', pose=None, payload_mass=0.0):
     The leg-space mass matrix is ``M_l = J^-T M J^-1``; in heave every leg moves by the same
     amount, so each leg carries ``m_eq = 1^T M_l 1 / 6`` (with ``legs='exact'`` this includes the
     legs' rotation about their joints as the platform heaves). ``parameters.md`` uses
-    ``m_p / (6 cos^2 alpha) + m_rod`` (platform plus sliding rod, no leg rotation).
+    ``m_p / (6 cos^2 alpha) + m_rod`` (platform plus sliding rod, no leg rotation:
+    :func:`stewart_platform.dynamics.heave_mass`).
 
-    :returns: dict with ``modal`` (the above), ``parameters`` (the formula), ``cos_alpha`` (mean
-        of ``-J[:, 2]``) and ``legs``.
+    :returns: dict with ``modal`` (the above) [kg], ``parameters`` (the formula) [kg],
+        ``cos_alpha`` (:func:`stewart_platform.kinematics.mean_leg_cosine`) and ``legs``.
     """
     geo = platform.geometry
     pose = geo.home_pose if pose is None else np.asarray(pose, dtype=np.float64)
@@ -418,8 +419,6 @@ def heave_modal_mass(platform, legs='exact', pose=None, payload_mass=0.0):
     jinv = np.linalg.inv(jac)
     m_leg = jinv.T @ m_mat @ jinv
     ones = np.ones(6)
-    cos_alpha = float(np.mean(-jacobian(geo, pose)[:, 2]))
-    m_formula = ((platform.body.mass + payload_mass) / (6.0 * cos_alpha ** 2)
-                 + platform.legs.m_l)
-    return {'modal': float(ones @ m_leg @ ones / 6.0), 'parameters': float(m_formula),
-            'cos_alpha': cos_alpha, 'legs': legs}
+    return {'modal': float(ones @ m_leg @ ones / 6.0),
+            'parameters': float(dynamics.heave_mass(platform, payload_mass, pose)),
+            'cos_alpha': mean_leg_cosine(geo, pose), 'legs': legs}

@@ -77,7 +77,7 @@ class SingleLegPlant:
 
     :param platform: preset (actuator and stroke).
     :param mass: moving mass M [kg]; default the heave-equivalent mass of the preset,
-        ``m_p / (6 cos^2 alpha) + m_rod`` (../shared/parameters.md section 4.2).
+        ``m_p / (6 cos^2 alpha) + m_rod`` (:func:`stewart_platform.dynamics.heave_mass`).
     :param f_load: static leg force [N] (tension negative); default the eq. 14 force of the
         platform hanging at home.
     :param control_period_s: controller period, default the preset's.
@@ -86,13 +86,10 @@ class SingleLegPlant:
     n_legs = 1
 
     def __init__(self, platform, mass=None, f_load=None, control_period_s=None):
-        from stewart_platform.dynamics import static_leg_forces
-        from stewart_platform.kinematics import inverse_kinematics
+        from stewart_platform.dynamics import heave_mass, static_leg_forces
         self.platform = platform
         if mass is None:
-            ik = inverse_kinematics(platform.geometry, platform.geometry.home_pose)
-            cos_a = float(np.mean(np.abs(ik.directions[:, 2])))
-            mass = platform.body.mass / (6.0 * cos_a ** 2) + platform.legs.m_l
+            mass = heave_mass(platform)
         if not (np.isfinite(mass) and mass > 0.0):
             raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
         self.mass = float(mass)

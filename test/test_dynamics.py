@@ -66,6 +66,30 @@ def test_static_leg_forces_eq14_at_home(platform):
     np.testing.assert_allclose(f14, per_leg, rtol=1e-12)
 
 
+@pytest.mark.parametrize('which', ['platform', 'offset_platform'])
+@pytest.mark.parametrize('payload', [0.0, 80.0])
+def test_heave_mass_is_the_platform_mass_seen_by_a_uniform_leg_motion(request, which, payload):
+    """parameters.md 4.2's heave mass: with massless legs a uniform leg motion is a pure heave at
+    home (``J e_z = -cos alpha 1``), whose kinetic energy is that of the translating platform
+    whatever its CoM and inertia, so each leg carries ``1^T M_l 1 / 6 = m / (6 cos^2 alpha)`` of
+    the leg-space mass matrix ``M_l = J^-T M J^-1``; the formula adds the sliding rod."""
+    plat = request.getfixturevalue(which)
+    home = plat.geometry.home_pose
+    mass, _, jac = dyn.mass_matrix_and_bias(plat, home, np.zeros(6), legs='none',
+                                            params=dyn.pack_params(plat, payload))
+    jinv = np.linalg.inv(jac)
+    one = np.ones(6)
+    np.testing.assert_allclose(jac[:, 2], -kin.mean_leg_cosine(plat.geometry), rtol=1e-12)
+    expected = one @ (jinv.T @ mass @ jinv) @ one / 6.0 + plat.legs.m_l
+    assert dyn.heave_mass(plat, payload) == pytest.approx(expected, rel=1e-12)
+    # tilted: cos alpha is the mean of |n_z| of the legs at that pose
+    pose = home + np.array([0.0, 0.0, 0.0, 0.1, 0.0, 0.0])
+    n_z = kin.inverse_kinematics(plat.geometry, pose).directions[:, 2]
+    assert dyn.heave_mass(plat, payload, pose) == pytest.approx(
+        (plat.body.mass + payload) / (6.0 * np.mean(np.abs(n_z)) ** 2) + plat.legs.m_l,
+        rel=1e-12)
+
+
 def test_static_operating_point_of_parameters_md(platform):
     """parameters.md 4.1: null pressure, flow gains, leakage and no-load flows follow from the
     static leg force and the preset's actuator values."""
