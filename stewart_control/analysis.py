@@ -45,8 +45,7 @@ import numpy as np
 from scipy import linalg
 
 from stewart_platform import hydraulics
-from stewart_platform.dynamics import (heave_mass, mass_matrix_and_bias, pack_params,
-                                       static_leg_forces)
+from stewart_platform.dynamics import heave_mass, mass_matrix_and_bias, pack_params
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 
@@ -64,12 +63,11 @@ def _law(law):
 
 
 def static_pressure(platform, payload_mass=0.0):
-    """Mean blind-end pressure holding the platform at home (eq. 14) [Pa].
+    """Mean blind-end pressure holding the platform at home (eq. 14, massless legs) [Pa].
 
     :param payload_mass: extra mass at the platform CoM [kg].
     """
-    f = static_leg_forces(platform, legs='none', payload_mass=payload_mass)
-    return float(np.mean(hydraulics.static_pressures(platform, f)))
+    return hydraulics.home_pressure(platform, legs='none', payload_mass=payload_mass)
 
 
 def flow_gain(platform, p_c=None):

@@ -66,9 +66,8 @@ from stewart_platform.ros import qos
 from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.conventions import LEG_NAMES
-from stewart_platform.dynamics import static_leg_forces
 from stewart_platform.errors import InputError
-from stewart_platform.hydraulics import operating_point, static_pressures
+from stewart_platform.hydraulics import home_pressure, operating_point, static_pressures
 from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
 
 #: Gain parameters and the law attribute each sets.
@@ -107,8 +106,8 @@ def _defaults(platform, values, name):
         return {name: float(ctl.kp_p_only if values['law'] == 'p'
                             else ctl.kp_pressure_feedback)}
     if name == 'kq_m2ps':
-        p_c0 = static_pressures(platform, static_leg_forces(platform, legs='exact'))
-        return {name: float(operating_point(platform, float(np.mean(p_c0))).k_q_outside_lap)}
+        p_c0 = home_pressure(platform, legs='exact')
+        return {name: float(operating_point(platform, p_c0).k_q_outside_lap)}
     return None
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from stewart_platform.dynamics import static_leg_forces
 from stewart_platform.errors import InputError
 
 _OPTS = dict(cache=True, nogil=True)
@@ -175,10 +176,34 @@ def null_spool(p_c, hp):
 
 
 def static_pressures(platform, leg_forces):
-    """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` (6,) [Pa]."""
+    """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` [Pa].
+
+    :param leg_forces: leg forces [N] (positive extends), any shape (e.g. (6,)); the result has
+        its shape.
+    """
     act = platform.actuator
     f = np.asarray(leg_forces, dtype=np.float64)
     return (f + act.annulus_area * act.supply_pressure) / act.bore_area
+
+
+def holding_pressures(platform, pose=None, *, legs, payload_mass=0.0):
+    """Blind-end pressures (6,) [Pa] that hold the platform still at ``pose`` (default home).
+
+    Eq. 14 (``legs='none'``) or eq. 13 (``'paper'``, ``'exact'``) static leg forces
+    (:func:`stewart_platform.dynamics.static_leg_forces`) through :func:`static_pressures`.
+
+    :param pose: (6,) [m, rad]; :param payload_mass: extra mass at the platform CoM [kg].
+    """
+    return static_pressures(platform, static_leg_forces(platform, pose, legs=legs,
+                                                        payload_mass=payload_mass))
+
+
+def home_pressure(platform, *, legs, payload_mass=0.0):
+    """Static blind-end pressure at home [Pa]: the mean over the legs of :func:`holding_pressures`.
+
+    (3.591 MPa for the default preset with ``legs='none'``, eq. 14.)
+    """
+    return float(np.mean(holding_pressures(platform, legs=legs, payload_mass=payload_mass)))
 
 
 @dataclass(frozen=True)
@@ -299,7 +324,7 @@ def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_la
     :param mass: load mass M on the leg [kg] (e.g. the heave-equivalent mass).
     :param length: leg length [m]; the oil volume is ``A (l - l_min) + V_dead``.
     :param p_c: blind-end pressure [Pa]; default: the mean static pressure of the platform
-        hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``).
+        hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``, :func:`home_pressure`).
     :param x_v: spool position [m], default the null spool at ``p_c``.
     :param outside_lap: use the flow gain just outside the lap (large-signal K_q).
     :returns: :class:`LegLinearModel` with ``omega_h = A sqrt(beta / (V_0 M))`` and
@@ -311,8 +336,7 @@ def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_la
     length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
     area = act.bore_area
     if p_c is None:
-        from stewart_platform.dynamics import static_leg_forces
-        p_c = float(np.mean(static_pressures(platform, static_leg_forces(platform, legs='none'))))
+        p_c = home_pressure(platform, legs='none')
     op = operating_point(platform, p_c, x_v)
     volume = area * (length - geo.l_min) + act.dead_volume
     beta = act.bulk_modulus

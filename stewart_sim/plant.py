@@ -329,10 +329,8 @@ class Plant:
         if np.any(lengths < geo.l_min) or np.any(lengths > geo.l_max):
             from stewart_platform.kinematics import check_workspace
             check_workspace(geo, lengths)
-        zero = np.zeros(6)
-        f = dynamics.inverse_dynamics(self.platform, q[0], zero, zero, legs=self.legs,
-                                      params=self.params.rb)
-        p_c = hydraulics.static_pressures(self.platform, f)
+        p_c = hydraulics.holding_pressures(self.platform, q[0], legs=self.legs,
+                                           payload_mass=self.payload_mass)
         act = self.platform.actuator
         if np.any(p_c <= act.tank_pressure) or np.any(p_c >= act.supply_pressure):
             raise InputError(f'pose {q[0]!r} needs pressures {p_c!r} outside the supply range')

@@ -109,7 +109,7 @@ class SingleLegPlant:
         """Rest at ``length`` (default mid-stroke): ``(s0 (5,), u0 (1,))``."""
         geo, act = self.platform.geometry, self.platform.actuator
         length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
-        p_c = (self.f_load + act.annulus_area * act.supply_pressure) / act.bore_area
+        p_c = float(hydraulics.static_pressures(self.platform, self.f_load))
         x_v = hydraulics.null_spool(p_c, self.hp)
         return np.array([length, 0.0, p_c, x_v, 0.0]), np.array([x_v / act.spool_max])
 

@@ -169,6 +169,31 @@ def test_flow_saturates_and_no_load_flows(platform, hp):
     assert hyd.valve_flow(-0.9 * xm, P_C0, hp) > q_ret
 
 
+# --------------------------------------------------------------------------- static pressure
+
+@pytest.mark.parametrize('legs', ['none', 'paper', 'exact'])
+def test_holding_pressures_balance_the_platform_at_rest(platform, legs):
+    """``A P_c - a P_s`` along the legs holds the platform: ``J^T f = h`` (the rest bias, gravity)
+    at home and at a tilted pose; a payload m adds ``m g / (6 cos alpha)`` of tension per leg."""
+    from stewart_platform import dynamics as dyn
+    from stewart_platform.kinematics import mean_leg_cosine
+    act, geo = platform.actuator, platform.geometry
+    for pose in (geo.home_pose, geo.home_pose + np.array([0.02, -0.01, 0.03, 0.05, -0.04, 0.1])):
+        p_c = hyd.holding_pressures(platform, pose, legs=legs)
+        assert p_c.shape == (6,)
+        _, bias, jac = dyn.mass_matrix_and_bias(platform, pose, np.zeros(6), legs=legs)
+        force = act.bore_area * p_c - act.annulus_area * act.supply_pressure
+        np.testing.assert_allclose(jac.T @ force, bias, rtol=1e-9, atol=1e-6 * np.abs(bias).max())
+    p0 = hyd.home_pressure(platform, legs=legs)
+    assert isinstance(p0, float)
+    assert p0 == pytest.approx(np.mean(hyd.holding_pressures(platform, legs=legs)), rel=1e-15)
+    drop = p0 - hyd.home_pressure(platform, legs=legs, payload_mass=80.0)
+    assert drop == pytest.approx(80.0 * platform.gravity / (6.0 * mean_leg_cosine(geo))
+                                 / act.bore_area, rel=1e-9)
+    if legs == 'none':
+        assert p0 == pytest.approx(P_C0, rel=5e-4)         # parameters.md 4.1
+
+
 # --------------------------------------------------------------------------- linear model
 
 @pytest.mark.parametrize('mass, omega_h, xi_h', [(38.1, 246.9, 0.106), (57.0, 201.9, 0.087)])

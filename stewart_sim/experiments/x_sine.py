@@ -47,9 +47,9 @@ import numpy as np
 
 from stewart_control.feedforward import leg_references
 from stewart_control.laws import make_law
-from stewart_platform.dynamics import LEG_MODELS, static_leg_forces
+from stewart_platform.dynamics import LEG_MODELS
 from stewart_platform.errors import InputError
-from stewart_platform.hydraulics import operating_point, static_pressures
+from stewart_platform.hydraulics import holding_pressures, operating_point
 from stewart_platform.conventions import LEG_NAMES
 from stewart_platform.kinematics import check_workspace, forward_kinematics
 from stewart_sim.closed_loop import run_closed_loop
@@ -371,7 +371,7 @@ def summarise(platform, sim, opts):
     p_c0 = sim['p_c0']
     home_len = sim['setpoints'][0]
     static_offset = -(home_len - zero_len) * p_c0 / act.bulk_modulus
-    static_none = static_pressures(platform, static_leg_forces(platform, legs='none'))
+    static_none = holding_pressures(platform, legs='none')
     x_amp = pf['axes']['amplitude'][0]
     done = {
         'pf_x_error_amplitude_m': x_amp,
