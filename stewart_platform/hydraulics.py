@@ -281,6 +281,29 @@ class LegLinearModel:
         c = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0], [0, 0, 1.0, 0, 0]])
         return signal.StateSpace(a, b, c, np.zeros((3, 2)))
 
+    def leaky_cylinder(self, k_c=None, k_q=None):
+        """``(G, omega, xi)`` of ``l / X_v`` with the valve's flow-pressure coefficient ``K_c``.
+
+        The spool-to-length part of :meth:`state_space` (``include_kc=True``) as a closed form::
+
+            l / X_v = (K_q / A) / (s (a_2 s^2 + a_1 s + a_0)),    a_2 = V_0 M / (beta A^2),
+            a_1 = B V_0 / (beta A^2) + K_c M / A^2,                a_0 = 1 + K_c B / A^2
+
+        i.e. ``G / (s (s^2 / omega^2 + 2 xi s / omega + 1))``; ``K_c = 0`` gives eq. 31
+        (``omega_h``, ``xi_h``).
+
+        :param k_c: flow-pressure coefficient [m^3/(s Pa)], default the model's.
+        :param k_q: flow gain [m^2/s], default the model's.
+        :returns: ``(G [1/s], omega [rad/s], xi [-])``, floats.
+        """
+        k_c = self.k_c if k_c is None else float(k_c)
+        k_q = self.k_q if k_q is None else float(k_q)
+        a2 = self.area ** 2
+        c2 = self.volume * self.mass / (self.beta * a2)
+        c1 = self.friction * self.volume / (self.beta * a2) + k_c * self.mass / a2
+        c0 = 1.0 + k_c * self.friction / a2
+        return k_q / self.area / c0, math.sqrt(c0 / c2), c1 / (2.0 * math.sqrt(c0 * c2))
+
     def spool_tf(self):
         """Eq. 30: X_v / u = X_max / (s^2 / w_e^2 + 2 xi_e s / w_e + 1)."""
         from scipy import signal

@@ -329,16 +329,15 @@ def test_identify_recovers_the_model_within_5pct(identified):
 
 
 def test_identify_model_values_are_the_experiments(identified, platform):
-    """The model values come from the identification experiment's functions."""
+    """The model values come from the functions the identification experiment uses."""
     _, s, rec = identified
     from stewart_platform import hydraulics
     from stewart_sim import linearize as lin
-    from stewart_sim.experiments import noise_identification as exp
     m = s['model']
     mass = lin.heave_modal_mass(platform, legs='exact')['modal']
     model = hydraulics.leg_linear_model(platform, mass, length=m['length_m'],
                                         p_c=m['pressure_pa'])
-    _, w, xi = exp.leaky_cylinder(model)
+    _, w, xi = model.leaky_cylinder()
     assert m['omega_h_hz'] == pytest.approx(w / (2 * math.pi), rel=1e-12)
     assert m['xi_h'] == pytest.approx(xi, rel=1e-12)
     assert m['omega_e_hz'] == platform.actuator.valve_frequency_hz

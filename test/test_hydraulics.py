@@ -254,6 +254,29 @@ def test_state_space_matches_transfer_functions(platform):
     assert np.max(np.abs(g_kc / g_prod - 1.0)) > 1e-6
 
 
+@pytest.mark.parametrize('kc_scale', [0.0, 1.0, 30.0])
+def test_leaky_cylinder_is_the_state_space_with_kc(platform, kc_scale):
+    """``leaky_cylinder``'s ``G / (s (s^2/w^2 + 2 xi s/w + 1))`` equals spool -> length of the
+    state space with K_c (its (l, l_dot, P_c) block driven by X_v); K_c = 0 is eq. 31."""
+    base = hyd.leg_linear_model(platform, 39.6)
+    from dataclasses import replace
+    model = replace(base, k_c=kc_scale * base.k_c)
+    gain, omega, xi = model.leaky_cylinder()
+    ss = model.state_space(include_kc=True)
+    a3, b3 = ss.A[:3, :3], ss.A[:3, 3]
+    w = 2 * np.pi * np.array([0.3, 3.0, 20.0, 39.0, 70.0, 200.0])
+    s = 1j * w
+    h_ss = np.array([np.linalg.solve(sk * np.eye(3) - a3, b3)[0] for sk in s])
+    h = gain / (s * (s * s / omega ** 2 + 2.0 * xi * s / omega + 1.0))
+    np.testing.assert_allclose(h, h_ss, rtol=1e-9)
+    if kc_scale == 0.0:
+        assert (gain, omega, xi) == pytest.approx((model.k_q / model.area, model.omega_h,
+                                                   model.xi_h), rel=1e-12)
+    # the arguments override the model's coefficients
+    assert model.leaky_cylinder(k_c=0.0, k_q=2.0 * model.k_q) == pytest.approx(
+        (2.0 * model.k_q / model.area, model.omega_h, model.xi_h), rel=1e-12)
+
+
 def test_volume_tf_dc_gain(platform):
     """Eq. 36: an injected oil volume V_u moves the leg by V_u / A at DC when p_s_annulus = 0."""
     model = hyd.leg_linear_model(platform, 38.1)

@@ -31,7 +31,8 @@ The virtual experiment, on the nonlinear plant (:class:`stewart_sim.plant.Plant`
   ``parameters.md`` mass ``m_p / (6 cos^2 alpha) + m_rod`` (38.1 kg). Eq. 31 as the paper writes it
   neglects the valve's flow-pressure coefficient ``K_c``; the linearised valve has it, and it adds
   damping: ``l / X_v = (K_q/A) / (s (a_2 s^2 + a_1 s + a_0))`` with ``a_2 = V_0 M / (beta A^2)``,
-  ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``. Both are reported; the
+  ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``
+  (:meth:`stewart_platform.hydraulics.LegLinearModel.leaky_cylinder`). Both are reported; the
   pass/fail check uses the model with ``K_c`` (at the null), the paper's ``xi_h`` is listed too.
   The flow gain of a noise record lies between the in-lap and outside-lap values (the underlap is
   1 % of ``X_max``); the reference for the fitted ``G`` is its statistical linearisation, the mean
@@ -186,27 +187,6 @@ def record(plant, noise, position_gain_per_s=DEFAULTS['position_gain_per_s'], x0
 
 
 # -- models ------------------------------------------------------------------------------------
-def leaky_cylinder(model, k_c=None, k_q=None):
-    """``(G, omega, xi)`` of ``l / X_v`` with the valve's flow-pressure coefficient included.
-
-    ``l / X_v = (K_q / A) / (s (a_2 s^2 + a_1 s + a_0))``, ``a_2 = V_0 M / (beta A^2)``,
-    ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``; ``K_c = 0`` gives
-    eq. 31.
-
-    :param model: :class:`stewart_platform.hydraulics.LegLinearModel`.
-    :param k_c: flow-pressure coefficient [m^3/(s Pa)], default the model's.
-    :param k_q: flow gain [m^2/s], default the model's.
-    :returns: ``(G [1/s], omega [rad/s], xi [-])``.
-    """
-    k_c = model.k_c if k_c is None else float(k_c)
-    k_q = model.k_q if k_q is None else float(k_q)
-    a2 = model.area ** 2
-    c2 = model.volume * model.mass / (model.beta * a2)
-    c1 = model.friction * model.volume / (model.beta * a2) + k_c * model.mass / a2
-    c0 = 1.0 + k_c * model.friction / a2
-    return k_q / model.area / c0, math.sqrt(c0 / c2), c1 / (2.0 * math.sqrt(c0 * c2))
-
-
 def equivalent_flow_coefficients(platform, spool, pressure, stride=10):
     """Mean local ``dQ/dX_v`` and ``-dQ/dP_c`` over a record (statistical linearisation).
 
@@ -256,10 +236,10 @@ def analyse_heave(platform, rec, nperseg, legs='exact'):
     model = hydraulics.leg_linear_model(platform, masses['modal'], length=length_home, p_c=p_home)
     model_pm = hydraulics.leg_linear_model(platform, masses['parameters'], length=length_home,
                                            p_c=p_home)
-    _, w_kc, xi_kc = leaky_cylinder(model)
+    _, w_kc, xi_kc = model.leaky_cylinder()
     kq_eq, kc_eq = equivalent_flow_coefficients(platform, rec['spool'][:, 0],
                                                 rec['pressure'][:, 0])
-    g_eq, _, xi_eq = leaky_cylinder(model, kc_eq, kq_eq)
+    g_eq, _, xi_eq = model.leaky_cylinder(kc_eq, kq_eq)
     op = hydraulics.operating_point(platform, p_home)
 
     valve_model = {'gain_normalised': 1.0, 'gain_m': act.spool_max,

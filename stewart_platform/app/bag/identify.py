@@ -24,9 +24,9 @@ applied command of sample i is the answer to sample ``i - d``; ``--delay-samples
 
 Model values (as the experiment computes them, with its functions): ``omega_e``, ``xi_e`` of
 the preset; ``omega_h``, ``xi_h`` of the linearised leg with the valve's null flow-pressure
-coefficient ``K_c`` (:func:`stewart_sim.experiments.noise_identification.leaky_cylinder`) carrying the heave
-modal mass (:func:`stewart_sim.linearize.heave_modal_mass`), at the record's mean length and
-pressure; the gain against ``X_max K_q / A`` in the lap, outside it, and the statistical
+coefficient ``K_c`` (:meth:`stewart_platform.hydraulics.LegLinearModel.leaky_cylinder`)
+carrying the heave modal mass (:func:`stewart_sim.linearize.heave_modal_mass`), at the record's
+mean length and pressure; the gain against ``X_max K_q / A`` in the lap, outside it, and the statistical
 linearisation over the recorded pressures and the spool the valve model predicts from ``u``.
 
 The pressure response ``P_c / u`` is estimated too and plotted against the prediction of the
@@ -89,12 +89,11 @@ def model_values(platform, length_m, pressure_pa, u=None, fs=None, legs='exact')
     functions (see the module docstring); a dict."""
     from stewart_platform import hydraulics
     from stewart_sim import linearize as lin
-    from stewart_sim.experiments import noise_identification as exp
     act = platform.actuator
     masses = lin.heave_modal_mass(platform, legs=legs)
     model = hydraulics.leg_linear_model(platform, masses['modal'], length=float(length_m),
                                         p_c=float(pressure_pa))
-    _, w_kc, xi_kc = exp.leaky_cylinder(model)
+    _, w_kc, xi_kc = model.leaky_cylinder()
     op = hydraulics.operating_point(platform, float(pressure_pa))
     out = {'omega_e_hz': act.valve_frequency_hz, 'xi_e': act.valve_damping,
            'omega_h_hz': w_kc / (2.0 * math.pi), 'xi_h': xi_kc,
