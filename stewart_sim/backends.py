@@ -19,13 +19,13 @@ options in :attr:`Backend.OPTIONS` (each read from a plant-node parameter declar
 A hardware backend sets :attr:`Backend.simulated` to ``False``: the node then runs it only in
 ``realtime`` mode and does not emulate a computation delay (the real one happens by itself).
 
-:class:`DelayLine` emulates the controller's computation delay exactly as
-:func:`stewart_sim.closed_loop.run_closed_loop` does: the command computed at sample ``k`` is
-applied over ``[t_{k+d}, t_{k+d+1})``, with the equilibrium command before the first ``d``.
+The node emulates the controller's computation delay with
+:class:`stewart_sim.closed_loop.DelayLine`, the delay line of
+:func:`stewart_sim.closed_loop.run_closed_loop`: the command computed at sample ``k`` is applied
+over ``[t_{k+d}, t_{k+d+1})``, with the equilibrium command before the first ``d``.
 """
 
 from abc import ABC, abstractmethod
-from collections import deque
 
 import numpy as np
 
@@ -139,34 +139,3 @@ def make_backend(name, platform, period_s=None, **options):
         raise InputError(f'unknown backend {name!r}; available: {", ".join(sorted(BACKENDS))}')
     return BACKENDS[name](platform, period_s, **options)
 
-
-class DelayLine:
-    """A FIFO of ``delay`` commands: ``push(u_k)`` returns the command to apply now.
-
-    Identical to the ``pending`` list of :func:`stewart_sim.closed_loop.run_closed_loop`: with
-    ``delay = d`` the first ``d`` pushes return ``u0``, then each returns the command pushed ``d``
-    calls before.
-
-    :param delay: computation delay in samples (>= 0).
-    :param u0: command (6,) applied before the first computed one arrives.
-    """
-
-    def __init__(self, delay, u0):
-        if isinstance(delay, bool) or int(delay) != delay or delay < 0:
-            raise InputError(f'delay = {delay!r} must be an integer number of samples >= 0')
-        self.delay = int(delay)
-        self._queue = deque()
-        self.fill(u0)
-
-    def fill(self, u):
-        """Replace every queued command with ``u`` (e.g. the safe state after a timeout)."""
-        u = np.array(u, dtype=np.float64)
-        self._queue = deque(u.copy() for _ in range(self.delay))
-
-    def push(self, u):
-        """Queue ``u`` (6,) and return the command to apply over the current period."""
-        u = np.array(u, dtype=np.float64)
-        if not self.delay:
-            return u
-        self._queue.append(u)
-        return self._queue.popleft()

@@ -6,8 +6,10 @@ The controller samples ``leg_state`` at ``t_k = k T_s``, computes its command, a
 reaches the valves ``delay`` samples later (default: the preset's one sample of computation
 delay), held over each period (zero-order hold) — exactly as the controller node runs against the
 plant node in lockstep. The experiments, the tests and the ROS nodes' reference results use this.
+The delay is a :class:`DelayLine`, the plant node's too.
 """
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,38 @@ class ClosedLoopResult:
     def error(self):
         """Tracking error ``l_d - l`` (K, n) [m]."""
         return self.setpoint - self.length
+
+
+class DelayLine:
+    """A FIFO of ``delay`` commands: ``push(u_k)`` returns the command to apply now.
+
+    With ``delay = d`` the first ``d`` pushes return ``u0``, then each returns the command pushed
+    ``d`` calls before: the command computed at sample ``k`` is applied over
+    ``[t_{k+d}, t_{k+d+1})``. :func:`run_closed_loop` and the plant node both delay with it.
+
+    :param delay: computation delay in samples (an integer >= 0).
+    :param u0: command (n,) applied before the first computed one arrives (normalised spool).
+    """
+
+    def __init__(self, delay, u0):
+        if isinstance(delay, bool) or int(delay) != delay or delay < 0:
+            raise InputError(f'delay = {delay!r} must be an integer number of samples >= 0')
+        self.delay = int(delay)
+        self._queue = deque()
+        self.fill(u0)
+
+    def fill(self, u):
+        """Replace every queued command with ``u`` (n,) (e.g. the safe state after a timeout)."""
+        u = np.array(u, dtype=np.float64)
+        self._queue = deque(u.copy() for _ in range(self.delay))
+
+    def push(self, u):
+        """Queue ``u`` (n,) and return the command (n,) to apply over the current period."""
+        u = np.array(u, dtype=np.float64)
+        if not self.delay:
+            return u
+        self._queue.append(u)
+        return self._queue.popleft()
 
 
 def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None, delay=None,
@@ -93,7 +127,7 @@ def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None
     spool = np.empty((k_total, n))
     fault = np.zeros((k_total, n), dtype=bool)
     states = np.empty((k_total, x.size)) if record_states else None
-    pending = [u0] * delay
+    pending = DelayLine(delay, u0)
     law.reset()
     for k in range(k_total):
         y = plant.leg_state(x)
@@ -104,11 +138,7 @@ def run_closed_loop(plant, law, setpoints, *, x0=None, u0=None, feedforward=None
         u = law.update(sp[k], y, None if ff is None else ff[k])
         cmd[k] = u
         fault[k] = law.fault
-        if delay:
-            pending.append(u)
-            u_apply = pending.pop(0)
-        else:
-            u_apply = u
+        u_apply = pending.push(u)
         applied[k] = u_apply
         plant.step_zoh(x, u_apply)
     t = np.arange(k_total) * plant.control_period

@@ -74,7 +74,8 @@ from stewart_platform.ros import runtime
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.errors import StewartError
 from stewart_platform.ros.params import NodeParam, NodeParameters, ParameterError
-from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, make_backend
+from stewart_sim.backends import BACKENDS, SAFE_COMMAND, make_backend
+from stewart_sim.closed_loop import DelayLine
 
 MODES = ('lockstep', 'realtime')
 #: Lockstep states.

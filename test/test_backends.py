@@ -9,8 +9,8 @@ from stewart_control.laws import make_law
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 from stewart_platform.preset import load_preset
-from stewart_sim.backends import BACKENDS, SAFE_COMMAND, DelayLine, SimBackend, make_backend
-from stewart_sim.closed_loop import run_closed_loop
+from stewart_sim.backends import BACKENDS, SAFE_COMMAND, SimBackend, make_backend
+from stewart_sim.closed_loop import DelayLine, run_closed_loop
 from stewart_sim.plant import Plant
 from stewart_control.trajectories import sine
 
