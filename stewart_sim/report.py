@@ -140,11 +140,78 @@ def style_leg_axis(ax, leg, ylabel):
         ax.set_xlabel('time [s]')
 
 
-def finish_bode_axes(axes, f, coherence, band, ylabel, coherence_min, fmax=300.0):
-    """Coherence panel, analysis band, grids and labels of a magnitude / phase / coherence
-    figure (``axes``: the three panels, shared frequency axis [Hz])."""
-    sel = f > 0
-    axes[2].semilogx(f[sel], coherence[sel], color='0.2', lw=1.0)
+PHASES = ('wrapped', 'unwrapped')
+
+
+def bode_panels(fig, f, measured, coherence, curves, band, ylabel, coherence_min, *,
+                phase='wrapped', phase_top_deg=30.0, db=True, scale=1.0, lw=1.4, fmax=300.0):
+    """Magnitude, phase and coherence panels of a measured frequency response and model curves.
+
+    Three panels on ``fig`` with a shared log frequency axis: the measurement (grey dots) and the
+    curves (lines) in magnitude and phase, then the coherence with the ``coherence_min`` line;
+    the analysis ``band`` shaded. Only bins with ``f > 0`` and a finite measurement are drawn.
+
+    :param fig: :class:`~matplotlib.figure.Figure` (see :func:`new_figure`).
+    :param f: frequencies (F,) [Hz], increasing.
+    :param measured: measured response (F,) complex (e.g. an H1 estimate).
+    :param coherence: its coherence (F,) [-].
+    :param curves: ``[(label, h (F,) complex, matplotlib style), ...]``.
+    :param band: ``(f_lo, f_hi)`` [Hz] of the analysis.
+    :param ylabel: magnitude axis label.
+    :param coherence_min: the coherence threshold drawn [-].
+    :param phase: ``'wrapped'``: every phase wrapped into ``[phase_top_deg - 360,
+        phase_top_deg)`` deg, the axis that window; ``'unwrapped'``: unwrapped along ``f``, each
+        curve shifted by whole turns onto the measurement's branch at the first bin, the axis the
+        curves' span widened to multiples of 60 deg plus 60 deg each side.
+    :param phase_top_deg: top of the wrapped phase window [deg].
+    :param db: magnitude as ``20 log10(scale |H|)`` [dB] on a linear axis, else ``scale |H|`` on a
+        log axis.
+    :param scale: magnitude factor (unit conversion, e.g. 1e-6 for Pa -> MPa).
+    :param lw: line width of the curves [pt].
+    :param fmax: right end of the frequency axis [Hz] (at most ``f[-1]``).
+    :returns: the three axes (magnitude, phase, coherence).
+    """
+    if phase not in PHASES:
+        raise ValueError(f'phase must be one of {PHASES}, got {phase!r}')
+    axes = fig.subplots(3, 1, sharex=True)
+    sel = (f > 0) & np.isfinite(measured)
+    fm = f[sel]
+
+    def magnitude(ax, h, *args, **kwargs):
+        mag = scale * np.abs(h)
+        if db:
+            ax.semilogx(fm, 20 * np.log10(mag), *args, **kwargs)
+        else:
+            ax.loglog(fm, mag, *args, **kwargs)
+
+    def wrapped(h):
+        return (np.degrees(np.angle(h)) - phase_top_deg) % 360.0 - (360.0 - phase_top_deg)
+
+    magnitude(axes[0], measured[sel], '.', ms=2, color='0.4', label='measured (H1)')
+    if phase == 'wrapped':
+        axes[1].semilogx(fm, wrapped(measured[sel]), '.', ms=2, color='0.4')
+    else:
+        ref = np.unwrap(np.angle(measured[sel]))
+        axes[1].semilogx(fm, np.degrees(ref), '.', ms=2, color='0.4')
+    for label, h, style in curves:
+        hh = h[sel]
+        magnitude(axes[0], hh, style, lw=lw, label=label)
+        if phase == 'wrapped':
+            ph = wrapped(hh)
+        else:
+            ph = np.unwrap(np.angle(hh))
+            # same branch as the measurement at the first bin
+            ph = np.degrees(ph + 2.0 * np.pi * np.round((ref[0] - ph[0]) / (2.0 * np.pi)))
+        axes[1].semilogx(fm, ph, style, lw=lw)
+    if phase == 'wrapped':
+        axes[1].set_ylim(phase_top_deg - 360.0, phase_top_deg)
+        axes[1].set_yticks(np.arange(phase_top_deg - 330.0, phase_top_deg + 1.0, 60.0))
+    elif curves:    # the phase axis spans the model curves (noise beyond the band is off it)
+        lo = min(np.degrees(np.unwrap(np.angle(h[sel]))).min() for _, h, _ in curves)
+        hi = max(np.degrees(np.unwrap(np.angle(h[sel]))).max() for _, h, _ in curves)
+        axes[1].set_ylim(60.0 * math.floor(lo / 60.0) - 60.0, 60.0 * math.ceil(hi / 60.0) + 60.0)
+    coh = np.where(sel, coherence, np.nan)[f > 0]
+    axes[2].semilogx(f[f > 0], coh, color='0.2', lw=1.0)
     axes[2].axhline(coherence_min, color='r', lw=0.6, ls=':')
     for ax in axes:
         ax.axvspan(*band, color='0.93', zorder=0)
@@ -154,5 +221,6 @@ def finish_bode_axes(axes, f, coherence, band, ylabel, coherence_min, fmax=300.0
     axes[2].set_ylabel('coherence')
     axes[2].set_ylim(0.0, 1.05)
     axes[2].set_xlabel('frequency [Hz]')
-    axes[2].set_xlim(0.5, fmax)
+    axes[2].set_xlim(0.5, min(fmax, float(f[-1])))
     axes[0].legend(loc='lower left', fontsize=8)
+    return axes

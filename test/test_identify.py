@@ -13,6 +13,7 @@ from stewart_platform.errors import InputError
 from stewart_platform.preset import load_preset
 from stewart_sim import sysid as ident
 from stewart_sim import linearize as lin
+from stewart_sim import report
 from stewart_sim.experiments import noise_identification as ident_exp
 from stewart_sim.plant import Plant
 
@@ -131,6 +132,58 @@ def test_frequency_response_matrix_and_leg_space_modes():
     # the undamped frequencies of K against M
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(mass, stiff)).real)
     assert [r[0] for r in ref] == pytest.approx(list(np.sqrt(w2) / (2 * math.pi)), rel=0.01)
+
+
+def _bode_case():
+    """A lag (three poles at 20 Hz, 2 ms delay) turned so that its phase at the first bin above
+    0 Hz is just below +180 deg, measured with one bad bin, and a model curve 0.02 rad ahead:
+    just past +180 deg there, i.e. at -180 deg + 0.01 rad before unwrapping."""
+    f = np.linspace(0.0, 250.0, 501)
+    s = 2j * np.pi * f
+    lag = np.exp(-0.002 * s) / (1.0 + s / (2 * np.pi * 20.0)) ** 3
+    lag_phase = -3.0 * np.arctan(f / 20.0) - 2 * np.pi * f * 0.002                # [rad]
+    true = np.pi - 0.01 + lag_phase - lag_phase[1]
+    measured = np.exp(1j * (np.pi - 0.01 - lag_phase[1])) * lag
+    measured[7] = np.nan
+    curve = np.exp(1j * (np.pi + 0.01 - lag_phase[1])) * lag
+    return f, measured, curve, true
+
+
+@pytest.mark.parametrize('phase', ['wrapped', 'unwrapped'])
+def test_bode_panels_phase_treatment(phase):
+    """Wrapped: every phase in [-330, 30) deg and equal to the true one modulo 360. Unwrapped:
+    the measurement is the continuous phase and the curve is put on its branch (0.02 rad
+    ahead, not a turn away), the axis limits multiples of 60 deg. Bins with f = 0 or a non-finite
+    measurement are left out; the magnitude is 20 log10 |H| (or scale |H| on log axes)."""
+    f, measured, curve, true = _bode_case()
+    keep = (f > 0) & np.isfinite(measured)
+    fig = report.new_figure()
+    axes = report.bode_panels(fig, f, measured, np.full(f.size, 0.95), [('model', curve, 'C1-')],
+                              (1.0, 100.0), '|H|', 0.9, phase=phase, db=(phase == 'wrapped'),
+                              scale=1.0 if phase == 'wrapped' else 1e-3)
+    (m_mag, c_mag), (m_ph, c_ph) = axes[0].get_lines(), axes[1].get_lines()
+    np.testing.assert_array_equal(m_mag.get_xdata(), f[keep])
+    if phase == 'wrapped':
+        np.testing.assert_allclose(m_mag.get_ydata(), 20 * np.log10(np.abs(measured[keep])))
+        for line, offset in ((m_ph, 0.0), (c_ph, 0.02)):
+            y = line.get_ydata()
+            assert np.all((y >= -330.0) & (y < 30.0))
+            turns = (y - np.degrees(true[keep] + offset)) / 360.0
+            np.testing.assert_allclose(turns, np.round(turns), atol=1e-9)
+        assert axes[1].get_ylim() == (-330.0, 30.0)
+    else:
+        assert axes[0].get_yscale() == 'log'
+        np.testing.assert_allclose(c_mag.get_ydata(), 1e-3 * np.abs(curve[keep]))
+        np.testing.assert_allclose(m_ph.get_ydata(), np.degrees(true[keep]), atol=1e-9)
+        np.testing.assert_allclose(c_ph.get_ydata(), np.degrees(true[keep] + 0.02), atol=1e-9)
+        lo, hi = axes[1].get_ylim()
+        assert lo % 60.0 == 0.0 and hi % 60.0 == 0.0
+    coherence = axes[2].get_lines()[0].get_ydata()
+    assert np.isnan(coherence[6]) and np.all(coherence[np.arange(coherence.size) != 6] == 0.95)
+    assert axes[2].get_xlim()[1] == 250.0
+    with pytest.raises(ValueError, match='phase'):
+        report.bode_panels(report.new_figure(), f, measured, f, [], (1.0, 2.0), '', 0.9,
+                           phase='folded')
 
 
 def test_bad_input_raises_clear_errors():

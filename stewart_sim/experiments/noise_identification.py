@@ -349,37 +349,18 @@ def analyse_mimo(platform, plant, rec, nperseg):
 
 
 # -- plots -------------------------------------------------------------------------------------
-def _phase_deg(h):
-    """Phase in [-330, 30) deg (both responses lag by less than 330 deg in the plot range)."""
-    return (np.degrees(np.angle(h)) - 30.0) % 360.0 - 330.0
-
-
-def _bode(fig, f, measured, coherence, curves, title, ylabel, band):
-    axes = fig.subplots(3, 1, sharex=True)
-    sel = f > 0
-    axes[0].semilogx(f[sel], 20 * np.log10(np.abs(measured[sel])), '.', ms=2, color='0.4',
-                     label='measured (H1)')
-    axes[1].semilogx(f[sel], _phase_deg(measured[sel]), '.', ms=2, color='0.4')
-    for label, h, style in curves:
-        axes[0].semilogx(f[sel], 20 * np.log10(np.abs(h[sel])), style, lw=1.4, label=label)
-        axes[1].semilogx(f[sel], _phase_deg(h[sel]), style, lw=1.4)
-    axes[1].set_ylim(-330.0, 30.0)
-    axes[1].set_yticks(np.arange(-300.0, 31.0, 60.0))
-    report.finish_bode_axes(axes, f, coherence, band, ylabel, COHERENCE_MIN)
-    axes[0].set_title(title)
-
-
 def _plot_valve(path, heave):
     p = heave['_plot']
     fr, valve = p['valve_fr'], p['valve']
     xmax = heave['valve']['model']['gain_m']
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr.f, fr.H / xmax, fr.coherence,
-          [('fitted', valve.response(fr.f, p['hold']) / xmax, 'C0-'),
-           ('model (eq. 30)', ident.valve_response(fr.f, *p['model_valve'], hold_s=p['hold'])
-            / xmax, 'C1--')],
-          'Figure 6: D/A command to valve opening, X_v / (X_max u)', '|X_v / (X_max u)| [dB]',
-          VALVE_BAND_HZ)
+    axes = report.bode_panels(
+        fig, fr.f, fr.H / xmax, fr.coherence,
+        [('fitted', valve.response(fr.f, p['hold']) / xmax, 'C0-'),
+         ('model (eq. 30)', ident.valve_response(fr.f, *p['model_valve'], hold_s=p['hold'])
+          / xmax, 'C1--')],
+        VALVE_BAND_HZ, '|X_v / (X_max u)| [dB]', COHERENCE_MIN, phase='wrapped')
+    axes[0].set_title('Figure 6: D/A command to valve opening, X_v / (X_max u)')
     fig.tight_layout()
     report.save_figure(fig, path)
 
@@ -388,13 +369,14 @@ def _plot_cylinder(path, heave):
     p = heave['_plot']
     fr, cyl = p['cyl_fr'], p['cyl']
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr.f, fr.H, fr.coherence,
-          [('fitted', cyl.response(fr.f), 'C0-'),
-           ('model (eq. 31 with K_c)', ident.cylinder_response(fr.f, *p['model_cyl']), 'C1--'),
-           ('model (eq. 31, K_c = 0, in-lap K_q)',
-            ident.cylinder_response(fr.f, *p['model_cyl_eq31']), 'C2:')],
-          'Figure 7: valve opening to leg length, l / X_v (heave)', '|l / X_v| [dB]',
-          CYLINDER_BAND_HZ)
+    axes = report.bode_panels(
+        fig, fr.f, fr.H, fr.coherence,
+        [('fitted', cyl.response(fr.f), 'C0-'),
+         ('model (eq. 31 with K_c)', ident.cylinder_response(fr.f, *p['model_cyl']), 'C1--'),
+         ('model (eq. 31, K_c = 0, in-lap K_q)',
+          ident.cylinder_response(fr.f, *p['model_cyl_eq31']), 'C2:')],
+        CYLINDER_BAND_HZ, '|l / X_v| [dB]', COHERENCE_MIN, phase='wrapped')
+    axes[0].set_title('Figure 7: valve opening to leg length, l / X_v (heave)')
     fig.tight_layout()
     report.save_figure(fig, path)
 

@@ -237,55 +237,36 @@ def identify_run(platform, t_ns, log_ns, leg_state, vc_log_ns, vc, *, delay=None
 
 
 # -- plots -------------------------------------------------------------------------------------
-def _bode(fig, f, measured, coherence, curves, title, ylabel, band, unit_scale=1.0):
-    from stewart_sim import report
-    from stewart_sim.experiments.noise_identification import COHERENCE_MIN
-    axes = fig.subplots(3, 1, sharex=True)
-    sel = (f > 0) & np.isfinite(measured)
-    fm = f[sel]
-    ref = np.unwrap(np.angle(measured[sel]))
-    axes[0].loglog(fm, unit_scale * np.abs(measured[sel]), '.', ms=2, color='0.4',
-                   label='measured (H1)')
-    axes[1].semilogx(fm, np.degrees(ref), '.', ms=2, color='0.4')
-    for label, h, style in curves:
-        hh = h[sel]
-        ph = np.unwrap(np.angle(hh))
-        # same branch as the measurement at the first bin
-        ph += 2.0 * np.pi * np.round((ref[0] - ph[0]) / (2.0 * np.pi))
-        axes[0].loglog(fm, unit_scale * np.abs(hh), style, lw=1.3, label=label)
-        axes[1].semilogx(fm, np.degrees(ph), style, lw=1.3)
-    if curves:      # the phase axis spans the model curves (noise beyond the band is off it)
-        lo = min(np.degrees(np.unwrap(np.angle(h[sel]))).min() for _, h, _ in curves)
-        hi = max(np.degrees(np.unwrap(np.angle(h[sel]))).max() for _, h, _ in curves)
-        axes[1].set_ylim(60.0 * math.floor(lo / 60.0) - 60.0, 60.0 * math.ceil(hi / 60.0) + 60.0)
-    report.finish_bode_axes(axes, f, np.where(sel, coherence, np.nan), band, ylabel,
-                            COHERENCE_MIN, fmax=min(300.0, float(f[-1])))
-    axes[0].set_title(title, fontsize=10)
+#: The Bode panels of the bag tool: |H| on log axes, the phase unwrapped.
+_BODE = {'phase': 'unwrapped', 'db': False, 'lw': 1.3}
 
 
 def write_plots(out, result):
     """``identify_length.png`` and ``identify_pressure.png`` into ``out``."""
     from stewart_sim import sysid as ident
     from stewart_sim import report
+    from stewart_sim.experiments.noise_identification import COHERENCE_MIN
     p = result['_plot']
     fr, fr_p, fit, hold = p['fr'], p['fr_p'], p['fit'], p['hold']
     model = ident.valve_cylinder_response(fr.f, *p['model'], hold_s=hold)
     fitted = fit.response(fr.f, hold)
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr.f, fr.H, fr.coherence,
-          [('fitted', fitted, 'C0-'), ('model (preset, K_c, K_q equivalent)', model, 'C1--')],
-          'valve_command to leg length, heave (six-leg means): l / u', '|l / u| [m]',
-          result['fitted']['band_hz'])
+    axes = report.bode_panels(
+        fig, fr.f, fr.H, fr.coherence,
+        [('fitted', fitted, 'C0-'), ('model (preset, K_c, K_q equivalent)', model, 'C1--')],
+        result['fitted']['band_hz'], '|l / u| [m]', COHERENCE_MIN, **_BODE)
+    axes[0].set_title('valve_command to leg length, heave (six-leg means): l / u', fontsize=10)
     fig.tight_layout()
     report.save_figure(fig, out / FILES['length_plot'])
     s = 2j * math.pi * fr_p.f
     force = (p['mass'] * s * s + p['friction'] * s) / p['area']
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr_p.f, fr_p.H, fr_p.coherence,
-          [('fitted chain x (M s^2 + B s) / A', force * fit.response(fr_p.f, hold), 'C0-'),
-           ('model x (M s^2 + B s) / A', force * model, 'C1--')],
-          'valve_command to blind-end pressure, heave: P_c / u', '|P_c / u| [MPa]',
-          result['fitted']['band_hz'], unit_scale=1e-6)
+    axes = report.bode_panels(
+        fig, fr_p.f, fr_p.H, fr_p.coherence,
+        [('fitted chain x (M s^2 + B s) / A', force * fit.response(fr_p.f, hold), 'C0-'),
+         ('model x (M s^2 + B s) / A', force * model, 'C1--')],
+        result['fitted']['band_hz'], '|P_c / u| [MPa]', COHERENCE_MIN, scale=1e-6, **_BODE)
+    axes[0].set_title('valve_command to blind-end pressure, heave: P_c / u', fontsize=10)
     fig.tight_layout()
     report.save_figure(fig, out / FILES['pressure_plot'])
     return {'length_plot': FILES['length_plot'], 'pressure_plot': FILES['pressure_plot']}
