@@ -162,7 +162,7 @@ def bode_panels(fig, f, measured, coherence, curves, band, ylabel, coherence_min
     :param phase: ``'wrapped'``: every phase wrapped into ``[phase_top_deg - 360,
         phase_top_deg)`` deg, the axis that window; ``'unwrapped'``: unwrapped along ``f``, each
         curve shifted by whole turns onto the measurement's branch at the first bin, the axis the
-        curves' span widened to multiples of 60 deg plus 60 deg each side.
+        span of the curves as drawn, widened to multiples of 60 deg plus 60 deg each side.
     :param phase_top_deg: top of the wrapped phase window [deg].
     :param db: magnitude as ``20 log10(scale |H|)`` [dB] on a linear axis, else ``scale |H|`` on a
         log axis.
@@ -187,6 +187,7 @@ def bode_panels(fig, f, measured, coherence, curves, band, ylabel, coherence_min
     def wrapped(h):
         return (np.degrees(np.angle(h)) - phase_top_deg) % 360.0 - (360.0 - phase_top_deg)
 
+    drawn = []                          # the curves' phases as drawn [deg]
     magnitude(axes[0], measured[sel], '.', ms=2, color='0.4', label='measured (H1)')
     if phase == 'wrapped':
         axes[1].semilogx(fm, wrapped(measured[sel]), '.', ms=2, color='0.4')
@@ -203,12 +204,13 @@ def bode_panels(fig, f, measured, coherence, curves, band, ylabel, coherence_min
             # same branch as the measurement at the first bin
             ph = np.degrees(ph + 2.0 * np.pi * np.round((ref[0] - ph[0]) / (2.0 * np.pi)))
         axes[1].semilogx(fm, ph, style, lw=lw)
+        drawn.append(ph)
     if phase == 'wrapped':
         axes[1].set_ylim(phase_top_deg - 360.0, phase_top_deg)
         axes[1].set_yticks(np.arange(phase_top_deg - 330.0, phase_top_deg + 1.0, 60.0))
     elif curves:    # the phase axis spans the model curves (noise beyond the band is off it)
-        lo = min(np.degrees(np.unwrap(np.angle(h[sel]))).min() for _, h, _ in curves)
-        hi = max(np.degrees(np.unwrap(np.angle(h[sel]))).max() for _, h, _ in curves)
+        lo = min(ph.min() for ph in drawn)
+        hi = max(ph.max() for ph in drawn)
         axes[1].set_ylim(60.0 * math.floor(lo / 60.0) - 60.0, 60.0 * math.ceil(hi / 60.0) + 60.0)
     coh = np.where(sel, coherence, np.nan)[f > 0]
     axes[2].semilogx(f[f > 0], coh, color='0.2', lw=1.0)

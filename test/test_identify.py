@@ -153,7 +153,7 @@ def _bode_case():
 def test_bode_panels_phase_treatment(phase):
     """Wrapped: every phase in [-330, 30) deg and equal to the true one modulo 360. Unwrapped:
     the measurement is the continuous phase and the curve is put on its branch (0.02 rad
-    ahead, not a turn away), the axis limits multiples of 60 deg. Bins with f = 0 or a non-finite
+    ahead, not a turn away), the axis spanning the curve as drawn. Bins with f = 0 or a non-finite
     measurement are left out; the magnitude is 20 log10 |H| (or scale |H| on log axes)."""
     f, measured, curve, true = _bode_case()
     keep = (f > 0) & np.isfinite(measured)
@@ -178,6 +178,8 @@ def test_bode_panels_phase_treatment(phase):
         np.testing.assert_allclose(c_ph.get_ydata(), np.degrees(true[keep] + 0.02), atol=1e-9)
         lo, hi = axes[1].get_ylim()
         assert lo % 60.0 == 0.0 and hi % 60.0 == 0.0
+        assert lo <= c_ph.get_ydata().min() - 60.0 and hi >= c_ph.get_ydata().max() + 60.0
+        assert hi - lo < np.ptp(c_ph.get_ydata()) + 240.0
     coherence = axes[2].get_lines()[0].get_ydata()
     assert np.isnan(coherence[6]) and np.all(coherence[np.arange(coherence.size) != 6] == 0.95)
     assert axes[2].get_xlim()[1] == 250.0
