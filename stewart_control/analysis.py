@@ -45,7 +45,7 @@ import numpy as np
 from scipy import linalg
 
 from stewart_platform import hydraulics
-from stewart_platform.dynamics import heave_mass, mass_matrix_and_bias, pack_params
+from stewart_platform.dynamics import heave_mass, mode_mass_matrix
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
 
@@ -348,25 +348,10 @@ class OilSpringMode:
 
 
 def oil_stiffness(platform):
-    """Single-leg oil stiffness at home ``k_h = beta A^2 / V_0`` [N/m]."""
-    act, geo = platform.actuator, platform.geometry
-    length = float(np.mean(leg_lengths(geo, geo.home_pose)))
-    volume = act.bore_area * (length - geo.l_min) + act.dead_volume
-    return act.bulk_modulus * act.bore_area ** 2 / volume
-
-
-def _mass_matrix(platform, payload_mass, mass_model):
+    """Single-leg oil stiffness at home ``k_h = beta A^2 / V_0`` [N/m] (at the mean home leg
+    length, :func:`stewart_platform.hydraulics.oil_stiffness`)."""
     geo = platform.geometry
-    params = pack_params(platform, payload_mass)
-    if mass_model not in ('parameters', 'exact', 'paper', 'none'):
-        raise InputError("mass_model must be 'parameters', 'exact', 'paper' or 'none', "
-                         f'got {mass_model!r}')
-    legs = 'none' if mass_model == 'parameters' else mass_model
-    m_mat, _, jac = mass_matrix_and_bias(platform, geo.home_pose, np.zeros(6), legs=legs,
-                                         params=params)
-    if mass_model == 'parameters':
-        m_mat = m_mat + platform.legs.m_l * jac.T @ jac
-    return m_mat, jac
+    return hydraulics.oil_stiffness(platform, float(np.mean(leg_lengths(geo, geo.home_pose))))
 
 
 def oil_spring_modes(platform, payload_mass=0.0, mass_model='parameters'):
@@ -378,7 +363,7 @@ def oil_spring_modes(platform, payload_mass=0.0, mass_model='parameters'):
         rotation about their joints adds inertia to the sway modes).
     :returns: list of :class:`OilSpringMode`, by increasing frequency.
     """
-    m_mat, jac = _mass_matrix(platform, payload_mass, mass_model)
+    m_mat, jac = mode_mass_matrix(platform, mass_model=mass_model, payload_mass=payload_mass)
     k_h = oil_stiffness(platform)
     w2, vec = linalg.eigh(k_h * jac.T @ jac, m_mat)
     out = []
@@ -409,7 +394,7 @@ def cartesian_response(platform, law, kv, freqs, axis, payload_mass=0.0, mass_mo
     :param mass_model: see :func:`oil_spring_modes` (default ``'exact'``, as the plant).
     :param kwargs: see :func:`discrete_loop`.
     """
-    m_mat, jac = _mass_matrix(platform, payload_mass, mass_model)
+    m_mat, jac = mode_mass_matrix(platform, mass_model=mass_model, payload_mass=payload_mass)
     jinv = np.linalg.inv(jac)
     m_leg = jinv.T @ m_mat @ jinv
     m_j, phi = np.linalg.eigh(0.5 * (m_leg + m_leg.T))

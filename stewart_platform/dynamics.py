@@ -166,6 +166,34 @@ def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):
     return mass, bias, jac
 
 
+#: Mass models of the oil-spring hand method (:func:`mode_mass_matrix`).
+MASS_MODELS = ('parameters', 'exact', 'paper', 'none')
+
+
+def mode_mass_matrix(platform, pose=None, *, mass_model='parameters', payload_mass=0.0):
+    """Mass matrix ``M`` (6, 6) and Jacobian ``J`` (6, 6) at rest at ``pose`` for the oil-spring
+    modes of ``K = k_h J^T J`` (``parameters.md`` section 4.2).
+
+    :param pose: (6,) [m, rad], default home.
+    :param mass_model: ``'parameters'``: the platform alone plus ``m_rod J^T J`` (the rods move
+        with the legs' length, nothing rotates with the legs), as ``parameters.md`` does;
+        ``'exact'``, ``'paper'``, ``'none'``: :func:`mass_matrix_and_bias` with that leg model.
+    :param payload_mass: extra mass at the platform CoM [kg].
+    :returns: ``(M [kg, kg m, kg m^2], J [-, m])`` in the twist ``(v, omega)``.
+    :raises InputError: for an unknown mass model.
+    """
+    if mass_model not in MASS_MODELS:
+        raise InputError("mass model must be 'parameters', 'exact', 'paper' or 'none', "
+                         f'got {mass_model!r}')
+    pose = platform.geometry.home_pose if pose is None else pose
+    legs = 'none' if mass_model == 'parameters' else mass_model
+    m_mat, _, jac = mass_matrix_and_bias(platform, pose, np.zeros(6), legs=legs,
+                                         params=pack_params(platform, payload_mass))
+    if mass_model == 'parameters':
+        m_mat = m_mat + platform.legs.m_l * jac.T @ jac
+    return m_mat, jac
+
+
 def energy(platform, poses, twists, *, legs='exact', payload_mass=0.0):
     """Kinetic and potential energy of platform and legs, each (N,) or scalar [J].
 

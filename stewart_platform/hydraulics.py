@@ -206,6 +206,21 @@ def home_pressure(platform, *, legs, payload_mass=0.0):
     return float(np.mean(holding_pressures(platform, legs=legs, payload_mass=payload_mass)))
 
 
+def oil_volume(platform, length=None):
+    """Blind-end oil volume ``V_0 = A (l - l_min) + V_dead`` [m^3] of a leg of ``length`` [m]
+    (default mid-stroke); the plant's :func:`chamber_volume` without its floor."""
+    act, geo = platform.actuator, platform.geometry
+    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
+    return act.bore_area * (length - geo.l_min) + act.dead_volume
+
+
+def oil_stiffness(platform, length=None):
+    """Single-leg oil stiffness ``k_h = beta A^2 / V_0`` [N/m] at ``length`` [m] (default
+    mid-stroke); ``V_0`` is :func:`oil_volume`."""
+    act = platform.actuator
+    return act.bulk_modulus * act.bore_area ** 2 / oil_volume(platform, length)
+
+
 @dataclass(frozen=True)
 class OperatingPoint:
     """Linearisation coefficients of one leg at a pressure and spool position.
@@ -342,10 +357,11 @@ class LegLinearModel:
 
 
 def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_lap=False):
-    """Eq. 31 for one leg carrying ``mass`` at ``length`` (default home) and pressure ``p_c``.
+    """Eq. 31 for one leg carrying ``mass`` at ``length`` (default mid-stroke), pressure ``p_c``.
 
     :param mass: load mass M on the leg [kg] (e.g. the heave-equivalent mass).
-    :param length: leg length [m]; the oil volume is ``A (l - l_min) + V_dead``.
+    :param length: leg length [m] (default mid-stroke); the oil volume is
+        ``A (l - l_min) + V_dead`` (:func:`oil_volume`).
     :param p_c: blind-end pressure [Pa]; default: the mean static pressure of the platform
         hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``, :func:`home_pressure`).
     :param x_v: spool position [m], default the null spool at ``p_c``.
@@ -353,15 +369,14 @@ def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_la
     :returns: :class:`LegLinearModel` with ``omega_h = A sqrt(beta / (V_0 M))`` and
         ``xi_h = B / (2 A) sqrt(V_0 / (beta M))``.
     """
-    act, geo = platform.actuator, platform.geometry
+    act = platform.actuator
     if not (np.isfinite(mass) and mass > 0.0):
         raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
-    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
     area = act.bore_area
     if p_c is None:
         p_c = home_pressure(platform, legs='none')
     op = operating_point(platform, p_c, x_v)
-    volume = area * (length - geo.l_min) + act.dead_volume
+    volume = oil_volume(platform, length)
     beta = act.bulk_modulus
     omega_h = area * math.sqrt(beta / (volume * mass))
     xi_h = act.viscous_friction / (2.0 * area) * math.sqrt(volume / (beta * mass))

@@ -32,7 +32,8 @@ modes of the leaking valves), and the pose coordinate that dominates the mode's 
 (kinetic-energy shares with :func:`pose_weights`).
 
 :func:`oil_spring_modes` is the hand method of ``parameters.md`` section 4.2: the undamped modes of
-``K = k_h J^T J`` (``k_h = beta A^2 / V_0``) against a mass matrix, with proportional damping
+``K = k_h J^T J`` (``k_h = beta A^2 / V_0``, :func:`stewart_platform.hydraulics.oil_stiffness`)
+against a mass matrix, with proportional damping
 ``C = B J^T J``; :func:`heave_modal_mass` is the single-leg mass that the heave mode sees.
 """
 
@@ -41,10 +42,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from stewart_platform import dynamics
+from stewart_platform import dynamics, hydraulics
 from stewart_platform.errors import InputError
 from stewart_platform.conventions import AXES, LEG_NAMES
-from stewart_platform.kinematics import mean_leg_cosine
+from stewart_platform.kinematics import leg_lengths, mean_leg_cosine
 from stewart_platform.rotations import quaternion_exp, quaternion_multiply
 
 from stewart_sim import plant as plant_mod
@@ -340,31 +341,16 @@ def pose_jacobian(plant, x0=None):
 
 
 # -- the hand method of parameters.md and the heave mass ---------------------------------------
-def oil_volume(platform, length=None):
-    """Blind-end oil volume ``V_0 = A (l - l_min) + V_dead`` [m^3] at ``length`` (default
-    mid-stroke) [m]."""
-    act, geo = platform.actuator, platform.geometry
-    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
-    return act.bore_area * (length - geo.l_min) + act.dead_volume
-
-
-def oil_stiffness(platform, length=None):
-    """Single-leg oil stiffness ``k_h = beta A^2 / V_0`` [N/m] at ``length`` (default mid-stroke).
-
-    ``V_0`` is :func:`oil_volume`.
-    """
-    act = platform.actuator
-    return act.bulk_modulus * act.bore_area ** 2 / oil_volume(platform, length)
-
-
 def oil_spring_modes(platform, mass='parameters', pose=None, payload_mass=0.0):
     """Undamped 6-DOF oil-spring modes of ``K = k_h J^T J`` against a mass matrix.
 
     :param platform: :class:`stewart_platform.preset.Platform`.
     :param mass: ``'parameters'``: the platform's own mass matrix plus ``m_rod J^T J`` (the rods
         move with the legs' length), as ``parameters.md`` section 4.2 does; ``'exact'``,
-        ``'paper'``, ``'none'``: the plant's mass matrix with that leg model.
-    :param pose: pose (6,) (default home); ``k_h`` uses the mean leg length at the pose.
+        ``'paper'``, ``'none'``: the plant's mass matrix with that leg model
+        (:func:`stewart_platform.dynamics.mode_mass_matrix`).
+    :param pose: pose (6,) (default home); ``k_h`` (:func:`stewart_platform.hydraulics.
+        oil_stiffness`) uses the mean leg length at the pose.
     :param payload_mass: extra mass at the platform CoM [kg].
     :returns: list of :class:`Mode` (kind ``'oil-spring'``); the damping is the proportional
         ``C = B J^T J``, ``xi = B omega / (2 k_h)``.
@@ -372,17 +358,9 @@ def oil_spring_modes(platform, mass='parameters', pose=None, payload_mass=0.0):
     from scipy import linalg
     geo = platform.geometry
     pose = geo.home_pose if pose is None else np.asarray(pose, dtype=np.float64)
-    params = dynamics.pack_params(platform, payload_mass)
-    legs = 'none' if mass == 'parameters' else mass
-    if legs not in dynamics.LEG_MODELS:
-        raise InputError(f"mass must be 'parameters' or one of {sorted(dynamics.LEG_MODELS)}, "
-                         f'got {mass!r}')
-    m_mat, _, jac = dynamics.mass_matrix_and_bias(platform, pose, np.zeros(6), legs=legs,
-                                                  params=params)
-    if mass == 'parameters':
-        m_mat = m_mat + platform.legs.m_l * jac.T @ jac
-    from stewart_platform.kinematics import leg_lengths
-    k_h = oil_stiffness(platform, float(np.mean(leg_lengths(geo, pose))))
+    m_mat, jac = dynamics.mode_mass_matrix(platform, pose, mass_model=mass,
+                                           payload_mass=payload_mass)
+    k_h = hydraulics.oil_stiffness(platform, float(np.mean(leg_lengths(geo, pose))))
     w2, vec = linalg.eigh(k_h * jac.T @ jac, m_mat)
     weights = np.sqrt(np.diag(m_mat))
     b = platform.actuator.viscous_friction

@@ -90,6 +90,32 @@ def test_heave_mass_is_the_platform_mass_seen_by_a_uniform_leg_motion(request, w
         rel=1e-12)
 
 
+@pytest.mark.parametrize('payload', [0.0, 80.0])
+def test_mode_mass_matrix_models(offset_platform, payload):
+    """'parameters' (parameters.md 4.2): the kinetic energy of a twist is the platform's plus
+    ``m_rod l_dot^2 / 2`` per leg, nothing else of the legs (``l_dot = J nu``); the leg models
+    are the plant's mass matrix, so 'none' is the platform alone."""
+    plat = offset_platform
+    pose = plat.geometry.home_pose + np.array([0.01, -0.02, 0.03, 0.05, -0.03, 0.1])
+    m_par, jac = dyn.mode_mass_matrix(plat, pose, payload_mass=payload)
+    m_none, jac_none = dyn.mode_mass_matrix(plat, pose, mass_model='none', payload_mass=payload)
+    np.testing.assert_allclose(jac, kin.jacobian(plat.geometry, pose), rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(jac_none, jac)
+    rng = np.random.default_rng(3)
+    for nu in rng.normal(size=(4, 6)):
+        ke_rods = plat.legs.m_l * np.sum((jac @ nu) ** 2)
+        assert nu @ m_par @ nu == pytest.approx(nu @ m_none @ nu + ke_rods, rel=1e-12)
+    v = np.array([0.3, -0.2, 0.5, 0.0, 0.0, 0.0])                  # pure translation
+    assert v @ m_none @ v == pytest.approx((plat.body.mass + payload) * v @ v, rel=1e-12)
+    for legs in ('paper', 'exact'):
+        m_legs, _ = dyn.mode_mass_matrix(plat, pose, mass_model=legs, payload_mass=payload)
+        m_ref, _, _ = dyn.mass_matrix_and_bias(plat, pose, np.zeros(6), legs=legs,
+                                               params=dyn.pack_params(plat, payload))
+        np.testing.assert_array_equal(m_legs, m_ref)
+    with pytest.raises(InputError, match='mass model'):
+        dyn.mode_mass_matrix(plat, mass_model='heavy')
+
+
 def test_static_operating_point_of_parameters_md(platform):
     """parameters.md 4.1: null pressure, flow gains, leakage and no-load flows follow from the
     static leg force and the preset's actuator values."""

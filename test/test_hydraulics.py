@@ -214,6 +214,24 @@ def test_leg_linear_model_numbers(platform, mass, omega_h, xi_h):
     assert model.omega_h == pytest.approx(math.sqrt(k_h / mass), rel=1e-12)
 
 
+def test_oil_volume_and_stiffness(platform, hp):
+    """``V_0 = A (l - L)`` with the zero-volume length ``L`` (the plant's chamber volume inside
+    the stroke), mid-stroke by default; ``k_h = beta A^2 / V_0``, the force per metre of a
+    sealed column (``dF = A dP = A beta A dl / V_0``)."""
+    act, geo = platform.actuator, platform.geometry
+    big_l = act.zero_volume_length(geo.l_min)
+    for length in (geo.l_min, 1.1, geo.l_max):
+        vol = hyd.oil_volume(platform, length)
+        assert vol == pytest.approx(act.bore_area * (length - big_l), rel=1e-12)
+        assert vol == pytest.approx(hyd.chamber_volume(length, hp), rel=1e-12)
+        dp = act.bulk_modulus * act.bore_area * 1e-6 / vol              # 1 um of compression
+        assert hyd.oil_stiffness(platform, length) == pytest.approx(act.bore_area * dp / 1e-6,
+                                                                    rel=1e-12)
+    assert hyd.oil_volume(platform) == hyd.oil_volume(platform, 0.5 * (geo.l_min + geo.l_max))
+    assert hyd.leg_linear_model(platform, 38.1, length=1.1).volume == hyd.oil_volume(platform,
+                                                                                    1.1)
+
+
 def _ss_freqresp(ss, w, out=0, inp=0):
     """``C (jw I - A)^-1 B + D`` of a scipy StateSpace, one output/input, at frequencies w."""
     a, b, c, d = ss.A, ss.B, ss.C, ss.D

@@ -122,13 +122,13 @@ def test_parameters_md_method_reproduces_its_table(platform):
     # heave closed form: omega = sqrt(k_h / (m_p / (6 cos^2 alpha) + m_rod))
     mass = lin.heave_modal_mass(platform, 'exact')['parameters']
     l_home = float(np.mean(leg_lengths(platform.geometry, platform.geometry.home_pose)))
-    k_h = lin.oil_stiffness(platform, l_home)
+    k_h = hydraulics.oil_stiffness(platform, l_home)
     assert hand[5].frequency_hz == pytest.approx(math.sqrt(k_h / mass) / (2 * math.pi),
                                                  rel=1e-9)
     # and xi = B / (2 A) sqrt(V_0 / (beta M)), the paper's formula
     act = platform.actuator
     xi = (act.viscous_friction / (2 * act.bore_area)
-          * math.sqrt(lin.oil_volume(platform, l_home) / (act.bulk_modulus * mass)))
+          * math.sqrt(hydraulics.oil_volume(platform, l_home) / (act.bulk_modulus * mass)))
     assert hand[5].damping == pytest.approx(xi, rel=1e-9)
 
 
@@ -143,7 +143,7 @@ def test_full_plant_heave_mode(platform, plant, operating_point, plant_modes):
     k_c = hydraulics.operating_point(platform, float(np.mean(x0[13:19]))).k_c
     l_home = float(np.mean(plant.leg_outputs(x0)[0]))
     area, beta, b = act.bore_area, act.bulk_modulus, act.viscous_friction
-    vol = lin.oil_volume(platform, l_home)
+    vol = hydraulics.oil_volume(platform, l_home)
     a2 = vol * mass / (beta * area ** 2)
     a1 = b * vol / (beta * area ** 2) + k_c * mass / area ** 2
     a0 = 1.0 + k_c * b / area ** 2

@@ -98,8 +98,8 @@ def run(platform, out_dir, args=None):
     plant = Plant(platform, legs='exact', payload_mass=payload)
     x0, _ = plant.equilibrium()
     l_home = float(np.mean(plant.leg_outputs(x0)[0]))
-    k_h = lin.oil_stiffness(platform, l_home)
-    volume = lin.oil_volume(platform, l_home)
+    k_h = hydraulics.oil_stiffness(platform, l_home)
+    volume = hydraulics.oil_volume(platform, l_home)
     k_c = hydraulics.operating_point(platform, float(np.mean(x0[13:19]))).k_c
     stiffening = math.sqrt(1.0 + k_c * act.viscous_friction / act.bore_area ** 2)
 
