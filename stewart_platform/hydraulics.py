@@ -143,6 +143,18 @@ def leg_force(p_c, length, ldot, hp):
 
 
 @njit(**_OPTS)
+def spool_acceleration(command, x_v, xd_v, hp):
+    """Eq. 30: ``X_v_ddot = w_e^2 (u X_max - X_v) - 2 xi_e w_e X_v_dot`` [m/s^2].
+
+    :param command: normalised spool command ``u`` (clipped here to [-1, 1]).
+    :param x_v: spool position [m]; :param xd_v: spool velocity [m/s].
+    """
+    we = hp[H_WE]
+    u = min(max(command, -1.0), 1.0)
+    return we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * xd_v
+
+
+@njit(**_OPTS)
 def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
     """All six legs: leg forces, pressure rates and spool accelerations (eq. 15-30).
 
@@ -155,14 +167,12 @@ def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_o
     :param length, ldot: leg lengths [m] and rates [m/s], (6,).
     :param force_out: written with the leg forces (6,) [N].
     """
-    we = hp[H_WE]
     for i in range(6):
         p_c, x_v = x[i_p + i], x[i_xv + i]
         q = valve_flow(x_v, p_c, hp)
         xdot[i_p + i] = pressure_rate(p_c, q, length[i], ldot[i], hp)
         force_out[i] = leg_force(p_c, length[i], ldot[i], hp)
-        u = min(max(command[i], -1.0), 1.0)
-        xdot[i_xvd + i] = we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * x[i_xvd + i]
+        xdot[i_xvd + i] = spool_acceleration(command[i], x_v, x[i_xvd + i], hp)
 
 
 @njit(**_OPTS)

@@ -137,28 +137,41 @@ PRESSURE_MARGIN = 1e6
 
 
 @njit(**_OPTS)
-def orifice_pole(x, u, hp):
-    """Largest pressure pole ``beta / V_i * K_c,i`` of the six chambers near state ``x`` [1/s].
+def chamber_pole(p_c, x_v, u, hp):
+    """Upper bound of one chamber's pressure pole ``beta / V * K_c`` near ``(p_c, x_v, u)`` [1/s].
 
-    ``K_c`` is bounded from above: the opening is the larger of the spool's position and its
-    target ``u X_max``, and each land's pressure drop is reduced by :data:`PRESSURE_MARGIN` (so
-    the bound holds while the pressure moves within one control period).
+    ``K_c`` is bounded from above: the opening is the larger of the spool's position ``x_v`` [m]
+    and its target ``u X_max`` (``u`` normalised, clipped to [-1, 1]), and each land's pressure
+    drop from ``p_c`` [Pa] is reduced by :data:`PRESSURE_MARGIN` (so the bound holds while the
+    pressure moves within one control period); the chamber volume is bounded by V_dead.
     """
-    lam = 0.0
     xm = hp[hydraulics.H_XMAX]
+    xv = max(abs(x_v), abs(min(max(u, -1.0), 1.0)) * xm)
+    xv = min(xv, xm)
+    d1 = max(hp[hydraulics.H_PS] - p_c - PRESSURE_MARGIN, 0.0)
+    d2 = max(p_c - hp[hydraulics.H_PT] - PRESSURE_MARGIN, 0.0)
+    opening = hp[hydraulics.H_U] + xv
+    kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
+                                              hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
+    # chamber volume at the leg's length is not in the state: bound it by V_dead
+    return hp[hydraulics.H_BETA] / hp[hydraulics.H_VDEAD] * kc
+
+
+@njit(**_OPTS)
+def orifice_pole(x, u, hp):
+    """Largest pressure pole ``beta / V_i * K_c,i`` of the six chambers near state ``x`` [1/s]
+    (:func:`chamber_pole` of each leg)."""
+    lam = 0.0
     for i in range(6):
-        pc = x[13 + i]
-        xv = max(abs(x[19 + i]), abs(min(max(u[i], -1.0), 1.0)) * xm)
-        xv = min(xv, xm)
-        d1 = max(hp[hydraulics.H_PS] - pc - PRESSURE_MARGIN, 0.0)
-        d2 = max(pc - hp[hydraulics.H_PT] - PRESSURE_MARGIN, 0.0)
-        opening = hp[hydraulics.H_U] + xv
-        kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
-                                                  hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
-        # chamber volume at the leg's length is not in the state: bound it by V_dead
-        vol = hp[hydraulics.H_VDEAD]
-        lam = max(lam, hp[hydraulics.H_BETA] / vol * kc)
+        lam = max(lam, chamber_pole(x[13 + i], x[19 + i], u[i], hp))
     return lam
+
+
+@njit(**_OPTS)
+def substep_count(period, lam, n_min):
+    """RK4 steps for one ``period`` [s]: ``max(n_min, ceil(period * lam / STABILITY))`` for the
+    fastest mode ``lam`` [1/s] (``|lambda h| <= STABILITY``)."""
+    return max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
 
 
 @njit(**_OPTS)
@@ -171,9 +184,23 @@ def period_step(x, u, w_ext, b, p, rb, legs_model, hp, period, n_min, lam_fixed)
     state and the input. Returns ``n``.
     """
     lam = max(lam_fixed, orifice_pole(x, u, hp))
-    n = max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
+    n = substep_count(period, lam, n_min)
     rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, period / n, n)
     return n
+
+
+def structural_pole(actuator, mass, oil_stiffness):
+    """Structural bound of the fastest mode of a leg loaded by ``mass`` [kg] [1/s].
+
+    The maximum of the valve (``omega_e``), the oil spring ``oil_stiffness`` [N/m] (the stiffest:
+    the column of V_dead at ``l_min``) against the mass, and the end stops' spring and damper
+    against it.
+    """
+    act = actuator
+    w_oil = math.sqrt(oil_stiffness / mass)
+    stop = math.sqrt((act.end_stop_stiffness + oil_stiffness) / mass) + \
+        act.end_stop_damping / mass
+    return max(act.omega_e, w_oil, stop)
 
 
 @njit(**_OPTS)
@@ -301,11 +328,8 @@ class Plant:
             params=self.params.rb)
         jinv = np.linalg.inv(jac)
         m_min = float(np.linalg.eigvalsh(jinv.T @ mass @ jinv).min())
-        k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
-        w_oil = math.sqrt(k_oil / m_min)
-        stop = math.sqrt((act.end_stop_stiffness + k_oil) / m_min) + \
-            act.end_stop_damping / m_min
-        lam = max(act.omega_e, w_oil, stop)
+        lam = structural_pole(act, m_min, hydraulics.oil_stiffness(self.platform,
+                                                                   self.platform.geometry.l_min))
         if worst_case:
             slope = hp[hydraulics.H_KOR] * (act.underlap + act.spool_max) / math.sqrt(
                 act.laminar_pressure)

@@ -22,7 +22,7 @@ from numba import njit
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 
-from stewart_sim.plant import DEFAULT_STEP_S, STABILITY
+from stewart_sim.plant import DEFAULT_STEP_S, chamber_pole, structural_pole, substep_count
 
 _OPTS = dict(cache=True, nogil=True)
 
@@ -35,23 +35,16 @@ def single_leg_rhs(s, u, mass, f_load, hp, sdot):
     sdot[0] = ldot
     sdot[1] = (hydraulics.leg_force(p_c, length, ldot, hp) - f_load) / mass
     sdot[2] = hydraulics.pressure_rate(p_c, q, length, ldot, hp)
-    we = hp[hydraulics.H_WE]
-    uc = min(max(u, -1.0), 1.0)
     sdot[3] = xd_v
-    sdot[4] = we * we * (uc * hp[hydraulics.H_XMAX] - x_v) - 2.0 * hp[hydraulics.H_XIE] * we * xd_v
+    sdot[4] = hydraulics.spool_acceleration(u, x_v, xd_v, hp)
 
 
 @njit(**_OPTS)
 def single_leg_period(s, u, mass, f_load, hp, period, n_min, lam_fixed):
-    """One control period of RK4 with ``u`` held; sub-divided like the platform's plant."""
-    xm = hp[hydraulics.H_XMAX]
-    opening = hp[hydraulics.H_U] + min(max(abs(s[3]), abs(min(max(u, -1.0), 1.0)) * xm), xm)
-    d1 = max(hp[hydraulics.H_PS] - s[2] - 1e6, 0.0)
-    d2 = max(s[2] - hp[hydraulics.H_PT] - 1e6, 0.0)
-    kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
-                                              hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
-    lam = max(lam_fixed, hp[hydraulics.H_BETA] / hp[hydraulics.H_VDEAD] * kc)
-    n = max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
+    """One control period of RK4 with ``u`` held; sub-divided like the platform's plant
+    (:func:`stewart_sim.plant.chamber_pole`, :func:`stewart_sim.plant.substep_count`)."""
+    lam = max(lam_fixed, chamber_pole(s[2], s[3], u, hp))
+    n = substep_count(period, lam, n_min)
     h = period / n
     k1, k2, k3, k4, st = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
     for _ in range(n):
@@ -98,11 +91,8 @@ class SingleLegPlant:
         self.f_load = float(f_load)
         self.hp = hydraulics.pack_hydraulics(platform)
         self.control_period = float(control_period_s or platform.control.sample_period)
-        act = platform.actuator
-        k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
-        self.lam_fixed = max(act.omega_e, math.sqrt(k_oil / self.mass),
-                             math.sqrt((k_oil + act.end_stop_stiffness) / self.mass)
-                             + act.end_stop_damping / self.mass)
+        k_oil = hydraulics.oil_stiffness(platform, platform.geometry.l_min)    # V_dead
+        self.lam_fixed = structural_pole(platform.actuator, self.mass, k_oil)
         self.substeps = max(1, math.ceil(self.control_period / DEFAULT_STEP_S - 1e-9))
 
     def equilibrium(self, length=None):

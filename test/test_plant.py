@@ -247,6 +247,54 @@ def test_step_guard(platform, plant):
     assert ok.substeps == 3 and ok.step == pytest.approx(plant.control_period / 3)
 
 
+def test_stability_bounds_of_the_sub_stepping(platform, plant):
+    """The per-period sub-stepping of both integrators: outside the lap (where the open land's
+    ``K_c`` is the large one) the chamber pole bounds ``beta / V K_c`` of the linearised valve,
+    the plant's bound is the largest of its legs',
+    the step count keeps ``|lambda h| <= STABILITY`` with as few steps as that allows, and the
+    structural bound holds the valve and the oil spring of V_dead against the mass."""
+    from stewart_sim import plant as plant_mod
+    from stewart_sim.single_leg import SingleLegPlant
+    act, hp = platform.actuator, plant.params.hp
+    rng = np.random.default_rng(5)
+    x0, _ = plant.equilibrium()
+    for _ in range(50):
+        p_c = rng.uniform(act.tank_pressure + 1.5e6, act.supply_pressure - 1.5e6)
+        x_v = rng.choice([-1.0, 1.0]) * rng.uniform(act.underlap, act.spool_max)
+        u = rng.uniform(-1.5, 1.5)
+        k_c = hyd.operating_point(platform, p_c, x_v).k_c
+        bound = plant_mod.chamber_pole(p_c, x_v, u, hp)
+        assert bound >= act.bulk_modulus / act.dead_volume * k_c * (1.0 - 1e-12)
+        assert bound == plant_mod.chamber_pole(p_c, -x_v, -u, hp)        # symmetric in opening
+    x = x0.copy()
+    x[19:25] = rng.uniform(-1.0, 1.0, 6) * act.spool_max
+    u = rng.uniform(-1.0, 1.0, 6)
+    assert plant_mod.orifice_pole(x, u, hp) == max(
+        plant_mod.chamber_pole(x[13 + i], x[19 + i], u[i], hp) for i in range(6))
+    for lam in (10.0, 1e4, 2.6e4, 1e6):
+        n = plant_mod.substep_count(1e-3, lam, 2)
+        assert n >= 2 and lam * 1e-3 / n <= plant_mod.STABILITY * (1.0 + 1e-9)
+        assert n == 2 or lam * 1e-3 / (n - 1) > plant_mod.STABILITY
+    k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
+    for mass in (1.0, 38.1, 1e4):
+        lam = plant_mod.structural_pole(act, mass, k_oil)
+        assert lam >= act.omega_e and lam >= math.sqrt(k_oil / mass)
+        assert lam == max(act.omega_e, math.sqrt((k_oil + act.end_stop_stiffness) / mass)
+                          + act.end_stop_damping / mass)
+    assert SingleLegPlant(platform, mass=38.1).lam_fixed == plant_mod.structural_pole(act, 38.1,
+                                                                                      k_oil)
+
+
+def test_spool_acceleration_is_eq_30(platform):
+    """``X_v_ddot = w_e^2 (u X_max - X_v) - 2 xi_e w_e X_v_dot`` with ``u`` clipped to [-1, 1]."""
+    act = platform.actuator
+    hp = hyd.pack_hydraulics(platform)
+    we, xe, xm = act.omega_e, act.valve_damping, act.spool_max
+    for u, x_v, xd in ((0.3, 1e-4, -0.02), (-2.0, 0.0, 0.0), (5.0, -xm, 0.1)):
+        expected = we ** 2 * (min(max(u, -1.0), 1.0) * xm - x_v) - 2.0 * xe * we * xd
+        assert hyd.spool_acceleration(u, x_v, xd, hp) == pytest.approx(expected, rel=1e-12)
+
+
 # --------------------------------------------------------------------------- linear model
 
 def _heave_mass(platform, legs):
