@@ -539,18 +539,21 @@ def run(platform, out_dir, args=None):
     return report.json_safe(summary)
 
 
+def _limits(summary):
+    """``(model, valve, definition, result)`` of every measured limit of a summary, in order."""
+    for model in ('single_leg', 'platform'):
+        for valve, defs in (summary.get(model) or {}).items():
+            for definition, r in defs.items():
+                yield model, valve, definition, r
+
+
 def text_summary(summary):
     """A few lines for the terminal."""
     lines = ['gain-margin: largest stable K_v [1/s] (K_v = 40 <-> K_p = 21.6 1/m^2)']
-    for model in ('single_leg', 'platform'):
-        res = summary.get(model)
-        if not res:
-            continue
-        for valve, defs in res.items():
-            for definition, r in defs.items():
-                lines.append(f'  {model:10s} {valve:17s} {definition:12s} '
-                             f'P {r["p"]["kv_max"]:7.1f}  PF {r["pf"]["kv_max"]:7.1f}  '
-                             f'ratio {r["ratio"]:5.2f}')
+    for model, valve, definition, r in _limits(summary):
+        lines.append(f'  {model:10s} {valve:17s} {definition:12s} '
+                     f'P {r["p"]["kv_max"]:7.1f}  PF {r["pf"]["kv_max"]:7.1f}  '
+                     f'ratio {r["ratio"]:5.2f}')
     a = summary['analysis']['single_leg']
     for key in ('parameters_md', 'in_lap', 'critically_lapped'):
         lines.append(f'  analysis   {key:17s} P {a[key]["p"]:7.1f}  PF {a[key]["pf"]:7.1f}  '
@@ -566,16 +569,10 @@ def report_section(summary, prefix=''):
     for k, v in summary['definitions'].items():
         lines.append(f'* `{k}`: {v}')
     lines += ['']
-    rows = []
-    for model in ('single_leg', 'platform'):
-        res = summary.get(model)
-        if not res:
-            continue
-        for valve, defs in res.items():
-            for definition, r in defs.items():
-                rows.append([model, valve, definition, report.fmt(r['p']['kv_max'], '.1f'),
-                             report.fmt(r['pf']['kv_max'], '.1f'), report.fmt(r['ratio'], '.2f'),
-                             report.fmt(r['margin_p'], '.2f'), report.fmt(r['margin_pf'], '.2f')])
+    rows = [[model, valve, definition, report.fmt(r['p']['kv_max'], '.1f'),
+             report.fmt(r['pf']['kv_max'], '.1f'), report.fmt(r['ratio'], '.2f'),
+             report.fmt(r['margin_p'], '.2f'), report.fmt(r['margin_pf'], '.2f')]
+            for model, valve, definition, r in _limits(summary)]
     lines.append(report.markdown_table(
         ['model', 'valve', 'definition', 'P K_v,max', 'PF K_v,max', 'PF / P', 'P margin @ 40',
          'PF margin @ 40'], rows, align='lllrrrrr'))
