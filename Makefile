@@ -24,7 +24,7 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 PIP_QUIET := -q
 
-.PHONY: all venv venv-oldest demo test bench test-oldest colcon clean distclean
+.PHONY: all venv venv-oldest demo test lint bench test-oldest colcon clean distclean
 
 all: test
 
@@ -57,6 +57,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q test $(PYTEST_ARGS)
+
+# The lint alone (make test runs it too, in test/test_lint.py).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 bench: $(STAMP)
 	$(VENV)/bin/python bench/run.py

@@ -45,9 +45,9 @@ import numpy as np
 from scipy import linalg
 
 from stewart_platform import hydraulics
-from stewart_platform.dynamics import mass_matrix_and_bias, pack_params, static_leg_forces
+from stewart_platform.dynamics import heave_mass, mode_mass_matrix
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import inverse_kinematics, leg_lengths
+from stewart_platform.kinematics import leg_lengths
 
 LAWS = ('p', 'pressure_feedback')
 #: Magnitude of the -3 dB point, 10^(-3/20).
@@ -62,24 +62,12 @@ def _law(law):
     return law
 
 
-def heave_mass(platform, payload_mass=0.0):
-    """Heave-equivalent mass per leg ``(m_p + m_payload) / (6 cos^2 alpha) + m_rod`` [kg].
-
-    :param platform: :class:`stewart_platform.preset.Platform`.
-    :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
-    """
-    ik = inverse_kinematics(platform.geometry, platform.geometry.home_pose)
-    cos_a = float(np.mean(np.abs(ik.directions[:, 2])))
-    return (platform.body.mass + payload_mass) / (6.0 * cos_a ** 2) + platform.legs.m_l
-
-
 def static_pressure(platform, payload_mass=0.0):
-    """Mean blind-end pressure holding the platform at home (eq. 14) [Pa].
+    """Mean blind-end pressure holding the platform at home (eq. 14, massless legs) [Pa].
 
     :param payload_mass: extra mass at the platform CoM [kg].
     """
-    f = static_leg_forces(platform, legs='none', payload_mass=payload_mass)
-    return float(np.mean(hydraulics.static_pressures(platform, f)))
+    return hydraulics.home_pressure(platform, legs='none', payload_mass=payload_mass)
 
 
 def flow_gain(platform, p_c=None):
@@ -156,7 +144,8 @@ def leg_model(platform, mass=None, p_c=None):
     """The eq. 31 model at home with the outside-lap flow gain and the null ``K_c``.
 
     :param platform: preset.
-    :param mass: moving mass [kg]; default the heave-equivalent mass (:func:`heave_mass`).
+    :param mass: moving mass [kg]; default the heave-equivalent mass
+        (:func:`stewart_platform.dynamics.heave_mass`).
     :param p_c: static pressure [Pa]; default :func:`static_pressure`.
     :returns: :class:`stewart_platform.hydraulics.LegLinearModel`.
     """
@@ -359,25 +348,11 @@ class OilSpringMode:
 
 
 def oil_stiffness(platform):
-    """Single-leg oil stiffness at home ``k_h = beta A^2 / V_0`` [N/m]."""
-    act, geo = platform.actuator, platform.geometry
-    length = float(np.mean(leg_lengths(geo, geo.home_pose)))
-    volume = act.bore_area * (length - geo.l_min) + act.dead_volume
-    return act.bulk_modulus * act.bore_area ** 2 / volume
-
-
-def _mass_matrix(platform, payload_mass, mass_model):
+    """Single-leg oil stiffness at home ``k_h = beta A^2 / V_0`` [N/m] (at the mean home leg
+    length, :func:`stewart_platform.hydraulics.oil_stiffness`).
+    """
     geo = platform.geometry
-    params = pack_params(platform, payload_mass)
-    if mass_model not in ('parameters', 'exact', 'paper', 'none'):
-        raise InputError("mass_model must be 'parameters', 'exact', 'paper' or 'none', "
-                         f'got {mass_model!r}')
-    legs = 'none' if mass_model == 'parameters' else mass_model
-    m_mat, _, jac = mass_matrix_and_bias(platform, geo.home_pose, np.zeros(6), legs=legs,
-                                         params=params)
-    if mass_model == 'parameters':
-        m_mat = m_mat + platform.legs.m_l * jac.T @ jac
-    return m_mat, jac
+    return hydraulics.oil_stiffness(platform, float(np.mean(leg_lengths(geo, geo.home_pose))))
 
 
 def oil_spring_modes(platform, payload_mass=0.0, mass_model='parameters'):
@@ -389,7 +364,7 @@ def oil_spring_modes(platform, payload_mass=0.0, mass_model='parameters'):
         rotation about their joints adds inertia to the sway modes).
     :returns: list of :class:`OilSpringMode`, by increasing frequency.
     """
-    m_mat, jac = _mass_matrix(platform, payload_mass, mass_model)
+    m_mat, jac = mode_mass_matrix(platform, mass_model=mass_model, payload_mass=payload_mass)
     k_h = oil_stiffness(platform)
     w2, vec = linalg.eigh(k_h * jac.T @ jac, m_mat)
     out = []
@@ -420,7 +395,7 @@ def cartesian_response(platform, law, kv, freqs, axis, payload_mass=0.0, mass_mo
     :param mass_model: see :func:`oil_spring_modes` (default ``'exact'``, as the plant).
     :param kwargs: see :func:`discrete_loop`.
     """
-    m_mat, jac = _mass_matrix(platform, payload_mass, mass_model)
+    m_mat, jac = mode_mass_matrix(platform, mass_model=mass_model, payload_mass=payload_mass)
     jinv = np.linalg.inv(jac)
     m_leg = jinv.T @ m_mat @ jinv
     m_j, phi = np.linalg.eigh(0.5 * (m_leg + m_leg.T))

@@ -25,7 +25,7 @@ import numpy as np
 
 from stewart_platform import kernels
 from stewart_platform.errors import InputError
-from stewart_platform.kinematics import as_poses
+from stewart_platform.kinematics import as_poses, mean_leg_cosine
 
 LEG_MODELS = {'none': kernels.LEGS_NONE, 'paper': kernels.LEGS_PAPER,
               'exact': kernels.LEGS_EXACT}
@@ -133,6 +133,22 @@ def static_leg_forces(platform, pose=None, *, legs='paper', payload_mass=0.0):
     return inverse_dynamics(platform, pose, zero, zero, legs=legs, payload_mass=payload_mass)
 
 
+def heave_mass(platform, payload_mass=0.0, pose=None):
+    """Heave-equivalent mass per leg ``(m_p + m_payload) / (6 cos^2 alpha) + m_rod`` [kg].
+
+    ``docs/preset.md`` section 4.2: the platform (and payload) shared by six legs inclined at
+    ``alpha`` to the vertical, plus the rod sliding with each leg; no leg rotation (the plant's
+    heave modal mass with ``legs='exact'`` is :func:`stewart_sim.linearize.heave_modal_mass`).
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
+    :param pose: pose (6,) [m, rad] of ``cos alpha`` (:func:`.kinematics.mean_leg_cosine`),
+        default home.
+    """
+    cos_a = mean_leg_cosine(platform.geometry, pose)
+    return (platform.body.mass + payload_mass) / (6.0 * cos_a ** 2) + platform.legs.m_l
+
+
 def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):
     """``M`` (6, 6) and ``h`` (6,) of ``M nu_dot + h = J^T f``, and ``J`` (6, 6), at one state."""
     q, single = as_poses(pose)
@@ -148,6 +164,34 @@ def mass_matrix_and_bias(platform, pose, twist, *, legs='exact', params=None):
     kernels.rigid_body_terms(geo.b_b_i, geo.p_p_i, params, _leg_model(legs), q[0, :3].copy(),
                              rot, nu[0], mass, bias, jac, np.empty(6), np.empty(6))
     return mass, bias, jac
+
+
+#: Mass models of the oil-spring hand method (:func:`mode_mass_matrix`).
+MASS_MODELS = ('parameters', 'exact', 'paper', 'none')
+
+
+def mode_mass_matrix(platform, pose=None, *, mass_model='parameters', payload_mass=0.0):
+    """Mass matrix ``M`` (6, 6) and Jacobian ``J`` (6, 6) at rest at ``pose`` for the oil-spring
+    modes of ``K = k_h J^T J`` (``docs/preset.md`` section 4.2).
+
+    :param pose: (6,) [m, rad], default home.
+    :param mass_model: ``'parameters'``: the platform alone plus ``m_rod J^T J`` (the rods move
+        with the legs' length, nothing rotates with the legs), as ``docs/preset.md`` does;
+        ``'exact'``, ``'paper'``, ``'none'``: :func:`mass_matrix_and_bias` with that leg model.
+    :param payload_mass: extra mass at the platform CoM [kg].
+    :returns: ``(M [kg, kg m, kg m^2], J [-, m])`` in the twist ``(v, omega)``.
+    :raises InputError: for an unknown mass model.
+    """
+    if mass_model not in MASS_MODELS:
+        raise InputError("mass model must be 'parameters', 'exact', 'paper' or 'none', "
+                         f'got {mass_model!r}')
+    pose = platform.geometry.home_pose if pose is None else pose
+    legs = 'none' if mass_model == 'parameters' else mass_model
+    m_mat, _, jac = mass_matrix_and_bias(platform, pose, np.zeros(6), legs=legs,
+                                         params=pack_params(platform, payload_mass))
+    if mass_model == 'parameters':
+        m_mat = m_mat + platform.legs.m_l * jac.T @ jac
+    return m_mat, jac
 
 
 def energy(platform, poses, twists, *, legs='exact', payload_mass=0.0):

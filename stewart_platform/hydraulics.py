@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from stewart_platform.dynamics import static_leg_forces
 from stewart_platform.errors import InputError
 
 _OPTS = dict(cache=True, nogil=True)
@@ -142,6 +143,18 @@ def leg_force(p_c, length, ldot, hp):
 
 
 @njit(**_OPTS)
+def spool_acceleration(command, x_v, xd_v, hp):
+    """Eq. 30: ``X_v_ddot = w_e^2 (u X_max - X_v) - 2 xi_e w_e X_v_dot`` [m/s^2].
+
+    :param command: normalised spool command ``u`` (clipped here to [-1, 1]).
+    :param x_v: spool position [m]; :param xd_v: spool velocity [m/s].
+    """
+    we = hp[H_WE]
+    u = min(max(command, -1.0), 1.0)
+    return we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * xd_v
+
+
+@njit(**_OPTS)
 def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
     """All six legs: leg forces, pressure rates and spool accelerations (eq. 15-30).
 
@@ -154,14 +167,12 @@ def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_o
     :param length, ldot: leg lengths [m] and rates [m/s], (6,).
     :param force_out: written with the leg forces (6,) [N].
     """
-    we = hp[H_WE]
     for i in range(6):
         p_c, x_v = x[i_p + i], x[i_xv + i]
         q = valve_flow(x_v, p_c, hp)
         xdot[i_p + i] = pressure_rate(p_c, q, length[i], ldot[i], hp)
         force_out[i] = leg_force(p_c, length[i], ldot[i], hp)
-        u = min(max(command[i], -1.0), 1.0)
-        xdot[i_xvd + i] = we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * x[i_xvd + i]
+        xdot[i_xvd + i] = spool_acceleration(command[i], x_v, x[i_xvd + i], hp)
 
 
 @njit(**_OPTS)
@@ -175,10 +186,51 @@ def null_spool(p_c, hp):
 
 
 def static_pressures(platform, leg_forces):
-    """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` (6,) [Pa]."""
+    """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` [Pa].
+
+    :param leg_forces: leg forces [N] (positive extends), any shape (e.g. (6,)); the result has
+        its shape.
+    """
     act = platform.actuator
     f = np.asarray(leg_forces, dtype=np.float64)
     return (f + act.annulus_area * act.supply_pressure) / act.bore_area
+
+
+def holding_pressures(platform, pose=None, *, legs, payload_mass=0.0):
+    """Blind-end pressures (6,) [Pa] that hold the platform still at ``pose`` (default home).
+
+    Eq. 14 (``legs='none'``) or eq. 13 (``'paper'``, ``'exact'``) static leg forces
+    (:func:`stewart_platform.dynamics.static_leg_forces`) through :func:`static_pressures`.
+
+    :param pose: (6,) [m, rad]; :param payload_mass: extra mass at the platform CoM [kg].
+    """
+    return static_pressures(platform, static_leg_forces(platform, pose, legs=legs,
+                                                        payload_mass=payload_mass))
+
+
+def home_pressure(platform, *, legs, payload_mass=0.0):
+    """Static blind-end pressure at home [Pa]: the mean over the legs of :func:`holding_pressures`.
+
+    (3.591 MPa for the default preset with ``legs='none'``, eq. 14.)
+    """
+    return float(np.mean(holding_pressures(platform, legs=legs, payload_mass=payload_mass)))
+
+
+def oil_volume(platform, length=None):
+    """Blind-end oil volume ``V_0 = A (l - l_min) + V_dead`` [m^3] of a leg of ``length`` [m]
+    (default mid-stroke); the plant's :func:`chamber_volume` without its floor.
+    """
+    act, geo = platform.actuator, platform.geometry
+    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
+    return act.bore_area * (length - geo.l_min) + act.dead_volume
+
+
+def oil_stiffness(platform, length=None):
+    """Single-leg oil stiffness ``k_h = beta A^2 / V_0`` [N/m] at ``length`` [m] (default
+    mid-stroke); ``V_0`` is :func:`oil_volume`.
+    """
+    act = platform.actuator
+    return act.bulk_modulus * act.bore_area ** 2 / oil_volume(platform, length)
 
 
 @dataclass(frozen=True)
@@ -256,6 +308,29 @@ class LegLinearModel:
         c = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0], [0, 0, 1.0, 0, 0]])
         return signal.StateSpace(a, b, c, np.zeros((3, 2)))
 
+    def leaky_cylinder(self, k_c=None, k_q=None):
+        """``(G, omega, xi)`` of ``l / X_v`` with the valve's flow-pressure coefficient ``K_c``.
+
+        The spool-to-length part of :meth:`state_space` (``include_kc=True``) as a closed form::
+
+            l / X_v = (K_q / A) / (s (a_2 s^2 + a_1 s + a_0)),    a_2 = V_0 M / (beta A^2),
+            a_1 = B V_0 / (beta A^2) + K_c M / A^2,                a_0 = 1 + K_c B / A^2
+
+        i.e. ``G / (s (s^2 / omega^2 + 2 xi s / omega + 1))``; ``K_c = 0`` gives eq. 31
+        (``omega_h``, ``xi_h``).
+
+        :param k_c: flow-pressure coefficient [m^3/(s Pa)], default the model's.
+        :param k_q: flow gain [m^2/s], default the model's.
+        :returns: ``(G [1/s], omega [rad/s], xi [-])``, floats.
+        """
+        k_c = self.k_c if k_c is None else float(k_c)
+        k_q = self.k_q if k_q is None else float(k_q)
+        a2 = self.area ** 2
+        c2 = self.volume * self.mass / (self.beta * a2)
+        c1 = self.friction * self.volume / (self.beta * a2) + k_c * self.mass / a2
+        c0 = 1.0 + k_c * self.friction / a2
+        return k_q / self.area / c0, math.sqrt(c0 / c2), c1 / (2.0 * math.sqrt(c0 * c2))
+
     def spool_tf(self):
         """Eq. 30: X_v / u = X_max / (s^2 / w_e^2 + 2 xi_e s / w_e + 1)."""
         from scipy import signal
@@ -295,27 +370,26 @@ class LegLinearModel:
 
 
 def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_lap=False):
-    """Eq. 31 for one leg carrying ``mass`` at ``length`` (default home) and pressure ``p_c``.
+    """Eq. 31 for one leg carrying ``mass`` at ``length`` (default mid-stroke), pressure ``p_c``.
 
     :param mass: load mass M on the leg [kg] (e.g. the heave-equivalent mass).
-    :param length: leg length [m]; the oil volume is ``A (l - l_min) + V_dead``.
+    :param length: leg length [m] (default mid-stroke); the oil volume is
+        ``A (l - l_min) + V_dead`` (:func:`oil_volume`).
     :param p_c: blind-end pressure [Pa]; default: the mean static pressure of the platform
-        hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``).
+        hanging at home (eq. 14, ``P_c0 = (f + a P_s) / A``, :func:`home_pressure`).
     :param x_v: spool position [m], default the null spool at ``p_c``.
     :param outside_lap: use the flow gain just outside the lap (large-signal K_q).
     :returns: :class:`LegLinearModel` with ``omega_h = A sqrt(beta / (V_0 M))`` and
         ``xi_h = B / (2 A) sqrt(V_0 / (beta M))``.
     """
-    act, geo = platform.actuator, platform.geometry
+    act = platform.actuator
     if not (np.isfinite(mass) and mass > 0.0):
         raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
-    length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
     area = act.bore_area
     if p_c is None:
-        from stewart_platform.dynamics import static_leg_forces
-        p_c = float(np.mean(static_pressures(platform, static_leg_forces(platform, legs='none'))))
+        p_c = home_pressure(platform, legs='none')
     op = operating_point(platform, p_c, x_v)
-    volume = area * (length - geo.l_min) + act.dead_volume
+    volume = oil_volume(platform, length)
     beta = act.bulk_modulus
     omega_h = area * math.sqrt(beta / (volume * mass))
     xi_h = act.viscous_friction / (2.0 * area) * math.sqrt(volume / (beta * mass))

@@ -21,7 +21,7 @@ from numba import njit
 
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
-from stewart_sim.plant import DEFAULT_STEP_S, STABILITY
+from stewart_sim.plant import DEFAULT_STEP_S, chamber_pole, structural_pole, substep_count
 
 _OPTS = dict(cache=True, nogil=True)
 
@@ -34,23 +34,17 @@ def single_leg_rhs(s, u, mass, f_load, hp, sdot):
     sdot[0] = ldot
     sdot[1] = (hydraulics.leg_force(p_c, length, ldot, hp) - f_load) / mass
     sdot[2] = hydraulics.pressure_rate(p_c, q, length, ldot, hp)
-    we = hp[hydraulics.H_WE]
-    uc = min(max(u, -1.0), 1.0)
     sdot[3] = xd_v
-    sdot[4] = we * we * (uc * hp[hydraulics.H_XMAX] - x_v) - 2.0 * hp[hydraulics.H_XIE] * we * xd_v
+    sdot[4] = hydraulics.spool_acceleration(u, x_v, xd_v, hp)
 
 
 @njit(**_OPTS)
 def single_leg_period(s, u, mass, f_load, hp, period, n_min, lam_fixed):
-    """One control period of RK4 with ``u`` held; sub-divided like the platform's plant."""
-    xm = hp[hydraulics.H_XMAX]
-    opening = hp[hydraulics.H_U] + min(max(abs(s[3]), abs(min(max(u, -1.0), 1.0)) * xm), xm)
-    d1 = max(hp[hydraulics.H_PS] - s[2] - 1e6, 0.0)
-    d2 = max(s[2] - hp[hydraulics.H_PT] - 1e6, 0.0)
-    kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
-                                              hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
-    lam = max(lam_fixed, hp[hydraulics.H_BETA] / hp[hydraulics.H_VDEAD] * kc)
-    n = max(n_min, int(math.ceil(period * lam / STABILITY - 1e-9)))
+    """One control period of RK4 with ``u`` held; sub-divided like the platform's plant
+    (:func:`stewart_sim.plant.chamber_pole`, :func:`stewart_sim.plant.substep_count`).
+    """
+    lam = max(lam_fixed, chamber_pole(s[2], s[3], u, hp))
+    n = substep_count(period, lam, n_min)
     h = period / n
     k1, k2, k3, k4, st = np.empty(5), np.empty(5), np.empty(5), np.empty(5), np.empty(5)
     for _ in range(n):
@@ -76,7 +70,7 @@ class SingleLegPlant:
 
     :param platform: preset (actuator and stroke).
     :param mass: moving mass M [kg]; default the heave-equivalent mass of the preset,
-        ``m_p / (6 cos^2 alpha) + m_rod`` (docs/preset.md section 4.2).
+        ``m_p / (6 cos^2 alpha) + m_rod`` (:func:`stewart_platform.dynamics.heave_mass`).
     :param f_load: static leg force [N] (tension negative); default the eq. 14 force of the
         platform hanging at home.
     :param control_period_s: controller period, default the preset's.
@@ -85,13 +79,10 @@ class SingleLegPlant:
     n_legs = 1
 
     def __init__(self, platform, mass=None, f_load=None, control_period_s=None):
-        from stewart_platform.dynamics import static_leg_forces
-        from stewart_platform.kinematics import inverse_kinematics
+        from stewart_platform.dynamics import heave_mass, static_leg_forces
         self.platform = platform
         if mass is None:
-            ik = inverse_kinematics(platform.geometry, platform.geometry.home_pose)
-            cos_a = float(np.mean(np.abs(ik.directions[:, 2])))
-            mass = platform.body.mass / (6.0 * cos_a ** 2) + platform.legs.m_l
+            mass = heave_mass(platform)
         if not (np.isfinite(mass) and mass > 0.0):
             raise InputError(f'mass = {mass!r} must be finite and positive [kg]')
         self.mass = float(mass)
@@ -100,18 +91,15 @@ class SingleLegPlant:
         self.f_load = float(f_load)
         self.hp = hydraulics.pack_hydraulics(platform)
         self.control_period = float(control_period_s or platform.control.sample_period)
-        act = platform.actuator
-        k_oil = act.bulk_modulus * act.bore_area ** 2 / act.dead_volume
-        self.lam_fixed = max(act.omega_e, math.sqrt(k_oil / self.mass),
-                             math.sqrt((k_oil + act.end_stop_stiffness) / self.mass)
-                             + act.end_stop_damping / self.mass)
+        k_oil = hydraulics.oil_stiffness(platform, platform.geometry.l_min)    # V_dead
+        self.lam_fixed = structural_pole(platform.actuator, self.mass, k_oil)
         self.substeps = max(1, math.ceil(self.control_period / DEFAULT_STEP_S - 1e-9))
 
     def equilibrium(self, length=None):
         """Rest at ``length`` (default mid-stroke): ``(s0 (5,), u0 (1,))``."""
         geo, act = self.platform.geometry, self.platform.actuator
         length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
-        p_c = (self.f_load + act.annulus_area * act.supply_pressure) / act.bore_area
+        p_c = float(hydraulics.static_pressures(self.platform, self.f_load))
         x_v = hydraulics.null_spool(p_c, self.hp)
         return np.array([length, 0.0, p_c, x_v, 0.0]), np.array([x_v / act.spool_max])
 

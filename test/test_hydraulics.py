@@ -169,6 +169,32 @@ def test_flow_saturates_and_no_load_flows(platform, hp):
     assert hyd.valve_flow(-0.9 * xm, P_C0, hp) > q_ret
 
 
+# --------------------------------------------------------------------------- static pressure
+
+@pytest.mark.parametrize('legs', ['none', 'paper', 'exact'])
+def test_holding_pressures_balance_the_platform_at_rest(platform, legs):
+    """``A P_c - a P_s`` along the legs holds the platform: ``J^T f = h`` (the rest bias, gravity)
+    at home and at a tilted pose; a payload m adds ``m g / (6 cos alpha)`` of tension per leg.
+    """
+    from stewart_platform import dynamics as dyn
+    from stewart_platform.kinematics import mean_leg_cosine
+    act, geo = platform.actuator, platform.geometry
+    for pose in (geo.home_pose, geo.home_pose + np.array([0.02, -0.01, 0.03, 0.05, -0.04, 0.1])):
+        p_c = hyd.holding_pressures(platform, pose, legs=legs)
+        assert p_c.shape == (6,)
+        _, bias, jac = dyn.mass_matrix_and_bias(platform, pose, np.zeros(6), legs=legs)
+        force = act.bore_area * p_c - act.annulus_area * act.supply_pressure
+        np.testing.assert_allclose(jac.T @ force, bias, rtol=1e-9, atol=1e-6 * np.abs(bias).max())
+    p0 = hyd.home_pressure(platform, legs=legs)
+    assert isinstance(p0, float)
+    assert p0 == pytest.approx(np.mean(hyd.holding_pressures(platform, legs=legs)), rel=1e-15)
+    drop = p0 - hyd.home_pressure(platform, legs=legs, payload_mass=80.0)
+    assert drop == pytest.approx(80.0 * platform.gravity / (6.0 * mean_leg_cosine(geo))
+                                 / act.bore_area, rel=1e-9)
+    if legs == 'none':
+        assert p0 == pytest.approx(P_C0, rel=5e-4)         # docs/preset.md 4.1
+
+
 # --------------------------------------------------------------------------- linear model
 
 @pytest.mark.parametrize('mass, omega_h, xi_h', [(38.1, 246.9, 0.106), (57.0, 201.9, 0.087)])
@@ -187,6 +213,25 @@ def test_leg_linear_model_numbers(platform, mass, omega_h, xi_h):
     assert model.volume == pytest.approx(v0, rel=1e-12)
     k_h = act.bulk_modulus * act.bore_area ** 2 / v0
     assert model.omega_h == pytest.approx(math.sqrt(k_h / mass), rel=1e-12)
+
+
+def test_oil_volume_and_stiffness(platform, hp):
+    """``V_0 = A (l - L)`` with the zero-volume length ``L`` (the plant's chamber volume inside
+    the stroke), mid-stroke by default; ``k_h = beta A^2 / V_0``, the force per metre of a
+    sealed column (``dF = A dP = A beta A dl / V_0``).
+    """
+    act, geo = platform.actuator, platform.geometry
+    big_l = act.zero_volume_length(geo.l_min)
+    for length in (geo.l_min, 1.1, geo.l_max):
+        vol = hyd.oil_volume(platform, length)
+        assert vol == pytest.approx(act.bore_area * (length - big_l), rel=1e-12)
+        assert vol == pytest.approx(hyd.chamber_volume(length, hp), rel=1e-12)
+        dp = act.bulk_modulus * act.bore_area * 1e-6 / vol              # 1 um of compression
+        assert hyd.oil_stiffness(platform, length) == pytest.approx(act.bore_area * dp / 1e-6,
+                                                                    rel=1e-12)
+    assert hyd.oil_volume(platform) == hyd.oil_volume(platform, 0.5 * (geo.l_min + geo.l_max))
+    assert hyd.leg_linear_model(platform, 38.1, length=1.1).volume == hyd.oil_volume(platform,
+                                                                                    1.1)
 
 
 def _ss_freqresp(ss, w, out=0, inp=0):
@@ -227,6 +272,30 @@ def test_state_space_matches_transfer_functions(platform):
         model.k_q * model.spool_max / model.area, rel=1e-6)
     g_kc = _ss_freqresp(model.state_space(include_kc=True), w, 0, 0)
     assert np.max(np.abs(g_kc / g_prod - 1.0)) > 1e-6
+
+
+@pytest.mark.parametrize('kc_scale', [0.0, 1.0, 30.0])
+def test_leaky_cylinder_is_the_state_space_with_kc(platform, kc_scale):
+    """``leaky_cylinder``'s ``G / (s (s^2/w^2 + 2 xi s/w + 1))`` equals spool -> length of the
+    state space with K_c (its (l, l_dot, P_c) block driven by X_v); K_c = 0 is eq. 31.
+    """
+    base = hyd.leg_linear_model(platform, 39.6)
+    from dataclasses import replace
+    model = replace(base, k_c=kc_scale * base.k_c)
+    gain, omega, xi = model.leaky_cylinder()
+    ss = model.state_space(include_kc=True)
+    a3, b3 = ss.A[:3, :3], ss.A[:3, 3]
+    w = 2 * np.pi * np.array([0.3, 3.0, 20.0, 39.0, 70.0, 200.0])
+    s = 1j * w
+    h_ss = np.array([np.linalg.solve(sk * np.eye(3) - a3, b3)[0] for sk in s])
+    h = gain / (s * (s * s / omega ** 2 + 2.0 * xi * s / omega + 1.0))
+    np.testing.assert_allclose(h, h_ss, rtol=1e-9)
+    if kc_scale == 0.0:
+        assert (gain, omega, xi) == pytest.approx((model.k_q / model.area, model.omega_h,
+                                                   model.xi_h), rel=1e-12)
+    # the arguments override the model's coefficients
+    assert model.leaky_cylinder(k_c=0.0, k_q=2.0 * model.k_q) == pytest.approx(
+        (2.0 * model.k_q / model.area, model.omega_h, model.xi_h), rel=1e-12)
 
 
 def test_volume_tf_dc_gain(platform):

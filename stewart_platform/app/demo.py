@@ -131,7 +131,8 @@ def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
     lines += ["## The paper's claims, measured", '',
               'Each row is a number the experiments below measured, with its figure. "holds" '
               "compares it with the paper's claim (or the linear analysis of the project's "
-              'parameters.md) as the experiment states; "-" marks a measurement beyond the paper.',
+              'docs/preset.md) as the experiment states; "-" marks a measurement beyond the '
+              'paper.',
               '', claims_markdown(claims), '']
     if pipeline is not None:
         lines += pipeline[1]

@@ -51,12 +51,13 @@ def _modes(s):
     rows = {r['motion']: r for r in s['oil_spring_table']}
     z = rows['z']
     return [dict(
-        id='modes', claim='heave oil-spring mode 39.3 Hz (parameters.md 4.2)',
+        id='modes', claim='heave oil-spring mode 39.3 Hz (docs/preset.md 4.2)',
         setting='linearised full plant at home, legs as two bodies each',
         paper='39.3 Hz (hand method)',
         measured=(f'{z["full_plant_exact_hz"]:.2f} Hz full plant; hand method '
-                  f'{z["parameters_method_hz"]:.2f} Hz; sway {rows["x"]["full_plant_exact_hz"]:.2f}'
-                  f' Hz (hand {rows["x"]["parameters_method_hz"]:.2f})'),
+                  f'{z["parameters_method_hz"]:.2f} Hz; sway '
+                  f'{rows["x"]["full_plant_exact_hz"]:.2f} Hz (hand '
+                  f'{rows["x"]["parameters_method_hz"]:.2f})'),
         holds=bool(abs(z['full_plant_exact_hz'] / 39.3 - 1.0) <= 0.05),
         figure='modes/modes.md')]
 
@@ -81,7 +82,8 @@ def _gain_margin(s):
     plat = c.get('platform/nominal/local')
     if plat is not None:
         out.append(dict(
-            id='gain-ratio-platform', claim='(beyond the paper) six leg loops on the whole platform',
+            id='gain-ratio-platform',
+            claim='(beyond the paper) six leg loops on the whole platform',
             setting='nonlinear 6-DOF plant, preset valve, local stability',
             paper='not studied; analysis: sway limits P to ~14 1/s, ratio ~25',
             measured=(f'P {plat["kv_max_p"]:.1f} 1/s, PF {plat["kv_max_pf"]:.0f} 1/s, ratio '

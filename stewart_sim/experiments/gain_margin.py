@@ -470,12 +470,12 @@ def _plot_limits(path, single, platform_res, an):
             ('nominal', 'small_motion', 'meas. 1 mm, U = 5 um'),
             ('critically_lapped', 'local', 'meas. local, U = 0'),
             ('critically_lapped', 'small_motion', 'meas. 1 mm, U = 0')]
-    ana = [('parameters_md', 'analysis, half null K_c (as parameters.md)'),
+    ana = [('parameters_md', 'analysis, half null K_c (as docs/preset.md)'),
            ('in_lap', 'analysis in the lap'),
            ('critically_lapped', 'analysis U = 0')]
     width = 0.11
     n_bar = len(bars) + len(ana)
-    for g, (label, res, law, table) in enumerate(groups):
+    for g, (_label, res, law, table) in enumerate(groups):
         for b, (valve, definition, name) in enumerate(bars):
             if valve in res and definition in res[valve]:
                 v = res[valve][definition][law]['kv_max']
@@ -538,18 +538,21 @@ def run(platform, out_dir, args=None):
     return report.json_safe(summary)
 
 
+def _limits(summary):
+    """``(model, valve, definition, result)`` of every measured limit of a summary, in order."""
+    for model in ('single_leg', 'platform'):
+        for valve, defs in (summary.get(model) or {}).items():
+            for definition, r in defs.items():
+                yield model, valve, definition, r
+
+
 def text_summary(summary):
     """A few lines for the terminal."""
     lines = ['gain-margin: largest stable K_v [1/s] (K_v = 40 <-> K_p = 21.6 1/m^2)']
-    for model in ('single_leg', 'platform'):
-        res = summary.get(model)
-        if not res:
-            continue
-        for valve, defs in res.items():
-            for definition, r in defs.items():
-                lines.append(f'  {model:10s} {valve:17s} {definition:12s} '
-                             f'P {r["p"]["kv_max"]:7.1f}  PF {r["pf"]["kv_max"]:7.1f}  '
-                             f'ratio {r["ratio"]:5.2f}')
+    for model, valve, definition, r in _limits(summary):
+        lines.append(f'  {model:10s} {valve:17s} {definition:12s} '
+                     f'P {r["p"]["kv_max"]:7.1f}  PF {r["pf"]["kv_max"]:7.1f}  '
+                     f'ratio {r["ratio"]:5.2f}')
     a = summary['analysis']['single_leg']
     for key in ('parameters_md', 'in_lap', 'critically_lapped'):
         lines.append(f'  analysis   {key:17s} P {a[key]["p"]:7.1f}  PF {a[key]["pf"]:7.1f}  '
@@ -565,16 +568,10 @@ def report_section(summary, prefix=''):
     for k, v in summary['definitions'].items():
         lines.append(f'* `{k}`: {v}')
     lines += ['']
-    rows = []
-    for model in ('single_leg', 'platform'):
-        res = summary.get(model)
-        if not res:
-            continue
-        for valve, defs in res.items():
-            for definition, r in defs.items():
-                rows.append([model, valve, definition, report.fmt(r['p']['kv_max'], '.1f'),
-                             report.fmt(r['pf']['kv_max'], '.1f'), report.fmt(r['ratio'], '.2f'),
-                             report.fmt(r['margin_p'], '.2f'), report.fmt(r['margin_pf'], '.2f')])
+    rows = [[model, valve, definition, report.fmt(r['p']['kv_max'], '.1f'),
+             report.fmt(r['pf']['kv_max'], '.1f'), report.fmt(r['ratio'], '.2f'),
+             report.fmt(r['margin_p'], '.2f'), report.fmt(r['margin_pf'], '.2f')]
+            for model, valve, definition, r in _limits(summary)]
     lines.append(report.markdown_table(
         ['model', 'valve', 'definition', 'P K_v,max', 'PF K_v,max', 'PF / P', 'P margin @ 40',
          'PF margin @ 40'], rows, align='lllrrrrr'))

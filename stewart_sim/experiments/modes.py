@@ -97,8 +97,8 @@ def run(platform, out_dir, args=None):
     plant = Plant(platform, legs='exact', payload_mass=payload)
     x0, _ = plant.equilibrium()
     l_home = float(np.mean(plant.leg_outputs(x0)[0]))
-    k_h = lin.oil_stiffness(platform, l_home)
-    volume = lin.oil_volume(platform, l_home)
+    k_h = hydraulics.oil_stiffness(platform, l_home)
+    volume = hydraulics.oil_volume(platform, l_home)
     k_c = hydraulics.operating_point(platform, float(np.mean(x0[13:19]))).k_c
     stiffening = math.sqrt(1.0 + k_c * act.viscous_friction / act.bore_area ** 2)
 
@@ -134,7 +134,7 @@ def run(platform, out_dir, args=None):
              * math.sqrt(act.bulk_modulus * masses['exact']['modal'] / volume))
     hand_hz = ', '.join(f'{r["parameters_method_hz"]:.1f}' for r in rows)
     explanation = [
-        f'(b) reproduces parameters.md: {hand_hz} Hz (k_h = {k_h:.4g} N/m, V_0 = {volume:.4g} '
+        f'(b) reproduces docs/preset.md: {hand_hz} Hz (k_h = {k_h:.4g} N/m, V_0 = {volume:.4g} '
         'm^3).',
         "Leg rotational inertia: with legs='exact' the cylinder and the rod also rotate about "
         'their joints as the platform moves, which the hand method leaves out (it adds only '
@@ -197,7 +197,7 @@ def markdown(summary):
     lines = [f'# Linear modes at home, preset {summary["preset"]}', '',
              '## Oil-spring modes', '',
              report.markdown_table(
-                 ['motion', 'parameters.md [Hz]', '(b) K=k_h J^T J [Hz]',
+                 ['motion', 'docs/preset.md [Hz]', '(b) K=k_h J^T J [Hz]',
                   'same K, exact mass [Hz]', '(a) full plant, exact [Hz]', 'xi (b)',
                   'xi (a) exact', 'full plant, paper [Hz]', 'full plant, none [Hz]'], rows),
              '', '## Why they differ', '']

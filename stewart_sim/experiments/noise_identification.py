@@ -28,15 +28,15 @@ The virtual experiment, on the nonlinear plant (:class:`stewart_sim.plant.Plant`
   volume and static pressure with the single-leg mass of the heave mode from the plant's mass
   matrix (:func:`stewart_sim.linearize.heave_modal_mass`: 39.6 kg with ``legs='exact'``, because
   the legs rotate about their joints as the platform heaves) and, for reference, the
-  ``docs/preset.md`` mass ``m_p / (6 cos^2 alpha) + m_rod`` (38.1 kg). Eq. 31 as the paper
-  writes it neglects the valve's flow-pressure coefficient ``K_c``; the linearised valve has it,
-  and it adds damping: ``l / X_v = (K_q/A) / (s (a_2 s^2 + a_1 s + a_0))`` with
-  ``a_2 = V_0 M / (beta A^2)``, ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``,
-  ``a_0 = 1 + K_c B / A^2``. Both are reported; the
+  ``docs/preset.md`` mass ``m_p / (6 cos^2 alpha) + m_rod`` (38.1 kg). Eq. 31 as the paper writes
+  it neglects the valve's flow-pressure coefficient ``K_c``; the linearised valve has it, and it
+  adds damping: ``l / X_v = (K_q/A) / (s (a_2 s^2 + a_1 s + a_0))`` with ``a_2 = V_0 M / (beta
+  A^2)``, ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``
+  (:meth:`stewart_platform.hydraulics.LegLinearModel.leaky_cylinder`). Both are reported; the
   pass/fail check uses the model with ``K_c`` (at the null), the paper's ``xi_h`` is listed too.
-  The flow gain of a noise record lies between the in-lap and outside-lap values (the underlap is
-  1 % of ``X_max``); the reference for the fitted ``G`` is its statistical linearisation, the mean
-  of the local ``dQ/dX_v`` over the recorded spool and pressure.
+  The flow gain of a noise record lies between the in-lap and outside-lap values (the underlap is 1
+  % of ``X_max``); the reference for the fitted ``G`` is its statistical linearisation, the mean of
+  the local ``dQ/dX_v`` over the recorded spool and pressure.
 * **MIMO run**: independent noise on each valve (same RMS); the 6 x 6 spool-to-length H1 matrix,
   its singular values (their peaks are the oil-spring modes) and the modes of a leg-space model
   ``(s H)^-1 = C_0 + C_1 s + C_2 s^2`` fitted to it, compared with the linearised plant
@@ -186,27 +186,6 @@ def record(plant, noise, position_gain_per_s=DEFAULTS['position_gain_per_s'], x0
 
 
 # -- models ------------------------------------------------------------------------------------
-def leaky_cylinder(model, k_c=None, k_q=None):
-    """``(G, omega, xi)`` of ``l / X_v`` with the valve's flow-pressure coefficient included.
-
-    ``l / X_v = (K_q / A) / (s (a_2 s^2 + a_1 s + a_0))``, ``a_2 = V_0 M / (beta A^2)``,
-    ``a_1 = B V_0 / (beta A^2) + K_c M / A^2``, ``a_0 = 1 + K_c B / A^2``; ``K_c = 0`` gives
-    eq. 31.
-
-    :param model: :class:`stewart_platform.hydraulics.LegLinearModel`.
-    :param k_c: flow-pressure coefficient [m^3/(s Pa)], default the model's.
-    :param k_q: flow gain [m^2/s], default the model's.
-    :returns: ``(G [1/s], omega [rad/s], xi [-])``.
-    """
-    k_c = model.k_c if k_c is None else float(k_c)
-    k_q = model.k_q if k_q is None else float(k_q)
-    a2 = model.area ** 2
-    c2 = model.volume * model.mass / (model.beta * a2)
-    c1 = model.friction * model.volume / (model.beta * a2) + k_c * model.mass / a2
-    c0 = 1.0 + k_c * model.friction / a2
-    return k_q / model.area / c0, math.sqrt(c0 / c2), c1 / (2.0 * math.sqrt(c0 * c2))
-
-
 def equivalent_flow_coefficients(platform, spool, pressure, stride=10):
     """Mean local ``dQ/dX_v`` and ``-dQ/dP_c`` over a record (statistical linearisation).
 
@@ -256,10 +235,10 @@ def analyse_heave(platform, rec, nperseg, legs='exact'):
     model = hydraulics.leg_linear_model(platform, masses['modal'], length=length_home, p_c=p_home)
     model_pm = hydraulics.leg_linear_model(platform, masses['parameters'], length=length_home,
                                            p_c=p_home)
-    _, w_kc, xi_kc = leaky_cylinder(model)
+    _, w_kc, xi_kc = model.leaky_cylinder()
     kq_eq, kc_eq = equivalent_flow_coefficients(platform, rec['spool'][:, 0],
                                                 rec['pressure'][:, 0])
-    g_eq, _, xi_eq = leaky_cylinder(model, kc_eq, kq_eq)
+    g_eq, _, xi_eq = model.leaky_cylinder(kc_eq, kq_eq)
     op = hydraulics.operating_point(platform, p_home)
 
     valve_model = {'gain_normalised': 1.0, 'gain_m': act.spool_max,
@@ -284,7 +263,7 @@ def analyse_heave(platform, rec, nperseg, legs='exact'):
         'xi_h_with_kc_equivalent': xi_eq,
         'parameters_md': {
             'mass_kg': masses['parameters'],
-            'mass_definition': 'm_p / (6 cos^2 alpha) + m_rod (parameters.md 4.2)',
+            'mass_definition': 'm_p / (6 cos^2 alpha) + m_rod (docs/preset.md 4.2)',
             'omega_h_hz': model_pm.omega_h / (2.0 * math.pi), 'xi_h': model_pm.xi_h},
     }
     errors = {
@@ -369,37 +348,18 @@ def analyse_mimo(platform, plant, rec, nperseg):
 
 
 # -- plots -------------------------------------------------------------------------------------
-def _phase_deg(h):
-    """Phase in [-330, 30) deg (both responses lag by less than 330 deg in the plot range)."""
-    return (np.degrees(np.angle(h)) - 30.0) % 360.0 - 330.0
-
-
-def _bode(fig, f, measured, coherence, curves, title, ylabel, band):
-    axes = fig.subplots(3, 1, sharex=True)
-    sel = f > 0
-    axes[0].semilogx(f[sel], 20 * np.log10(np.abs(measured[sel])), '.', ms=2, color='0.4',
-                     label='measured (H1)')
-    axes[1].semilogx(f[sel], _phase_deg(measured[sel]), '.', ms=2, color='0.4')
-    for label, h, style in curves:
-        axes[0].semilogx(f[sel], 20 * np.log10(np.abs(h[sel])), style, lw=1.4, label=label)
-        axes[1].semilogx(f[sel], _phase_deg(h[sel]), style, lw=1.4)
-    axes[1].set_ylim(-330.0, 30.0)
-    axes[1].set_yticks(np.arange(-300.0, 31.0, 60.0))
-    report.finish_bode_axes(axes, f, coherence, band, ylabel, COHERENCE_MIN)
-    axes[0].set_title(title)
-
-
 def _plot_valve(path, heave):
     p = heave['_plot']
     fr, valve = p['valve_fr'], p['valve']
     xmax = heave['valve']['model']['gain_m']
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr.f, fr.H / xmax, fr.coherence,
-          [('fitted', valve.response(fr.f, p['hold']) / xmax, 'C0-'),
-           ('model (eq. 30)', ident.valve_response(fr.f, *p['model_valve'], hold_s=p['hold'])
-            / xmax, 'C1--')],
-          'Figure 6: D/A command to valve opening, X_v / (X_max u)', '|X_v / (X_max u)| [dB]',
-          VALVE_BAND_HZ)
+    axes = report.bode_panels(
+        fig, fr.f, fr.H / xmax, fr.coherence,
+        [('fitted', valve.response(fr.f, p['hold']) / xmax, 'C0-'),
+         ('model (eq. 30)', ident.valve_response(fr.f, *p['model_valve'], hold_s=p['hold'])
+          / xmax, 'C1--')],
+        VALVE_BAND_HZ, '|X_v / (X_max u)| [dB]', COHERENCE_MIN, phase='wrapped')
+    axes[0].set_title('Figure 6: D/A command to valve opening, X_v / (X_max u)')
     fig.tight_layout()
     report.save_figure(fig, path)
 
@@ -408,13 +368,14 @@ def _plot_cylinder(path, heave):
     p = heave['_plot']
     fr, cyl = p['cyl_fr'], p['cyl']
     fig = report.new_figure((8.0, 8.0))
-    _bode(fig, fr.f, fr.H, fr.coherence,
-          [('fitted', cyl.response(fr.f), 'C0-'),
-           ('model (eq. 31 with K_c)', ident.cylinder_response(fr.f, *p['model_cyl']), 'C1--'),
-           ('model (eq. 31, K_c = 0, in-lap K_q)',
-            ident.cylinder_response(fr.f, *p['model_cyl_eq31']), 'C2:')],
-          'Figure 7: valve opening to leg length, l / X_v (heave)', '|l / X_v| [dB]',
-          CYLINDER_BAND_HZ)
+    axes = report.bode_panels(
+        fig, fr.f, fr.H, fr.coherence,
+        [('fitted', cyl.response(fr.f), 'C0-'),
+         ('model (eq. 31 with K_c)', ident.cylinder_response(fr.f, *p['model_cyl']), 'C1--'),
+         ('model (eq. 31, K_c = 0, in-lap K_q)',
+          ident.cylinder_response(fr.f, *p['model_cyl_eq31']), 'C2:')],
+        CYLINDER_BAND_HZ, '|l / X_v| [dB]', COHERENCE_MIN, phase='wrapped')
+    axes[0].set_title('Figure 7: valve opening to leg length, l / X_v (heave)')
     fig.tight_layout()
     report.save_figure(fig, path)
 
@@ -531,7 +492,7 @@ def text_summary(summary):
         f'            G = K_q/A {_f(c["fitted"]["gain_per_s"])} 1/s (equivalent '
         f'{_f(cm["gain_per_s_equivalent"])}, {e["gain_vs_equivalent"]:+.2f} %; in lap '
         f'{_f(cm["gain_per_s_in_lap"])}, outside {_f(cm["gain_per_s_outside_lap"])})',
-        f'            mass {cm["mass_kg"]:.2f} kg (heave modal); parameters.md '
+        f'            mass {cm["mass_kg"]:.2f} kg (heave modal); docs/preset.md '
         f'{cm["parameters_md"]["mass_kg"]:.2f} kg -> {cm["parameters_md"]["omega_h_hz"]:.2f} Hz, '
         f'xi {cm["parameters_md"]["xi_h"]:.4f}',
         f'  coherence {COHERENCE_BAND_HZ[0]:g}-{COHERENCE_BAND_HZ[1]:g} Hz: valve min '
@@ -572,7 +533,7 @@ def report_section(summary, prefix=''):
     ]
     lines = ['## Identification (Figures 6 and 7)', '',
              report.markdown_table(['parameter', 'fitted', 'model', 'error'], rows), '',
-             f'Heave modal mass per leg {cm["mass_kg"]:.2f} kg (parameters.md formula '
+             f'Heave modal mass per leg {cm["mass_kg"]:.2f} kg (docs/preset.md formula '
              f'{cm["parameters_md"]["mass_kg"]:.2f} kg, {cm["parameters_md"]["omega_h_hz"]:.2f} '
              f'Hz). Coherence {COHERENCE_BAND_HZ[0]:g}-{COHERENCE_BAND_HZ[1]:g} Hz: valve min '
              f'{h["coherence"]["valve"]["min"]:.4f}, cylinder min '

@@ -49,9 +49,9 @@ from stewart_control.feedforward import leg_references
 from stewart_control.laws import make_law
 from stewart_control.trajectories import AXES, sample_times, sine
 from stewart_platform.conventions import LEG_NAMES
-from stewart_platform.dynamics import LEG_MODELS, static_leg_forces
+from stewart_platform.dynamics import LEG_MODELS
 from stewart_platform.errors import InputError
-from stewart_platform.hydraulics import operating_point, static_pressures
+from stewart_platform.hydraulics import holding_pressures, operating_point
 from stewart_platform.kinematics import check_workspace, forward_kinematics
 from stewart_sim import report
 from stewart_sim.closed_loop import run_closed_loop
@@ -96,7 +96,7 @@ REFERENCE = {
     'single_leg_error_amplitude_mm': 3.9,
     'x_error_amplitude_mm': 7.8,
     'pf_static_offset_mm': -1.8,
-    'source': '../shared/parameters.md sections 3.3 and 4.4 (single leg A, linear estimates)',
+    'source': 'docs/preset.md sections 3.3 and 4.4 (single leg A, linear estimates)',
 }
 #: Done-when thresholds of the experiment.
 X_ERROR_LIMIT_M = 8e-3
@@ -325,8 +325,8 @@ def _case_summary(platform, sim, name, opts):
         'k_v_per_s': k_v,
         'kff': case['kff'],
         'feedforward': name.startswith('model_based'),
-        'legs': {k: v for k, v in legs.items()},
-        'axes': {k: v for k, v in axes.items()},
+        'legs': dict(legs),
+        'axes': dict(axes),
         'prediction': {
             'leg_error_amplitude_m': pred_leg,
             'x_error_amplitude_m': float(velocity_lag_error(opts['amplitude_m'], f, k_v)),
@@ -370,7 +370,7 @@ def summarise(platform, sim, opts):
     p_c0 = sim['p_c0']
     home_len = sim['setpoints'][0]
     static_offset = -(home_len - zero_len) * p_c0 / act.bulk_modulus
-    static_none = static_pressures(platform, static_leg_forces(platform, legs='none'))
+    static_none = holding_pressures(platform, legs='none')
     x_amp = pf['axes']['amplitude'][0]
     done = {
         'pf_x_error_amplitude_m': x_amp,
@@ -553,10 +553,10 @@ def text_summary(summary):
              f'{tr["statistics_window_s"][0]:g}-{tr["statistics_window_s"][1]:g} s',
              'commanded leg amplitudes [mm]: '
              + ' '.join(_mm(v) for v in com['leg_amplitude_m'])
-             + f'  (parameters.md: {ref_amp})',
+             + f'  (docs/preset.md: {ref_amp})',
              f'peak leg speed {com["peak_leg_speed_max_mps"]:.4f} m/s, '
              f'peak flow {com["peak_flow_lpm"]:.2f} L/min']
-    for name, case in summary['cases'].items():
+    for case in summary['cases'].values():
         ax = case['axes']
         lines.append(f'{case["label"]} (K_v {case["k_v_per_s"]:.1f} 1/s): x error amplitude '
                      f'{_mm(ax["amplitude"][0])} mm (predicted '
@@ -585,7 +585,7 @@ def report_section(summary, prefix=''):
     rows = [[leg, _mm(com['leg_amplitude_m'][i]),
              f'{summary["reference"]["leg_amplitudes_mm"][i]:g}',
              f'{com["peak_leg_speed_mps"][i]:.4f}'] for i, leg in enumerate(summary['legs'])]
-    lines.append(report.markdown_table(['leg', 'amplitude [mm]', 'parameters.md [mm]',
+    lines.append(report.markdown_table(['leg', 'amplitude [mm]', 'docs/preset.md [mm]',
                                         'peak speed [m/s]'], rows))
     lines += ['', 'Leg error amplitude at the command frequency / mean error [mm]:', '']
     rows = []
