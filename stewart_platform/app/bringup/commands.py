@@ -22,6 +22,8 @@ SYNC_COMMAND_TIMEOUT_S = 5.0
 EXIT_NODE_FAILED = 1
 #: Process name of the recorder (with ``RunConfig.record``).
 RECORDER = 'bag_record'
+#: Wall time the plant stays after its last sample for the monitor to take every sample [s].
+MONITOR_LINGER_S = 30.0
 #: Wall time the recorder may take after its SIGINT to write what it already received [s].
 RECORDER_DRAIN_S = 60.0
 
@@ -154,8 +156,10 @@ def node_command(cfg, name, period_s):
             n_clock += 1 + (clock_topic(cfg.namespace) in recorded)
         if cfg.sync and cfg.mode == 'lockstep':
             params.append(('command_timeout_s', _ros_float(SYNC_COMMAND_TIMEOUT_S)))
-        if cfg.record:      # the recorder may lag: the plant's writers stay until it is done
-            params.append(('linger_s', _ros_float(RECORDER_DRAIN_S + 10.0)))
+        # a writer that exits takes the samples its readers have not taken yet with it: the
+        # plant stays until the monitor (and the recorder, which may lag) has every sample
+        params.append(('linger_s', _ros_float(RECORDER_DRAIN_S + 10.0 if cfg.record
+                                              else MONITOR_LINGER_S)))
         params += [('mode', cfg.mode), ('max_samples', str(max_samples(cfg, period_s))),
                    ('start_delay_s', _ros_float(cfg.start_delay_s)),
                    ('wait_for_subscribers', str(n_state)),

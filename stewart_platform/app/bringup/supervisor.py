@@ -23,6 +23,9 @@ from stewart_platform.app.bringup.figures import RunResult
 from stewart_platform.app.bringup.monitor import Monitor
 from stewart_platform.ros.dds import use_fastdds_profile
 
+#: After the plant's final diagnostics, the wall time without a new sample that ends a run [s].
+DONE_QUIET_S = 2.0
+
 
 def stop_process(proc, timeout_s=5.0, sigint_sent=False):
     """SIGINT to ``proc``'s process group, then SIGTERM and SIGKILL after ``timeout_s`` each.
@@ -72,6 +75,7 @@ class Bringup:
         self.procs = {}
         self.monitor = None
         self.stop_requested = False
+        self._done_count, self._done_wall = None, 0.0
         self.plant_finished = False
         self.exit_codes = {}
         self.record_summary = None
@@ -206,13 +210,23 @@ class Bringup:
                 plan(bag, ['pose_command'], namespace=cfg.namespace, follow_clock=True)
 
     def _plant_done(self):
-        """With ``record`` the plant lingers after its last sample: done is what the monitor
-        saw (every sample, or the plant's final diagnostics).
+        """The plant lingers after its last sample (``linger_s``): done is what the monitor saw,
+        every sample, or the plant's final diagnostics and then no new sample for
+        :data:`DONE_QUIET_S` (a sample the plant never published is not waited for).
         """
         k = max_samples(self.cfg, self.period_s)
         m = self.monitor
-        return bool(self.cfg.record and k and (len(m.leg_state) >= k or
-                                               m.plant_diag.get('message') == 'done'))
+        if not k:
+            return False
+        if len(m.leg_state) >= k:
+            return True
+        if m.plant_diag.get('message') != 'done':
+            self._done_count = None
+            return False
+        now = time.monotonic()
+        if self._done_count != len(m.leg_state):
+            self._done_count, self._done_wall = len(m.leg_state), now
+        return now - self._done_wall >= DONE_QUIET_S
 
     def _stop_recorder(self):
         """SIGINT to the recorder once the nodes are stopped: it writes what it received, closes
