@@ -19,6 +19,7 @@ EXECUTABLES = {
     'controller_node': 'stewart_control.controller_node:main',
     'plant_node': 'stewart_sim.plant_node:main',
     'trajectory_node': 'stewart_control.trajectory_node:main',
+    'viz_node': 'stewart_sim.viz_node:main',
 }
 
 setup(
@@ -28,8 +29,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml']),
-        ('share/' + PACKAGE_NAME + '/config',
-         sorted(glob('config/*.yaml') + glob('config/*.xml'))),
+        # presets (*.yaml), the Fast DDS profile, the RViz config and the Foxglove layout
+        ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.*'))),
+        ('share/' + PACKAGE_NAME + '/launch', sorted(glob('launch/*.launch.xml'))),
         ('share/' + PACKAGE_NAME + '/msg_docs', sorted(glob('msg_docs/*.md'))),
     ],
     install_requires=['setuptools'],

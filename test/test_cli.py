@@ -206,7 +206,7 @@ def test_demo_writes_report_and_summary(tmp_path):
     assert images and all(not Path(p).is_absolute() for p in images)
     for rel in images:
         png = out / rel
-        assert png.is_file() and png.read_bytes()[:4] == b'\x89PNG'
+        assert png.is_file() and png.read_bytes()[:6] in (b'\x89PNG\r\n', b'GIF89a')
     for heading in ('Home pose', 'Leg lengths at home', 'Workspace', 'Figure 4'):
         assert heading in text
     assert 'cond(J) = 2.970' in text

@@ -5,6 +5,7 @@
 Not marked `model`: needs colcon, which only the main venv has.  Imports only
 the standard library and pytest.
 """
+import ast
 import glob
 import os
 import subprocess
@@ -80,8 +81,12 @@ def test_package_xml(repo_root):
 @not_nested
 def test_colcon_build_layout(colcon_ws, repo_root):
     prefix = colcon_ws / 'install' / PKG
-    for name in ('stewart', 'kinematics_node', 'controller_node', 'plant_node',
-                 'trajectory_node'):
+    tree = ast.parse((repo_root / 'setup.py').read_text())
+    exes = next(ast.literal_eval(n.value) for n in tree.body
+                if isinstance(n, ast.Assign) and n.targets[0].id == 'EXECUTABLES')
+    assert {'stewart', 'kinematics_node', 'controller_node', 'plant_node', 'trajectory_node',
+            'viz_node'} <= set(exes)
+    for name in exes:
         exe = prefix / 'lib' / PKG / name
         assert exe.is_file(), f'{exe} missing (setup.cfg install_scripts?)'
         assert os.access(exe, os.X_OK), f'{exe} is not executable'
@@ -89,7 +94,10 @@ def test_colcon_build_layout(colcon_ws, repo_root):
     assert (prefix / 'share/ament_index/resource_index/packages' / PKG).is_file()
     assert (prefix / 'share' / PKG / 'package.xml').is_file()
     assert (prefix / 'share' / PKG / 'config' / 'ubc_1997.yaml').is_file()
-    assert (prefix / 'share' / PKG / 'config' / 'fastdds_profile.xml').is_file()
+    for name in ('fastdds_profile.xml', 'stewart.rviz', 'foxglove_layout.json'):
+        assert (prefix / 'share' / PKG / 'config' / name).is_file(), name
+    for launch in (repo_root / 'launch').glob('*.launch.xml'):
+        assert (prefix / 'share' / PKG / 'launch' / launch.name).is_file(), launch.name
 
 
 @needs_colcon

@@ -18,6 +18,7 @@ Subcommands::
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
     stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
     stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
+    stewart bag animate BAG --out FILE.gif   the platform moving, from a recorded run
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -431,22 +432,25 @@ def cmd_bag(args):
 
 #: ``stewart bag`` subcommands run by a module of :mod:`stewart_platform.app.bag` (its
 #: ``configure_parser(parser)`` and ``command(args[, platform])``), and their help.
-BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify'}
+BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify',
+               'animate': 'animate'}
 BAG_HELP = {
     'record': "record the project's topics into a rosbag2 bag (mcap or sqlite3) until Ctrl-C",
     'play': "republish a bag's topics with their original timing (and /clock)",
     'analyze': 'tracking, pressures, spool usage and events of a bag: report.md, PNGs, '
                'summary.json',
     'identify': 'identify the hydraulics (valve and cylinder) from valve_command and '
-                'leg_state in a bag'}
-BAG_WITH_PRESET = ('analyze', 'identify')
+                'leg_state in a bag',
+    'animate': 'an animation (GIF) of the platform from leg_state and platform_pose in a bag'}
+BAG_WITH_PRESET = ('analyze', 'identify', 'animate')
 
 
 def _add_bag_parser(sub, common, argv=None):
     """Add ``stewart bag``; only the subcommand ``argv`` selects imports its module (the
     recorder and the player import rclpy, which the other subcommands must not pay for).
     """
-    bag = sub.add_parser('bag', help='rosbag2 bags: record, play, info, analyze, identify',
+    bag = sub.add_parser('bag',
+                         help='rosbag2 bags: record, play, info, analyze, identify, animate',
                          description="rosbag2 bags of the platform's topics, compatible with "
                                      '"ros2 bag" (written and read with the rosbags library).')
     bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True,

@@ -25,6 +25,7 @@ SUBDIR = 'pipeline'
 BAG_DIR = 'run_bag'
 ANALYSIS_DIR = 'analysis'
 LOG_DIR = 'nodes'
+ANIMATION = 'platform.gif'
 
 
 def run_pipeline(platform, out_dir, preset_file=None, duration_s=DURATION_S):
@@ -51,9 +52,12 @@ def run_pipeline(platform, out_dir, preset_file=None, duration_s=DURATION_S):
     figures = result.figures()
     analysis = analyze(bag, out / ANALYSIS_DIR, platform, force=True)
     analysis.pop('out', None)
+    from stewart_platform.app.bag.animate import animate
+    movie = animate(bag, out / ANIMATION, platform, fps=10)
     run = {'run': figures, 'analysis': analysis, 'bag': f'{BAG_DIR}/',
            'analysis_report': f'{ANALYSIS_DIR}/report.md', 'duration_s': duration_s,
-           'offline': compare_offline(cfg, platform, bag)}
+           'offline': compare_offline(cfg, platform, bag),
+           'animation': {'file': ANIMATION, 'frames': movie['frames']}}
     run['text'] = _text(run)
     return run
 
@@ -154,7 +158,9 @@ def report_section(run, prefix):
         d = a['diagnostics']
         lines.append(f'Diagnostics: {d["messages"]} messages, {d["events_total"]} WARN/ERROR '
                      'events.')
-    lines.append('')
+    lines += ['', f'The platform as it moved (`stewart bag animate`, {run["animation"]["frames"]} '
+              'frames of the recorded `platform_pose` and `leg_state`; legs coloured by stroke '
+              'use):', '', f'![the platform moving]({prefix}{run["animation"]["file"]})', '']
     for key in ('legs_plot', 'cartesian_plot', 'pressure_plot', 'spool_plot'):
         name = a.get('files', {}).get(key)
         if name:

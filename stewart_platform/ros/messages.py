@@ -40,8 +40,9 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from geometry_msgs.msg import Point, PoseStamped
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
 
 from stewart_platform.conventions import BASE_FRAME
 from stewart_platform.errors import StewartError
@@ -244,6 +245,63 @@ def read_pose(msg, frame_id=BASE_FRAME, *, tolerance=QUATERNION_TOLERANCE):
         raise MessageError(f'non-finite pose: position {position.tolist()}, orientation '
                            f'{quat.tolist()}', 'nonfinite')
     return normalised_pose(position, quat, tolerance), stamp_to_ns(msg.header.stamp)
+
+
+# -- markers ------------------------------------------------------------------------------
+
+#: Marker namespaces and ids of :func:`platform_markers` (id within its namespace).
+MARKERS = {'base': 0, 'platform': 1, 'joints': 2, 'barrels': 3, 'rods': 4}
+
+
+def _point(v):
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _marker(kind, name, stamp, frame_id, scale, rgba):
+    m = Marker(type=kind, action=Marker.ADD, ns=name, id=MARKERS[name])
+    m.header.stamp = stamp
+    m.header.frame_id = frame_id
+    m.pose.orientation.w = 1.0
+    m.scale.x, m.scale.y, m.scale.z = scale
+    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    m.frame_locked = False
+    return m
+
+
+def platform_markers(sc, leg_rgb, stamp_ns, frame_id=BASE_FRAME, leg_diameter_m=0.04):
+    """``visualization_msgs/MarkerArray`` of a :class:`stewart_sim.scene.Scene`.
+
+    Markers (namespace = name, one id each): ``base`` and ``platform`` (the joint hexagons,
+    LINE_STRIP), ``joints`` (the twelve joints, SPHERE_LIST), ``barrels`` and ``rods`` (the six
+    leg cylinders as thick LINE_LISTs with one colour per leg: RViz and Foxglove draw them as
+    cylinders of ``scale.x`` width), all in ``frame_id``, stamped ``stamp_ns``.
+
+    :param leg_rgb: colours (6, 3) in [0, 1] (:func:`stewart_sim.scene.leg_colours`).
+    :param leg_diameter_m: drawn width of a rod [m]; a barrel is 1.6 times as wide.
+    """
+    stamp = ns_to_stamp(max(0, int(stamp_ns)))
+    out = MarkerArray()
+    for name, joints, rgba in (('base', sc.base_joints, (0.6, 0.6, 0.65, 1.0)),
+                               ('platform', sc.platform_joints, (0.3, 0.5, 0.9, 1.0))):
+        m = _marker(Marker.LINE_STRIP, name, stamp, frame_id, (0.02, 0.0, 0.0), rgba)
+        m.points = [_point(v) for v in np.vstack([joints, joints[:1]])]
+        out.markers.append(m)
+    m = _marker(Marker.SPHERE_LIST, 'joints', stamp, frame_id, (0.05, 0.05, 0.05),
+                (0.2, 0.2, 0.2, 1.0))
+    m.points = [_point(v) for v in np.vstack([sc.base_joints, sc.platform_joints])]
+    out.markers.append(m)
+    for name, starts, ends, width, shade in (
+            ('barrels', sc.base_joints, sc.barrel_end, 1.6 * leg_diameter_m, 0.8),
+            ('rods', sc.platform_joints, sc.rod_end, leg_diameter_m, 1.0)):
+        m = _marker(Marker.LINE_LIST, name, stamp, frame_id, (width, 0.0, 0.0),
+                    (1.0, 1.0, 1.0, 1.0))
+        for i in range(6):
+            m.points += [_point(starts[i]), _point(ends[i])]
+            rgb = [float(shade * c) for c in leg_rgb[i]]
+            colour = ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=1.0)
+            m.colors += [colour, colour]
+        out.markers.append(m)
+    return out
 
 
 # -- diagnostics ----------------------------------------------------------------------------

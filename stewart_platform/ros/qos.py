@@ -39,6 +39,12 @@ POSE_COMMAND = POSE
 DIAGNOSTICS = reliable(10)
 #: /clock as the plant publishes it and the trajectory node reads it (every tick matters).
 CLOCK = reliable(10)
+#: A reader that needs only the newest sample (a display): BEST_EFFORT, KEEP_LAST 1. It matches
+#: the RELIABLE writers of the loop without asking them for anything.
+LATEST = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
+                    depth=1, durability=DurabilityPolicy.VOLATILE)
+#: Display topics (platform_markers): RELIABLE, KEEP_LAST 1 (only the newest scene matters).
+DISPLAY = reliable(1)
 #: Reader of a monitor or recorder that the loop does not pace (RELIABLE, KEEP_LAST 10000): it
 #: may lag behind a 1 kHz loop for seconds without losing a sample.
 DEEP_READER = reliable(10000)
