@@ -24,10 +24,14 @@
        description="control periods the plant runs (0: until Ctrl-C)"/>
   <arg name="view" default="true" description="start the view node (platform_markers)"/>
 
+  <!-- every argument checked by the nodes' own parameter schema before anything starts: a bad
+       value ends the launch with the node's one-line error and exit status 1 -->
+  <let name="arguments_checked"
+       value="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['check']).check(preset='$(var preset)', namespace='$(var namespace)', mode='$(var mode)', law='$(var law)', trajectory='$(var trajectory)', amplitude='$(var amplitude)', frequency_hz='$(var frequency_hz)', max_samples='$(var max_samples)', view='$(var view)')&quot;)"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <set_remap from="/clock"
-               to="$(eval &quot;'/clock' if '$(var namespace)'.strip('/') == '' else '/' + '$(var namespace)'.strip('/') + '/clock'&quot;)"/>
+               to="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['clock_topic']).clock_topic('$(var namespace)')&quot;)"/>
     <set_parameter name="use_sim_time" value="true"/>
 
     <node pkg="stewart_platform" exec="trajectory_node" name="trajectory_node" output="screen"
@@ -47,7 +51,9 @@
       <param from="$(var preset)"/>
       <param name="law" value="$(var law)"/>
     </node>
-    <node pkg="stewart_platform" exec="plant_node" name="plant_node" output="screen">
+    <!-- the plant sets the pace: when it stops (max_samples, or a fault), everything stops -->
+    <node pkg="stewart_platform" exec="plant_node" name="plant_node" output="screen"
+          on_exit="shutdown">
       <param from="$(var preset)"/>
       <param name="use_sim_time" value="false"/>
       <param name="mode" value="$(var mode)"/>

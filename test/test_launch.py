@@ -126,3 +126,25 @@ def test_a_bad_launch_value_would_be_refused_by_the_node():
     spec = node_params('plant_node')['mode']
     with pytest.raises(ValueError, match='parameter mode'):
         spec.check('fast')
+
+
+def test_the_launch_arguments_are_checked_by_the_nodes_schema():
+    """What ``ros2 launch`` evaluates before it starts a node (launch/pipeline.launch.xml's
+    ``arguments_checked``): a bad argument raises the node's one-line error."""
+    from stewart_platform.app import launch_check
+    from stewart_platform.errors import StewartError
+    root = ET.parse(ROOT / 'launch' / 'pipeline.launch.xml').getroot()
+    text = next(let.get('value') for let in root.iter('let')
+                if let.get('name') == 'arguments_checked')
+    checked = set(re.findall(r'(\w+)=\'\$\(var \1\)\'', text))
+    assert checked == set(args_of(root))            # every argument of the file is checked
+    good = {k: substitute(v, args_of(root)) for k, v in args_of(root).items()}
+    assert launch_check.check(**good) == 'ok'
+    for key, bad in (('mode', 'fast'), ('law', 'pid'), ('amplitude', '7'), ('view', 'maybe'),
+                     ('namespace', '9rig'), ('max_samples', '-1'),
+                     ('preset', str(ROOT / 'README.md'))):
+        with pytest.raises(StewartError) as err:
+            launch_check.check(**dict(good, **{key: bad}))
+        assert '\n' not in str(err.value) and bad.split('/')[-1] in str(err.value)
+    assert launch_check.clock_topic('/rig1/') == '/rig1/clock'
+    assert launch_check.clock_topic('') == '/clock'
