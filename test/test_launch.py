@@ -130,7 +130,8 @@ def test_a_bad_launch_value_would_be_refused_by_the_node():
 
 def test_the_launch_arguments_are_checked_by_the_nodes_schema():
     """What ``ros2 launch`` evaluates before it starts a node (launch/pipeline.launch.xml's
-    ``arguments_checked``): a bad argument raises the node's one-line error."""
+    ``arguments_checked``): a bad argument raises the node's one-line error.
+    """
     from stewart_platform.app import launch_check
     from stewart_platform.errors import StewartError
     root = ET.parse(ROOT / 'launch' / 'pipeline.launch.xml').getroot()

@@ -43,7 +43,8 @@ def value(module, name, text):
 
 def preset(path):
     """The preset file ``path``, loaded and checked (a :class:`~stewart_platform.errors.
-    PresetError` names the bad field); returns ``path``."""
+    PresetError` names the bad field); returns ``path``.
+    """
     load_preset(path)
     return path
 
