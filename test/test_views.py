@@ -105,3 +105,28 @@ def test_animate_refuses_what_it_did_not_write(run_bag, tmp_path):
     with pytest.raises(BagError, match='--force'):
         mod.command(parser.parse_args([str(run_bag), '--out', str(gif)]), PLATFORM)
     assert keep.read_text() == 'mine'
+
+
+def test_warmup_compiles_what_the_nodes_use():
+    """After warm_up, a fresh process loads every kernel it calls from numba's cache: no
+    dispatcher misses the cache (a miss is a compilation).
+    """
+    import subprocess
+    import sys
+    code = ('import json, numba; from stewart_platform.preset import load_preset; '
+            'from stewart_platform.app.warmup import warm_up; warm_up(load_preset()); '
+            'from stewart_platform import hydraulics, kernels; from stewart_sim import plant; '
+            'd = [getattr(m, n) for m in (kernels, hydraulics, plant) for n in dir(m)]; '
+            'd = [f for f in d if isinstance(f, numba.core.registry.CPUDispatcher)]; '
+            'print(json.dumps({f.__name__: [sum(f.stats.cache_hits.values()), '
+            'sum(f.stats.cache_misses.values())] for f in d}))')
+    subprocess.run([sys.executable, '-c', code], check=True, capture_output=True, timeout=900)
+    out = subprocess.run([sys.executable, '-c', code], check=True, capture_output=True,
+                         text=True, timeout=900)
+    import json
+    stats = json.loads(out.stdout.strip().splitlines()[-1])
+    used = {name: hm for name, hm in stats.items() if sum(hm)}
+    # the plant's integrator, the kinematics and the dynamics, each from the cache
+    assert {'period_step', 'outputs_kernel', 'lengths_batch', 'fk_checked', 'jacobian_batch',
+            'inverse_dynamics_batch'} <= set(used)
+    assert all(misses == 0 for _, misses in used.values()), used

@@ -7,6 +7,7 @@ Subcommands::
     stewart ik X Y Z ROLL PITCH YAW          leg lengths, stroke check, cond(J)
     stewart fk L1 L2 L3 L4 L5 L6 [--guess X Y Z ROLL PITCH YAW] [--tol T] [--max-iter N]
     stewart workspace [--margin M]           single-axis extents from home
+    stewart warmup                           compile the numba kernels once (before launch)
     stewart experiment NAME --out DIR        e.g. leg-dynamics (Figure 4); 'all' runs every one
     stewart demo --out DIR [--no-pipeline]   the main job: pipeline, bag, analysis,
                                              experiments; report.md + summary.json
@@ -404,6 +405,18 @@ def cmd_run(args):
     return 0
 
 
+def cmd_warmup(args):
+    """``stewart warmup``."""
+    from stewart_platform.app.warmup import warm_up
+    platform = _load_platform(args)
+    seconds = warm_up(platform)
+    if args.json:
+        _print_json({'command': 'warmup', 'preset': platform.name, 'wall_s': seconds})
+    else:
+        print(f'stewart warmup: the kernels are compiled ({seconds:.1f} s)')
+    return 0
+
+
 def cmd_bag_info(args):
     """``stewart bag info BAG``."""
     from stewart_platform.app.bag import bagio
@@ -549,6 +562,13 @@ def build_parser(argv=None):
     ws.add_argument('--margin', type=_nonnegative_float, default=0.0, metavar='M',
                     help='margin inside each end of the stroke [m] (default 0)')
     ws.set_defaults(handler=cmd_workspace)
+
+    wu = sub.add_parser('warmup', parents=[common],
+                        help='compile the numba kernels once (after an install, before '
+                             'ros2 launch)',
+                        description='Compile every numba kernel the nodes use into the '
+                                    "package's cache, so node processes start in a second.")
+    wu.set_defaults(handler=cmd_warmup)
 
     ex = sub.add_parser('experiment', help='run an experiment of the paper',
                         description='Run an experiment that reproduces the paper; it writes its '

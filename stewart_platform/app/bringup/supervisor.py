@@ -279,6 +279,8 @@ def run(cfg, platform, env=None, on_started=None):
 
     :param on_started: called with the :class:`Bringup` once every process is started.
     """
+    from stewart_platform.app.warmup import warm_up
+    warm_up(platform)            # the kernels compiled once here, not in four processes at once
     b = Bringup(cfg, platform, env)
     previous = {}
 
