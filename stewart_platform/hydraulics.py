@@ -36,7 +36,10 @@ _OPTS = dict(cache=True, nogil=True)
 # Layout of the packed hydraulic parameter vector.
 (H_A, H_AN, H_VDEAD, H_LMIN, H_LMAX, H_B, H_PS, H_PT, H_BETA, H_KOR, H_PCR, H_XMAX, H_U,
  H_WE, H_XIE, H_PFLOOR, H_FC, H_VS, H_RS, H_KSTOP, H_CSTOP) = range(21)
-N_HYD = 21
+# The fidelity parts (issue 12); each is off at 0 and then leaves the arithmetic as it was.
+(H_CL, H_VSLEW, H_QMAX, H_VLINE, H_AIR, H_NAIR, H_PATM, H_KBETA, H_VU, H_JB, H_JC, H_JW,
+ H_SUP, H_QP, H_DPC, H_VACC, H_PPRE, H_NACC, H_PREL, H_KREL, H_RLINE, H_VMAN) = range(21, 43)
+N_HYD = 43
 
 
 def pack_hydraulics(platform):
@@ -64,6 +67,29 @@ def pack_hydraulics(platform):
     out[H_RS] = act.stribeck_ratio
     out[H_KSTOP] = act.end_stop_stiffness
     out[H_CSTOP] = act.end_stop_damping
+    out[H_CL] = act.leakage_conductance
+    out[H_VSLEW] = act.max_spool_velocity
+    out[H_QMAX] = act.max_flow
+    out[H_VLINE] = act.line_volume
+    out[H_AIR] = act.air_fraction
+    out[H_NAIR] = act.air_exponent
+    out[H_PATM] = act.atmospheric_pressure
+    out[H_KBETA] = act.bulk_modulus_slope
+    out[H_VU] = 1.0 if act.uncompressed_volume else 0.0
+    out[H_JB] = act.joint_viscous_friction
+    out[H_JC] = act.joint_coulomb_friction
+    out[H_JW] = act.joint_friction_rate
+    sup = platform.supply
+    out[H_SUP] = 1.0 if sup.dynamic else 0.0
+    out[H_QP] = sup.pump_max_flow
+    out[H_DPC] = sup.compensator_band
+    out[H_VACC] = sup.accumulator_volume
+    out[H_PPRE] = sup.accumulator_precharge
+    out[H_NACC] = sup.accumulator_exponent
+    out[H_PREL] = sup.relief_pressure
+    out[H_KREL] = sup.relief_conductance
+    out[H_RLINE] = sup.line_resistance
+    out[H_VMAN] = sup.manifold_volume
     return out
 
 
@@ -81,11 +107,16 @@ def orifice_slope(dp, p_cr):
 
 
 @njit(**_OPTS)
-def valve_flow(x_v, p_c, hp):
-    """Eq. 15-17 and 27-29: flow into the blind end of one leg [m^3/s].
+def valve_flow_at(x_v, p_c, p_s, hp):
+    """Eq. 15-17 and 27-29: flow into the blind end of one leg [m^3/s] at supply ``p_s`` [Pa].
+
+    The two lands meter through ``U + x`` and ``U - x`` (the underlap); with
+    ``valve.leakage_conductance_m3pspa`` each land also leaks laminarly across its radial
+    clearance, ``C_l dp``; with ``valve.max_flow_m3ps`` the flow saturates at ``+/- Q_max``.
 
     :param x_v: spool position [m] (saturated here at +/- X_max).
     :param p_c: blind-end pressure [Pa].
+    :param p_s: supply pressure at the valve's P port [Pa].
     :param hp: packed hydraulic parameters.
     """
     xm = hp[H_XMAX]
@@ -93,22 +124,83 @@ def valve_flow(x_v, p_c, hp):
     u = hp[H_U]
     q = 0.0
     if u + x > 0.0:
-        q += (u + x) * orifice(hp[H_PS] - p_c, hp[H_PCR])
+        q += (u + x) * orifice(p_s - p_c, hp[H_PCR])
     if u - x > 0.0:
         q -= (u - x) * orifice(p_c - hp[H_PT], hp[H_PCR])
-    return hp[H_KOR] * q
+    q = hp[H_KOR] * q
+    if hp[H_CL] > 0.0:
+        q += hp[H_CL] * ((p_s - p_c) - (p_c - hp[H_PT]))
+    if hp[H_QMAX] > 0.0:
+        q = min(max(q, -hp[H_QMAX]), hp[H_QMAX])
+    return q
+
+
+@njit(**_OPTS)
+def valve_flow(x_v, p_c, hp):
+    """:func:`valve_flow_at` at the preset's constant supply pressure ``P_s`` [m^3/s]."""
+    return valve_flow_at(x_v, p_c, hp[H_PS], hp)
+
+
+@njit(**_OPTS)
+def supply_land_flow(x_v, p_c, p_s, hp):
+    """Flow drawn from the supply port by one valve (P land and its leakage) [m^3/s].
+
+    The land flows of :func:`valve_flow_at` taken apart (scaled together when the net flow
+    saturates); the shared supply (:func:`supply_rates`) adds up the six.
+    """
+    xm = hp[H_XMAX]
+    x = min(max(x_v, -xm), xm)
+    u = hp[H_U]
+    q1 = hp[H_CL] * (p_s - p_c)
+    q2 = hp[H_CL] * (p_c - hp[H_PT])
+    if u + x > 0.0:
+        q1 += hp[H_KOR] * (u + x) * orifice(p_s - p_c, hp[H_PCR])
+    if u - x > 0.0:
+        q2 += hp[H_KOR] * (u - x) * orifice(p_c - hp[H_PT], hp[H_PCR])
+    net = q1 - q2
+    if hp[H_QMAX] > 0.0 and abs(net) > hp[H_QMAX]:
+        q1 *= hp[H_QMAX] / abs(net)
+    return q1
+
+
+@njit(**_OPTS)
+def bulk_modulus(p, hp):
+    """Effective bulk modulus at gauge pressure ``p`` [Pa] (``fluid.*``); ``beta`` when off.
+
+    Oil ``beta_oil = beta + k p`` (``bulk_modulus_pressure_coefficient`` k); entrained air of
+    volume fraction ``alpha`` at atmospheric pressure ``p_a``, compressed polytropically
+    (exponent n): ``V_air / V_oil = r = alpha / (1 - alpha) (p_a / (p + p_a))^(1/n)``, so
+    ``beta_eff = -V dp/dV = (1 + r) / (1 / beta_oil + r / (n (p + p_a)))``.
+    """
+    beta = hp[H_BETA]
+    if hp[H_KBETA] > 0.0:
+        beta += hp[H_KBETA] * max(p, 0.0)
+    if hp[H_AIR] > 0.0:
+        p_abs = max(p + hp[H_PATM], 0.01 * hp[H_PATM])
+        r = hp[H_AIR] / (1.0 - hp[H_AIR]) * (hp[H_PATM] / p_abs) ** (1.0 / hp[H_NAIR])
+        beta = (1.0 + r) / (1.0 / beta + r / (hp[H_NAIR] * p_abs))
+    return beta
 
 
 @njit(**_OPTS)
 def chamber_volume(length, hp):
-    """Blind-chamber volume ``A (l - l_min) + V_dead`` [m^3], kept above 10 % of V_dead."""
-    return max(hp[H_A] * (length - hp[H_LMIN]) + hp[H_VDEAD], 0.1 * hp[H_VDEAD])
+    """Blind-chamber volume ``A (l - l_min) + V_dead + V_line`` [m^3], kept above 10 % of
+    V_dead (``V_line``: the line between valve and cylinder, ``fluid.line_volume_m3``).
+    """
+    return max(hp[H_A] * (length - hp[H_LMIN]) + hp[H_VDEAD] + hp[H_VLINE], 0.1 * hp[H_VDEAD])
 
 
 @njit(**_OPTS)
 def pressure_rate(p_c, flow, length, ldot, hp):
-    """Eq. 18-20: ``P_c_dot = beta / V (Q - A l_dot)`` with the cavitation floor [Pa/s]."""
-    rate = hp[H_BETA] / chamber_volume(length, hp) * (flow - hp[H_A] * ldot)
+    """Eq. 18-20: ``P_c_dot = beta / V (Q - A l_dot)`` with the cavitation floor [Pa/s].
+
+    ``beta`` is :func:`bulk_modulus` at ``p_c``; with ``fluid.uncompressed_volume`` the divisor is
+    the paper's ``V_u = V / (1 - P_c / beta)`` (eq. 24), i.e. ``(beta - P_c) / V``.
+    """
+    beta = bulk_modulus(p_c, hp)
+    if hp[H_VU] > 0.0:
+        beta = beta - p_c
+    rate = beta / chamber_volume(length, hp) * (flow - hp[H_A] * ldot)
     if p_c <= hp[H_PFLOOR] and rate < 0.0:
         return 0.0
     return rate
@@ -136,26 +228,40 @@ def end_stop_force(length, ldot, hp):
 
 
 @njit(**_OPTS)
-def leg_force(p_c, length, ldot, hp):
-    """Eq. 21: force along the leg ``A P_c - a P_s - friction + end stop`` [N] (+ extends)."""
-    return (hp[H_A] * p_c - hp[H_AN] * hp[H_PS] - friction_force(ldot, hp)
+def leg_force_at(p_c, p_s, length, ldot, hp):
+    """Eq. 21: ``A P_c - a P_s - friction + end stop`` [N] (+ extends), annulus at ``p_s``."""
+    return (hp[H_A] * p_c - hp[H_AN] * p_s - friction_force(ldot, hp)
             + end_stop_force(length, ldot, hp))
+
+
+@njit(**_OPTS)
+def leg_force(p_c, length, ldot, hp):
+    """:func:`leg_force_at` with the annulus at the constant ``P_s`` [N]."""
+    return leg_force_at(p_c, hp[H_PS], length, ldot, hp)
 
 
 @njit(**_OPTS)
 def spool_acceleration(command, x_v, xd_v, hp):
     """Eq. 30: ``X_v_ddot = w_e^2 (u X_max - X_v) - 2 xi_e w_e X_v_dot`` [m/s^2].
 
+    With ``valve.max_spool_velocity_mps`` (v_max > 0) the position error is clipped to
+    ``+/- 2 xi_e v_max / w_e`` (pilot-stage flow saturation): a large step then slews at exactly
+    ``v_max`` and small signals see eq. 30 unchanged.
+
     :param command: normalised spool command ``u`` (clipped here to [-1, 1]).
     :param x_v: spool position [m]; :param xd_v: spool velocity [m/s].
     """
     we = hp[H_WE]
     u = min(max(command, -1.0), 1.0)
-    return we * we * (u * hp[H_XMAX] - x_v) - 2.0 * hp[H_XIE] * we * xd_v
+    err = u * hp[H_XMAX] - x_v
+    if hp[H_VSLEW] > 0.0:
+        emax = 2.0 * hp[H_XIE] * hp[H_VSLEW] / we
+        err = min(max(err, -emax), emax)
+    return we * we * err - 2.0 * hp[H_XIE] * we * xd_v
 
 
 @njit(**_OPTS)
-def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_out):
+def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, p_s, hp, force_out):
     """All six legs: leg forces, pressure rates and spool accelerations (eq. 15-30).
 
     Reads a state vector at offsets (no slicing, no allocation): pressures ``x[i_p + i]`` [Pa],
@@ -165,35 +271,180 @@ def actuator_rates(x, xdot, i_p, i_xv, i_xvd, command, length, ldot, hp, force_o
         accelerations [m/s^2] (the spool position rate is the caller's: it is ``x[i_xvd + i]``).
     :param command: normalised spool commands in [-1, 1], (6,) (clipped here).
     :param length, ldot: leg lengths [m] and rates [m/s], (6,).
+    :param p_s: supply pressure at the valves and annuli [Pa].
     :param force_out: written with the leg forces (6,) [N].
+    :returns: the flow the six legs draw from the supply [m^3/s] (P lands minus the annuli's
+        ``a l_dot``) when the supply is dynamic (``H_SUP``), else 0.
     """
+    draw = 0.0
     for i in range(6):
         p_c, x_v = x[i_p + i], x[i_xv + i]
-        q = valve_flow(x_v, p_c, hp)
+        q = valve_flow_at(x_v, p_c, p_s, hp)
         xdot[i_p + i] = pressure_rate(p_c, q, length[i], ldot[i], hp)
-        force_out[i] = leg_force(p_c, length[i], ldot[i], hp)
+        force_out[i] = leg_force_at(p_c, p_s, length[i], ldot[i], hp)
         xdot[i_xvd + i] = spool_acceleration(command[i], x_v, x[i_xvd + i], hp)
+        if hp[H_SUP] > 0.0:
+            draw += supply_land_flow(x_v, p_c, p_s, hp) - hp[H_AN] * ldot[i]
+    return draw
+
+
+@njit(**_OPTS)
+def pump_flow(p, hp):
+    """Pressure-compensated pump [m^3/s]: ``Q_max`` up to ``P_s - band``, linear to 0 at P_s."""
+    if p <= hp[H_PS] - hp[H_DPC]:
+        return hp[H_QP]
+    if p >= hp[H_PS]:
+        return 0.0
+    return hp[H_QP] * (hp[H_PS] - p) / hp[H_DPC]
+
+
+@njit(**_OPTS)
+def relief_flow(p, hp):
+    """Relief valve [m^3/s]: ``K_r (p - p_crack)`` above cracking, else 0."""
+    return hp[H_KREL] * max(p - hp[H_PREL], 0.0)
+
+
+@njit(**_OPTS)
+def accumulator_capacitance(p, hp):
+    """Gas accumulator ``dV_oil / dp = V_gas / (n p_abs)`` at gauge ``p`` [m^3/Pa].
+
+    ``V_gas = V_0 (p_0 / p_abs)^(1/n)`` (polytropic from the precharge ``p_0``, absolute); below
+    the precharge the accumulator holds no oil and adds nothing.
+    """
+    if hp[H_VACC] <= 0.0:
+        return 0.0
+    p_abs = p + hp[H_PATM]
+    p0 = hp[H_PPRE] + hp[H_PATM]
+    if p_abs <= p0:
+        return 0.0
+    n = hp[H_NACC]
+    return hp[H_VACC] * (p0 / p_abs) ** (1.0 / n) / (n * p_abs)
+
+
+@njit(**_OPTS)
+def supply_rates(p_n, p_v, draw, hp, xdot, i_s):
+    """The shared supply: pump node ``p_n`` and valve manifold ``p_v`` (gauge) [Pa].
+
+    ``C_n p_n_dot = Q_pump(p_n) - Q_relief(p_n) - (p_n - p_v) / R`` with
+    ``C_n = C_acc(p_n) + V_m / beta`` (the pump side's hose has the manifold's volume V_m),
+    ``(V_m / beta) p_v_dot = (p_n - p_v) / R - draw``; writes ``xdot[i_s]``, ``xdot[i_s + 1]``.
+
+    :param draw: flow the legs take from the manifold [m^3/s] (:func:`actuator_rates`).
+    """
+    q_line = (p_n - p_v) / hp[H_RLINE]
+    c_n = accumulator_capacitance(p_n, hp) + hp[H_VMAN] / bulk_modulus(p_n, hp)
+    rate_n = (pump_flow(p_n, hp) - relief_flow(p_n, hp) - q_line) / c_n
+    rate_v = (q_line - draw) * bulk_modulus(p_v, hp) / hp[H_VMAN]
+    if p_n <= hp[H_PFLOOR] and rate_n < 0.0:
+        rate_n = 0.0
+    if p_v <= hp[H_PFLOOR] and rate_v < 0.0:
+        rate_v = 0.0
+    xdot[i_s] = rate_n
+    xdot[i_s + 1] = rate_v
+
+
+@njit(**_OPTS)
+def joint_torque(w0, w1, w2, hp, out):
+    """Friction torque of one joint on its relative rotation rate ``w`` [rad/s], into ``out``
+    (3,) [N m]: ``-(c w + T_c w / sqrt(|w|^2 + w_s^2))`` (viscous plus smoothed Coulomb).
+    """
+    c = hp[H_JB] + hp[H_JC] / math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + hp[H_JW] * hp[H_JW])
+    out[0], out[1], out[2] = -c * w0, -c * w1, -c * w2
+
+
+@njit(**_OPTS)
+def joint_friction_wrench(b, p, d, rot, nu, hp, out, tau):
+    """Generalised force (6,) [N, N m] of the leg joints' friction on the platform twist ``nu``.
+
+    Leg i swings at ``omega_i = n_i x n_i_dot`` (eq. 4); the base joint turns at ``omega_i``, the
+    platform joint at ``P_i (omega_i - omega)`` (``P_i = I - n n^T``: a leg spins freely about its
+    axis). Their torques on the leg, ``tau_b + tau_p`` (:func:`joint_torque`), act on the platform
+    through eq. 4 as the joint force ``phi = (tau x n) / l`` (``G_i^T phi = T_i^T tau``), and
+    ``tau_p``'s reaction ``-tau_p`` acts on the platform directly; the power is
+    ``omega_i . tau_b + P_i (omega_i - omega) . tau_p <= 0``.
+
+    :param out: written (6,); :param tau: scratch (3,).
+    """
+    for k in range(6):
+        out[k] = 0.0
+    w0, w1, w2 = nu[3], nu[4], nu[5]
+    for i in range(6):
+        r0 = rot[0, 0] * p[i, 0] + rot[0, 1] * p[i, 1] + rot[0, 2] * p[i, 2]
+        r1 = rot[1, 0] * p[i, 0] + rot[1, 1] * p[i, 1] + rot[1, 2] * p[i, 2]
+        r2 = rot[2, 0] * p[i, 0] + rot[2, 1] * p[i, 1] + rot[2, 2] * p[i, 2]
+        a0, a1, a2 = r0 + d[0] - b[i, 0], r1 + d[1] - b[i, 1], r2 + d[2] - b[i, 2]
+        ln = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        il = 1.0 / ln
+        n0, n1, n2 = a0 * il, a1 * il, a2 * il
+        ad0 = nu[0] + w1 * r2 - w2 * r1
+        ad1 = nu[1] + w2 * r0 - w0 * r2
+        ad2 = nu[2] + w0 * r1 - w1 * r0
+        ld = n0 * ad0 + n1 * ad1 + n2 * ad2
+        nd0, nd1, nd2 = (ad0 - n0 * ld) * il, (ad1 - n1 * ld) * il, (ad2 - n2 * ld) * il
+        o0, o1, o2 = n1 * nd2 - n2 * nd1, n2 * nd0 - n0 * nd2, n0 * nd1 - n1 * nd0
+        joint_torque(o0, o1, o2, hp, tau)
+        tb0, tb1, tb2 = tau[0], tau[1], tau[2]
+        e0, e1, e2 = o0 - w0, o1 - w1, o2 - w2
+        ax = e0 * n0 + e1 * n1 + e2 * n2
+        joint_torque(e0 - ax * n0, e1 - ax * n1, e2 - ax * n2, hp, tau)
+        t0, t1, t2 = tb0 + tau[0], tb1 + tau[1], tb2 + tau[2]
+        ph0 = (t1 * n2 - t2 * n1) * il
+        ph1 = (t2 * n0 - t0 * n2) * il
+        ph2 = (t0 * n1 - t1 * n0) * il
+        out[0] += ph0
+        out[1] += ph1
+        out[2] += ph2
+        out[3] += r1 * ph2 - r2 * ph1 - tau[0]
+        out[4] += r2 * ph0 - r0 * ph2 - tau[1]
+        out[5] += r0 * ph1 - r1 * ph0 - tau[2]
+
+
+@njit(**_OPTS)
+def null_spool_at(p_c, p_s, hp):
+    """Spool position [m] that gives zero flow at pressure ``p_c`` and supply ``p_s``.
+
+    Inside the lap (``U > 0``) in closed form: ``U (s2 - s1) / (s1 + s2)`` without leakage,
+    ``(U (s2 - s1) - C_l (p_s - 2 p_c + p_t) / k) / (s1 + s2)`` with it; otherwise (zero lap
+    with leakage, or a root outside the lap) by bisection of :func:`valve_flow_at`.
+    """
+    s1 = orifice(p_s - p_c, hp[H_PCR])
+    s2 = orifice(p_c - hp[H_PT], hp[H_PCR])
+    u = hp[H_U]
+    if hp[H_CL] <= 0.0:
+        if u > 0.0:
+            return u * (s2 - s1) / (s1 + s2)
+        return 0.0
+    leak = hp[H_CL] * ((p_s - p_c) - (p_c - hp[H_PT])) / hp[H_KOR]
+    x = (u * (s2 - s1) - leak) / (s1 + s2)
+    if u > 0.0 and abs(x) <= u:
+        return x
+    lo, hi = -hp[H_XMAX], hp[H_XMAX]
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if valve_flow_at(mid, p_c, p_s, hp) > 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 
 @njit(**_OPTS)
 def null_spool(p_c, hp):
     """Spool position [m] that gives zero flow at pressure ``p_c`` (inside the lap if U > 0)."""
-    s1 = orifice(hp[H_PS] - p_c, hp[H_PCR])
-    s2 = orifice(p_c - hp[H_PT], hp[H_PCR])
-    if hp[H_U] > 0.0:
-        return hp[H_U] * (s2 - s1) / (s1 + s2)
-    return 0.0
+    return null_spool_at(p_c, hp[H_PS], hp)
 
 
-def static_pressures(platform, leg_forces):
+def static_pressures(platform, leg_forces, supply_pressure=None):
     """Blind-end pressures that balance static leg forces: ``P_c = (f + a P_s) / A`` [Pa].
 
     :param leg_forces: leg forces [N] (positive extends), any shape (e.g. (6,)); the result has
         its shape.
+    :param supply_pressure: the annuli's pressure [Pa], default the preset's ``P_s``.
     """
     act = platform.actuator
+    p_s = act.supply_pressure if supply_pressure is None else supply_pressure
     f = np.asarray(leg_forces, dtype=np.float64)
-    return (f + act.annulus_area * act.supply_pressure) / act.bore_area
+    return (f + act.annulus_area * p_s) / act.bore_area
 
 
 def holding_pressures(platform, pose=None, *, legs, payload_mass=0.0):
@@ -222,15 +473,32 @@ def oil_volume(platform, length=None):
     """
     act, geo = platform.actuator, platform.geometry
     length = 0.5 * (geo.l_min + geo.l_max) if length is None else float(length)
-    return act.bore_area * (length - geo.l_min) + act.dead_volume
+    return act.bore_area * (length - geo.l_min) + act.dead_volume + act.line_volume
 
 
-def oil_stiffness(platform, length=None):
-    """Single-leg oil stiffness ``k_h = beta A^2 / V_0`` [N/m] at ``length`` [m] (default
-    mid-stroke); ``V_0`` is :func:`oil_volume`.
+def effective_bulk_modulus(platform, p_c=None):
+    """The modulus ``beta`` of the linear models at blind-end pressure ``p_c`` [Pa] (default the
+    home pressure, eq. 14) [Pa]: the preset's ``beta`` when the fluid parts are off, else
+    :func:`bulk_modulus` (pressure and entrained air), less ``p_c`` with
+    ``fluid.uncompressed_volume`` (``beta / V_u = (beta - P_c) / V``, eq. 24).
     """
     act = platform.actuator
-    return act.bulk_modulus * act.bore_area ** 2 / oil_volume(platform, length)
+    if not (act.air_fraction > 0.0 or act.bulk_modulus_slope > 0.0 or act.uncompressed_volume):
+        return act.bulk_modulus
+    if p_c is None:
+        p_c = home_pressure(platform, legs='none')
+    beta = float(bulk_modulus(float(p_c), pack_hydraulics(platform)))
+    return beta - float(p_c) if act.uncompressed_volume else beta
+
+
+def oil_stiffness(platform, length=None, p_c=None):
+    """Single-leg oil stiffness ``k_h = beta A^2 / V_0`` [N/m] at ``length`` [m] (default
+    mid-stroke); ``V_0`` is :func:`oil_volume`, ``beta`` :func:`effective_bulk_modulus` at
+    ``p_c`` [Pa] (default home).
+    """
+    act = platform.actuator
+    return (effective_bulk_modulus(platform, p_c) * act.bore_area ** 2
+            / oil_volume(platform, length))
 
 
 @dataclass(frozen=True)
@@ -261,7 +529,7 @@ def operating_point(platform, p_c, x_v=None):
     u = hp[H_U]
     open1, open2 = max(u + x_v, 0.0), max(u - x_v, 0.0)
     k_q = hp[H_KOR] * ((s1 if u + x_v > 0 else 0.0) + (s2 if u - x_v > 0 else 0.0))
-    k_c = hp[H_KOR] * (open1 * d1 + open2 * d2)
+    k_c = hp[H_KOR] * (open1 * d1 + open2 * d2) + 2.0 * hp[H_CL]
     return OperatingPoint(float(p_c), float(x_v), float(k_q), float(k_c), float(hp[H_KOR] * s1))
 
 
@@ -390,7 +658,7 @@ def leg_linear_model(platform, mass, length=None, p_c=None, x_v=None, outside_la
         p_c = home_pressure(platform, legs='none')
     op = operating_point(platform, p_c, x_v)
     volume = oil_volume(platform, length)
-    beta = act.bulk_modulus
+    beta = effective_bulk_modulus(platform, p_c)
     omega_h = area * math.sqrt(beta / (volume * mass))
     xi_h = act.viscous_friction / (2.0 * area) * math.sqrt(volume / (beta * mass))
     k_q = op.k_q_outside_lap if outside_lap else op.k_q

@@ -124,6 +124,19 @@ class Actuator:
     stribeck_ratio: float = 1.0
     end_stop_stiffness: float = 5e7
     end_stop_damping: float = 2e4
+    leakage_conductance: float = 0.0
+    max_spool_velocity: float = 0.0
+    max_flow: float = 0.0
+    quantise_command: bool = False
+    line_volume: float = 0.0
+    air_fraction: float = 0.0
+    air_exponent: float = 1.4
+    atmospheric_pressure: float = 101325.0
+    bulk_modulus_slope: float = 0.0
+    uncompressed_volume: bool = False
+    joint_viscous_friction: float = 0.0
+    joint_coulomb_friction: float = 0.0
+    joint_friction_rate: float = 0.01
 
     @property
     def bore_area(self):
@@ -143,6 +156,58 @@ class Actuator:
     def zero_volume_length(self, l_min):
         """Leg length L at which the blind chamber volume would be zero [m]: l_min - V_dead / A."""
         return l_min - self.dead_volume / self.bore_area
+
+
+@dataclass(frozen=True)
+class Supply:
+    """The shared hydraulic supply of the six legs (``supply.dynamic``; see docs/preset.md 7).
+
+    A pressure-compensated pump (full flow ``pump_max_flow`` up to ``P_s - compensator_band``,
+    none at ``P_s``), a gas accumulator (precharge volume and pressure, polytropic exponent; no
+    accumulator when the volume is 0) and a relief valve at the pump node; a laminar line
+    resistance to the valves' manifold, whose oil volume (hose, manifold) is a compliance.
+    Pressures are gauge [Pa], volumes [m^3], flows [m^3/s].
+    """
+
+    dynamic: bool = False
+    pump_max_flow: float = 1e-3
+    compensator_band: float = 3e5
+    accumulator_volume: float = 0.0
+    accumulator_precharge: float = 4.5e6
+    accumulator_exponent: float = 1.4
+    relief_pressure: float = 7.6e6
+    relief_conductance: float = 2e-9
+    line_resistance: float = 2e8
+    manifold_volume: float = 5e-4
+
+
+@dataclass(frozen=True, eq=False)
+class Sensors:
+    """Length and pressure transducers of the six legs (:mod:`stewart_platform.sensors`).
+
+    Per channel ``measured = quantise(gain * true + offset + noise)``; arrays (6,), legs A..F.
+    A resolution of 0 bits is no quantisation; a noise of 0 none.
+    """
+
+    length_noise: float = 0.0
+    length_offset: tuple = (0.0,) * 6
+    length_gain: tuple = (1.0,) * 6
+    length_bits: int = 0
+    length_full_scale: float = 2.0
+    pressure_noise: float = 0.0
+    pressure_offset: tuple = (0.0,) * 6
+    pressure_gain: tuple = (1.0,) * 6
+    pressure_bits: int = 0
+    pressure_full_scale: float = 2e7
+    seed: int = 0
+
+    @property
+    def active(self):
+        """``True`` when any channel differs from a perfect sensor."""
+        return bool(self.length_noise or self.pressure_noise or self.length_bits
+                    or self.pressure_bits or any(self.length_offset)
+                    or any(self.pressure_offset) or any(g != 1.0 for g in self.length_gain)
+                    or any(g != 1.0 for g in self.pressure_gain))
 
 
 @dataclass(frozen=True)
@@ -167,6 +232,8 @@ class Platform:
     :param actuator: :class:`Actuator`.
     :param control: :class:`ControlDefaults`.
     :param values: the validated flat field values, dotted name -> value.
+    :param supply: the shared :class:`Supply` (``supply.dynamic`` false: constant P_s).
+    :param sensors: the :class:`Sensors` of the legs (perfect by default).
     """
 
     name: str
@@ -177,6 +244,8 @@ class Platform:
     actuator: Actuator
     control: ControlDefaults
     values: dict
+    supply: Supply = Supply()
+    sensors: Sensors = Sensors()
 
     @property
     def b_gravity(self):
@@ -330,12 +399,30 @@ def platform_from_values(raw, source='preset'):
         v['valve.dac_bits'], v['valve.dac_full_scale_v'], v['fluid.laminar_pressure_pa'],
         v['fluid.pressure_floor_pa'], v['actuator.coulomb_friction_n'],
         v['actuator.stribeck_velocity_mps'], v['actuator.stribeck_ratio'],
-        v['actuator.end_stop_stiffness_npm'], v['actuator.end_stop_damping_nspm'])
+        v['actuator.end_stop_stiffness_npm'], v['actuator.end_stop_damping_nspm'],
+        v['valve.leakage_conductance_m3pspa'], v['valve.max_spool_velocity_mps'],
+        v['valve.max_flow_m3ps'], v['valve.quantise_command'], v['fluid.line_volume_m3'],
+        v['fluid.air_fraction'], v['fluid.air_polytropic_exponent'],
+        v['fluid.atmospheric_pressure_pa'], v['fluid.bulk_modulus_pressure_coefficient'],
+        v['fluid.uncompressed_volume'], v['actuator.joint_viscous_friction_nmsprad'],
+        v['actuator.joint_coulomb_friction_nm'], v['actuator.joint_friction_rate_radps'])
+    s = 'supply.'
+    supply = Supply(v[s + 'dynamic'], v[s + 'pump_max_flow_m3ps'], v[s + 'compensator_band_pa'],
+                    v[s + 'accumulator_volume_m3'], v[s + 'accumulator_precharge_pa'],
+                    v[s + 'accumulator_polytropic_exponent'], v[s + 'relief_pressure_pa'],
+                    v[s + 'relief_conductance_m3pspa'], v[s + 'line_resistance_pa_s_pm3'],
+                    v[s + 'manifold_volume_m3'])
+    s = 'sensors.'
+    sensors = Sensors(v[s + 'length_noise_m'], tuple(v[s + 'length_offset_m']),
+                      tuple(v[s + 'length_gain']), v[s + 'length_bits'],
+                      v[s + 'length_full_scale_m'], v[s + 'pressure_noise_pa'],
+                      tuple(v[s + 'pressure_offset_pa']), tuple(v[s + 'pressure_gain']),
+                      v[s + 'pressure_bits'], v[s + 'pressure_full_scale_pa'], v[s + 'seed'])
     control = ControlDefaults(v['control.sample_period_s'], v['control.delay_samples'],
                               v['control.kp_p_only_per_m2'],
                               v['control.kp_pressure_feedback_per_m2'])
     platform = Platform(v['preset_name'], geometry, body, legs, v['platform.gravity_mps2'],
-                        actuator, control, v)
+                        actuator, control, v, supply, sensors)
     _check_platform(platform, source)
     return platform
 
@@ -361,6 +448,20 @@ def _check_platform(platform, source):
             f'supply.supply_pressure_pa = {act.supply_pressure!r}',
             field='supply.tank_pressure_pa',
             value=act.tank_pressure, allowed=f'[0, {act.supply_pressure:g}) Pa')
+    sup = platform.supply
+    if sup.dynamic:
+        if sup.relief_pressure <= act.supply_pressure:
+            raise PresetError(
+                f'{source}: supply.relief_pressure_pa = {sup.relief_pressure!r} must exceed '
+                f"supply.supply_pressure_pa = {act.supply_pressure!r} (the compensator's "
+                'setting)', field='supply.relief_pressure_pa', value=sup.relief_pressure,
+                allowed=f'({act.supply_pressure:g}, 1e+08] Pa')
+        if sup.compensator_band >= act.supply_pressure:
+            raise PresetError(
+                f'{source}: supply.compensator_band_pa = {sup.compensator_band!r} must be below '
+                f'supply.supply_pressure_pa = {act.supply_pressure!r}',
+                field='supply.compensator_band_pa', value=sup.compensator_band,
+                allowed=f'(0, {act.supply_pressure:g}) Pa')
     eig = np.linalg.eigvalsh(platform.body.p_inertia)
     if eig.min() <= 0.0 or eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
         raise PresetError(

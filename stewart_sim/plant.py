@@ -12,6 +12,12 @@ State layout of one platform, ``x`` shape (31,) (:data:`STATE_SIZE`), SI units::
     x[19:25]  x_v     spool positions [m]
     x[25:31]  xdot_v  spool velocities [m/s]
 
+With the shared supply on (``supply.dynamic``, :class:`stewart_platform.preset.Supply`) two states
+follow (:data:`SUPPLY_STATE_SIZE`, :attr:`Plant.state_size` = 33)::
+
+    x[31]     p_n     pump node pressure (pump, accumulator, relief valve) [Pa]
+    x[32]     p_v     valve manifold pressure, at every P port and annulus [Pa]
+
 Input ``u`` shape (6,): normalised spool commands in [-1, 1] (saturated). Optional external
 wrench ``w_ext`` shape (6,): force [N] and moment [N m] about the {p} origin, in {b}.
 
@@ -35,15 +41,37 @@ from stewart_platform import dynamics, hydraulics, kernels, rotations
 from stewart_platform.errors import InputError, StewartError
 from stewart_platform.kinematics import as_poses, leg_lengths
 from stewart_platform.rotations import poses_of_pose7
+from stewart_platform.sensors import LegSensors, quantise_command
 
 STATE_SIZE = 31
 SL_POS, SL_QUAT, SL_VEL, SL_OMEGA = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
 SL_P, SL_XV, SL_XVD = slice(13, 19), slice(19, 25), slice(25, 31)
+#: States of the shared supply, present only with ``supply.dynamic``.
+SUPPLY_STATE_SIZE = 2
+SL_SUPPLY = slice(31, 33)
 
 _OPTS = dict(cache=True, nogil=True)
 #: Default largest integration step [s]: the accuracy of the tests (halving it moves the legs by
 #: less than 1 micrometre over 1 s: measured 0.33 um) at 2 RK4 steps per 1 ms control period.
 DEFAULT_STEP_S = 5e-4
+
+
+def supply_rest_pressures(platform, draw):
+    """Pump-node and manifold pressures ``(p_n, p_v)`` [Pa] of the supply at rest with the legs
+    drawing ``draw`` [m^3/s] (their null leakage): ``Q_pump(p_n) - Q_relief(p_n) = draw`` (the
+    compensator's line, or the relief's when it is open) and ``p_v = p_n - R draw``.
+
+    :raises InputError: when the pump cannot deliver ``draw``.
+    """
+    sup, act = platform.supply, platform.actuator
+    if draw > sup.pump_max_flow:
+        raise InputError(f"the legs draw {draw:.4g} m^3/s at rest, more than the pump's "
+                         f'supply.pump_max_flow_m3ps = {sup.pump_max_flow:g}')
+    if draw >= 0.0:
+        p_n = act.supply_pressure - sup.compensator_band * draw / sup.pump_max_flow
+    else:                                    # flow back into the supply: the relief takes it
+        p_n = sup.relief_pressure - draw / sup.relief_conductance
+    return np.array([p_n, p_n - sup.line_resistance * draw])
 
 
 class StepSizeError(StewartError, ValueError):
@@ -56,15 +84,19 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
 
     :param ws: work arrays from :func:`new_workspace` (nothing is allocated here).
     """
-    rot, mass, jac, low, bias, length, ldot, force, rhs6, d, nu, acc6 = ws
+    rot, mass, jac, low, bias, length, ldot, force, rhs6, d, nu, acc6, wj, tau = ws
     for k in range(3):
         d[k] = x[k]
     for k in range(6):
         nu[k] = x[7 + k]
     kernels.quat_to_matrix(x, 3, rot)
     kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
-    hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
-                              ldot, hp, force)
+    supply = hp[hydraulics.H_SUP] > 0.0
+    p_s = x[32] if supply else hp[hydraulics.H_PS]
+    draw = hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
+                                     ldot, p_s, hp, force)
+    if supply:
+        hydraulics.supply_rates(x[31], x[32], draw, hp, xdot, 31)
     for i in range(6):
         xdot[19 + i] = x[25 + i]
     # rigid body: M nu_dot = J^T F + w_ext - h
@@ -73,6 +105,10 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
         for i in range(6):
             acc += jac[i, j] * force[i]
         rhs6[j] = acc
+    if hp[hydraulics.H_JB] > 0.0 or hp[hydraulics.H_JC] > 0.0:
+        hydraulics.joint_friction_wrench(b, p, d, rot, nu, hp, wj, tau)
+        for j in range(6):
+            rhs6[j] += wj[j]
     if kernels.cholesky_solve(mass, rhs6, acc6, low):
         for j in range(6):
             xdot[7 + j] = acc6[j]
@@ -92,42 +128,44 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
 @njit(**_OPTS)
 def new_workspace():
     """Work arrays of :func:`rhs_kernel`: rot, M, J, Cholesky factor, h, l, l_dot, F, rhs, d,
-    nu.
+    nu, nu_dot, the joint-friction wrench and a torque.
     """
     return (np.empty((3, 3)), np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6),
             np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(3), np.empty(6),
-            np.empty(6))
-
-
+            np.empty(6), np.empty(6), np.empty(3))
 
 
 @njit(**_OPTS)
 def rk4_steps(x, u, w_ext, b, p, rb, legs_model, hp, h, n):
     """Advance ``x`` in place by ``n`` RK4 steps of ``h`` with ``u`` and ``w_ext`` held."""
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    xt = np.empty(STATE_SIZE)
+    nx = x.size
+    k1 = np.empty(nx)
+    k2 = np.empty(nx)
+    k3 = np.empty(nx)
+    k4 = np.empty(nx)
+    xt = np.empty(nx)
     ws = new_workspace()
     for _ in range(n):
         rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, k1, ws)
-        for j in range(STATE_SIZE):
+        for j in range(nx):
             xt[j] = x[j] + 0.5 * h * k1[j]
         rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k2, ws)
-        for j in range(STATE_SIZE):
+        for j in range(nx):
             xt[j] = x[j] + 0.5 * h * k2[j]
         rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k3, ws)
-        for j in range(STATE_SIZE):
+        for j in range(nx):
             xt[j] = x[j] + h * k3[j]
         rhs_kernel(xt, u, w_ext, b, p, rb, legs_model, hp, k4, ws)
-        for j in range(STATE_SIZE):
+        for j in range(nx):
             x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         # keep the quaternion unit and the pressures above the floor
         qn = math.sqrt(x[3] ** 2 + x[4] ** 2 + x[5] ** 2 + x[6] ** 2)
         for j in range(3, 7):
             x[j] /= qn
         for j in range(13, 19):
+            if x[j] < hp[hydraulics.H_PFLOOR]:
+                x[j] = hp[hydraulics.H_PFLOOR]
+        for j in range(31, nx):
             if x[j] < hp[hydraulics.H_PFLOOR]:
                 x[j] = hp[hydraulics.H_PFLOOR]
 
@@ -155,8 +193,11 @@ def chamber_pole(p_c, x_v, u, hp):
     opening = hp[hydraulics.H_U] + xv
     kc = hp[hydraulics.H_KOR] * opening * max(hydraulics.orifice_slope(d1, hp[hydraulics.H_PCR]),
                                               hydraulics.orifice_slope(d2, hp[hydraulics.H_PCR]))
-    # chamber volume at the leg's length is not in the state: bound it by V_dead
-    return hp[hydraulics.H_BETA] / hp[hydraulics.H_VDEAD] * kc
+    kc += 2.0 * hp[hydraulics.H_CL]
+    # chamber volume at the leg's length is not in the state: bound it by V_dead (+ V_line);
+    # beta by its value at P_s (the pressure-dependent modulus grows with pressure)
+    beta = hp[hydraulics.H_BETA] + hp[hydraulics.H_KBETA] * hp[hydraulics.H_PS]
+    return beta / (hp[hydraulics.H_VDEAD] + hp[hydraulics.H_VLINE]) * kc
 
 
 @njit(**_OPTS)
@@ -193,6 +234,21 @@ def period_step(x, u, w_ext, b, p, rb, legs_model, hp, period, n_min, lam_fixed)
     return n
 
 
+def supply_pole(platform):
+    """Fastest pole of the shared supply [1/s] (0 without it): the manifold's and the pump
+    node's ``beta / V_m`` times their conductances (line, compensator, relief).
+
+    The valves' own draw on the manifold is bounded by the chamber poles (``V_m > V_dead``).
+    """
+    sup, act = platform.supply, platform.actuator
+    if not sup.dynamic:
+        return 0.0
+    beta = act.bulk_modulus + act.bulk_modulus_slope * sup.relief_pressure
+    g = 1.0 / sup.line_resistance
+    return beta / sup.manifold_volume * (g + sup.pump_max_flow / sup.compensator_band
+                                         + sup.relief_conductance)
+
+
 def structural_pole(actuator, mass, oil_stiffness):
     """Structural bound of the fastest mode of a leg loaded by ``mass`` [kg] [1/s].
 
@@ -210,7 +266,7 @@ def structural_pole(actuator, mass, oil_stiffness):
 @njit(**_OPTS)
 def simulate_kernel(x0, commands, wrenches, b, p, rb, legs_model, hp, period, n_min, lam_fixed,
                     states_out):
-    """Open-loop run: ``commands`` (K, 6) held one period each; states (K + 1, 31)."""
+    """Open-loop run: ``commands`` (K, 6) held one period each; states (K + 1, nx)."""
     x = x0.copy()
     states_out[0] = x
     for k in range(commands.shape[0]):
@@ -259,10 +315,10 @@ def pose_of_state(x):
     return poses_of_pose7(np.asarray(x, dtype=np.float64)[..., :7])
 
 
-def _check_state(x, writable=False):
-    """Reject anything but a finite float64 state of shape (31,) (C-contiguous if written)."""
-    if not isinstance(x, np.ndarray) or x.shape != (STATE_SIZE,) or x.dtype != np.float64:
-        raise InputError(f'state must be a float64 array of shape ({STATE_SIZE},), got '
+def _check_state(x, writable=False, size=STATE_SIZE):
+    """Reject anything but a finite float64 state of shape (size,) (C-contiguous if written)."""
+    if not isinstance(x, np.ndarray) or x.shape != (size,) or x.dtype != np.float64:
+        raise InputError(f'state must be a float64 array of shape ({size},), got '
                          f'{type(x).__name__} {getattr(x, "dtype", "")} {np.shape(x)}')
     if writable and not (x.flags.c_contiguous and x.flags.writeable):
         raise InputError('state must be a writable, C-contiguous array (it is updated in place)')
@@ -278,6 +334,11 @@ class Plant:
     :param payload_mass: extra mass at the platform CoM [kg] (e.g. an 80 kg rider).
     :param step_s: integration step [s]; default: the control period split into
         :attr:`substeps` steps no larger than :meth:`max_step`.
+
+    The preset's fidelity parts act here: the shared supply (:attr:`state_size` 33), the
+    sensors (:meth:`leg_state` is then what the transducers read, :meth:`true_leg_state` the
+    plant's own) and the spool command's D/A quantisation (``valve.quantise_command``, in
+    :meth:`step_zoh` and :meth:`simulate`).
     """
 
     def __init__(self, platform, *, legs='exact', payload_mass=0.0, control_period_s=None,
@@ -294,6 +355,10 @@ class Plant:
                                   dynamics.pack_params(platform, payload_mass),
                                   dynamics.LEG_MODELS[legs],
                                   hydraulics.pack_hydraulics(platform))
+        self.state_size = STATE_SIZE + (SUPPLY_STATE_SIZE if platform.supply.dynamic else 0)
+        self.sensors = (LegSensors(platform.sensors, 6) if platform.sensors.active else None)
+        act = platform.actuator
+        self.dac_bits = act.dac_bits if act.quantise_command else 0
         self.control_period = float(control_period_s or platform.control.sample_period)
         if not (np.isfinite(self.control_period) and self.control_period > 0.0):
             raise InputError(f'control_period_s = {control_period_s!r} must be positive [s]')
@@ -334,12 +399,14 @@ class Plant:
             params=self.params.rb)
         jinv = np.linalg.inv(jac)
         m_min = float(np.linalg.eigvalsh(jinv.T @ mass @ jinv).min())
-        lam = structural_pole(act, m_min, hydraulics.oil_stiffness(self.platform,
-                                                                   self.platform.geometry.l_min))
+        k_oil = hydraulics.oil_stiffness(self.platform, self.platform.geometry.l_min,
+                                         p_c=act.supply_pressure)
+        lam = max(structural_pole(act, m_min, k_oil), supply_pole(self.platform))
         if worst_case:
             slope = hp[hydraulics.H_KOR] * (act.underlap + act.spool_max) / math.sqrt(
                 act.laminar_pressure)
-            lam = max(lam, act.bulk_modulus / act.dead_volume * slope)
+            lam = max(lam, act.bulk_modulus / act.dead_volume * (slope
+                                                                 + 2.0 * act.leakage_conductance))
         return lam
 
     def max_step(self):
@@ -359,29 +426,47 @@ class Plant:
         if np.any(lengths < geo.l_min) or np.any(lengths > geo.l_max):
             from stewart_platform.kinematics import check_workspace
             check_workspace(geo, lengths)
-        p_c = hydraulics.holding_pressures(self.platform, q[0], legs=self.legs,
-                                           payload_mass=self.payload_mass)
-        act = self.platform.actuator
-        if np.any(p_c <= act.tank_pressure) or np.any(p_c >= act.supply_pressure):
-            raise InputError(f'pose {q[0]!r} needs pressures {p_c!r} outside the supply range')
-        x_v = np.array([hydraulics.null_spool(pc, self.params.hp) for pc in p_c])
-        x0 = np.zeros(STATE_SIZE)
+        forces = dynamics.static_leg_forces(self.platform, q[0], legs=self.legs,
+                                            payload_mass=self.payload_mass)
+        act, hp = self.platform.actuator, self.params.hp
+        p_s = act.supply_pressure
+        supply = None
+        for _ in range(1 if not self.platform.supply.dynamic else 60):
+            p_c = hydraulics.static_pressures(self.platform, forces, None if supply is None
+                                              else supply[1])
+            if np.any(p_c <= act.tank_pressure) or np.any(p_c >= p_s):
+                raise InputError(f'pose {q[0]!r} needs pressures {p_c!r} outside the supply '
+                                 'range')
+            x_v = np.array([hydraulics.null_spool_at(pc, p_s, hp) for pc in p_c])
+            if self.platform.supply.dynamic:
+                draw = sum(hydraulics.supply_land_flow(xv, pc, p_s, hp)
+                           for xv, pc in zip(x_v, p_c))
+                supply = supply_rest_pressures(self.platform, draw)
+                if abs(supply[1] - p_s) <= 1e-9 * act.supply_pressure:
+                    break
+                p_s = supply[1]
+        x0 = np.zeros(self.state_size)
         x0[SL_POS] = q[0, :3]
         x0[SL_QUAT] = rotations.quaternion_from_rpy(q[0, 3:])
         x0[SL_P] = p_c
         x0[SL_XV] = x_v
+        if supply is not None:
+            x0[SL_SUPPLY] = supply
         return x0, x_v / act.spool_max
 
     def rhs(self, t, x, u, w_ext=None):
         """``f(t, x, u) -> xdot``: the plant's right-hand side (time-invariant; ``t`` unused).
 
-        :param x: state (31,); :param u: spool commands (6,) in [-1, 1]; :param w_ext: wrench (6,).
+        :param x: state (:attr:`state_size`,); :param u: spool commands (6,) in [-1, 1];
+            :param w_ext: wrench (6,).
         """
         prm = self.params
-        xdot = np.empty(STATE_SIZE)
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
-        rhs_kernel(np.ascontiguousarray(x, dtype=np.float64),
-                   np.ascontiguousarray(u, dtype=np.float64), w, prm.b, prm.p, prm.rb,
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if x.shape != (self.state_size,):
+            raise InputError(f'state must have shape ({self.state_size},), got {x.shape}')
+        xdot = np.empty(x.size)
+        rhs_kernel(x, np.ascontiguousarray(u, dtype=np.float64), w, prm.b, prm.p, prm.rb,
                    prm.legs_model, prm.hp, xdot, new_workspace())
         return xdot
 
@@ -390,10 +475,12 @@ class Plant:
 
         :raises InputError: on a non-finite command (the caller chooses hold or safe spool).
         """
-        _check_state(x, writable=True)
+        _check_state(x, writable=True, size=self.state_size)
         u = np.asarray(u, dtype=np.float64)
         if u.shape != (6,) or not np.all(np.isfinite(u)):
             raise InputError(f'spool command must be 6 finite values, got {u!r}')
+        if self.dac_bits:
+            u = quantise_command(np.clip(u, -1.0, 1.0), self.dac_bits)
         prm = self.params
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
         period_step(x, u, w, prm.b, prm.p, prm.rb, prm.legs_model, prm.hp, self.control_period,
@@ -408,12 +495,14 @@ class Plant:
         :param wrenches: optional (K, 6) external wrenches.
         :returns: states (K + 1, 31) at the control instants.
         """
-        _check_state(x0)
+        _check_state(x0, size=self.state_size)
         u = np.ascontiguousarray(commands, dtype=np.float64)
         if u.ndim != 2 or u.shape[1] != 6 or not np.all(np.isfinite(u)):
             raise InputError('commands must be a finite (K, 6) array')
+        if self.dac_bits:
+            u = np.ascontiguousarray(quantise_command(np.clip(u, -1.0, 1.0), self.dac_bits))
         w = np.zeros_like(u) if wrenches is None else np.ascontiguousarray(wrenches, float)
-        out = np.empty((u.shape[0] + 1, STATE_SIZE))
+        out = np.empty((u.shape[0] + 1, self.state_size))
         prm = self.params
         simulate_kernel(np.ascontiguousarray(x0, dtype=np.float64), u, w, prm.b, prm.p, prm.rb,
                         prm.legs_model, prm.hp, self.control_period, self.substeps,
@@ -422,10 +511,23 @@ class Plant:
 
     n_legs = 6
 
-    def leg_state(self, x):
+    def true_leg_state(self, x):
         """The ``leg_state`` layout (6, 3) of a state: length [m], velocity [m/s], P_c [Pa]."""
         length, ldot = self.leg_outputs(x)
         return np.column_stack([length, ldot, x[SL_P]])
+
+    def leg_state(self, x):
+        """What the transducers read of :meth:`true_leg_state` (the same without sensor models).
+
+        With ``sensors.*`` set each call is one measurement: it draws new noise.
+        """
+        y = self.true_leg_state(x)
+        return y if self.sensors is None else self.sensors.measure(y)
+
+    def supply_pressure(self, x):
+        """Supply pressure at the valves [Pa]: the manifold state, or the constant P_s."""
+        return float(x[32]) if self.platform.supply.dynamic else \
+            self.platform.actuator.supply_pressure
 
     def spool(self, x):
         """Spool positions (6,) [m]."""
@@ -474,6 +576,7 @@ class PlantBatch:
         first = plants[0]
         for pl in plants[1:]:
             if (pl.params.legs_model != first.params.legs_model
+                    or pl.state_size != first.state_size
                     or pl.control_period != first.control_period
                     or not np.array_equal(pl.params.b, first.params.b)
                     or not np.array_equal(pl.params.p, first.params.p)):
@@ -500,12 +603,13 @@ class PlantBatch:
         if u.ndim == 2:
             u = np.broadcast_to(u, (len(self),) + u.shape)
         u = np.ascontiguousarray(u)
-        if (x0s.shape != (len(self), STATE_SIZE) or u.ndim != 3 or u.shape[0] != len(self)
+        nx = self.plants[0].state_size
+        if (x0s.shape != (len(self), nx) or u.ndim != 3 or u.shape[0] != len(self)
                 or u.shape[2] != 6):
-            raise InputError('x0s must be (P, 31) and commands (P, K, 6) or (K, 6)')
+            raise InputError(f'x0s must be (P, {nx}) and commands (P, K, 6) or (K, 6)')
         if not np.all(np.isfinite(u)):
             raise InputError('commands must be finite')
-        out = np.empty((len(self), u.shape[1] + 1, STATE_SIZE))
+        out = np.empty((len(self), u.shape[1] + 1, nx))
         first = self.plants[0].params
         simulate_batch_kernel(x0s, u, first.b, first.p, self.rbs, first.legs_model, self.hps,
                               self.plants[0].control_period, self.substeps, self.lams, out)

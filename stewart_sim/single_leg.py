@@ -11,7 +11,10 @@ constant load ``f_load`` (the leg's static force, tension negative)::
 
 State ``s`` (5,): length [m], velocity [m/s], blind-end pressure [Pa], spool [m], spool rate [m/s].
 The interface (``equilibrium``, ``step_zoh``, ``leg_state``, ``control_period``) matches
-:class:`stewart_sim.plant.Plant` with one leg, so the closed-loop harness drives either.
+:class:`stewart_sim.plant.Plant` with one leg, so the closed-loop harness drives either. The
+preset's fidelity parts of one leg act here as in the platform (valve leakage, slew and flow
+limits, line volume, bulk modulus, seal friction, sensors, command quantisation); the shared
+supply and the joint friction need the platform: the single leg keeps a constant ``P_s``.
 """
 
 import math
@@ -21,6 +24,7 @@ from numba import njit
 
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
+from stewart_platform.sensors import LegSensors, quantise_command
 from stewart_sim.plant import DEFAULT_STEP_S, chamber_pole, structural_pole, substep_count
 
 _OPTS = dict(cache=True, nogil=True)
@@ -91,9 +95,13 @@ class SingleLegPlant:
         self.f_load = float(f_load)
         self.hp = hydraulics.pack_hydraulics(platform)
         self.control_period = float(control_period_s or platform.control.sample_period)
-        k_oil = hydraulics.oil_stiffness(platform, platform.geometry.l_min)    # V_dead
+        k_oil = hydraulics.oil_stiffness(platform, platform.geometry.l_min,      # V_dead
+                                         p_c=platform.actuator.supply_pressure)
         self.lam_fixed = structural_pole(platform.actuator, self.mass, k_oil)
         self.substeps = max(1, math.ceil(self.control_period / DEFAULT_STEP_S - 1e-9))
+        self.sensors = LegSensors(platform.sensors, 1) if platform.sensors.active else None
+        act = platform.actuator
+        self.dac_bits = act.dac_bits if act.quantise_command else 0
 
     def equilibrium(self, length=None):
         """Rest at ``length`` (default mid-stroke): ``(s0 (5,), u0 (1,))``."""
@@ -108,13 +116,22 @@ class SingleLegPlant:
         u0 = float(np.asarray(u, dtype=np.float64).reshape(-1)[0])
         if not math.isfinite(u0):
             raise InputError(f'spool command must be finite, got {u!r}')
+        if self.dac_bits:
+            u0 = quantise_command(min(max(u0, -1.0), 1.0), self.dac_bits)
         single_leg_period(s, u0, self.mass, self.f_load, self.hp, self.control_period,
                           self.substeps, self.lam_fixed)
         return s
 
-    def leg_state(self, s):
+    def true_leg_state(self, s):
         """The ``leg_state`` layout (1, 3): length, velocity, pressure."""
         return np.array([[s[0], s[1], s[2]]])
+
+    def leg_state(self, s):
+        """What the transducers (leg A's channels of ``sensors.*``) read of
+        :meth:`true_leg_state`; each call draws new noise.
+        """
+        y = self.true_leg_state(s)
+        return y if self.sensors is None else self.sensors.measure(y)
 
     def spool(self, s):
         """Spool position (1,) [m]."""
