@@ -38,8 +38,8 @@ _OPTS = dict(cache=True, nogil=True)
  H_WE, H_XIE, H_PFLOOR, H_FC, H_VS, H_RS, H_KSTOP, H_CSTOP) = range(21)
 # The fidelity parts (issue 12); each is off at 0 and then leaves the arithmetic as it was.
 (H_CL, H_VSLEW, H_QMAX, H_VLINE, H_AIR, H_NAIR, H_PATM, H_KBETA, H_VU, H_JB, H_JC, H_JW,
- H_SUP, H_QP, H_DPC, H_VACC, H_PPRE, H_NACC, H_PREL, H_KREL, H_RLINE, H_VMAN) = range(21, 43)
-N_HYD = 43
+ H_SUP, H_QP, H_DPC, H_VACC, H_PPRE, H_NACC, H_PREL, H_KREL, H_RLINE, H_VMAN, H_VT) = range(21, 44)
+N_HYD = 44
 
 
 def pack_hydraulics(platform):
@@ -90,6 +90,7 @@ def pack_hydraulics(platform):
     out[H_KREL] = sup.relief_conductance
     out[H_RLINE] = sup.line_resistance
     out[H_VMAN] = sup.manifold_volume
+    out[H_VT] = act.friction_smoothing_velocity
     return out
 
 
@@ -208,11 +209,17 @@ def pressure_rate(p_c, flow, length, ldot, hp):
 
 @njit(**_OPTS)
 def friction_force(ldot, hp):
-    """Viscous plus optional smoothed Coulomb/Stribeck friction, opposing ``l_dot`` [N]."""
+    """Viscous plus optional smoothed Coulomb/Stribeck friction, opposing ``l_dot`` [N].
+
+    ``B v + F_c tanh(v / v_t) (1 + (r - 1) exp(-(v / v_s)^2))``: breakaway ``r F_c`` decaying to
+    ``F_c`` over the Stribeck velocity ``v_s``, the step smoothed over ``v_t``
+    (``actuator.friction_smoothing_velocity_mps``; 0: ``v_t = v_s``).
+    """
     f = hp[H_B] * ldot
     if hp[H_FC] > 0.0:
         vs = hp[H_VS]
-        f += hp[H_FC] * math.tanh(ldot / vs) * (1.0 + (hp[H_RS] - 1.0)
+        vt = hp[H_VT] if hp[H_VT] > 0.0 else vs
+        f += hp[H_FC] * math.tanh(ldot / vt) * (1.0 + (hp[H_RS] - 1.0)
                                                  * math.exp(-(ldot / vs) ** 2))
     return f
 

@@ -137,6 +137,7 @@ class Actuator:
     joint_viscous_friction: float = 0.0
     joint_coulomb_friction: float = 0.0
     joint_friction_rate: float = 0.01
+    friction_smoothing_velocity: float = 0.0
 
     @property
     def bore_area(self):
@@ -405,7 +406,8 @@ def platform_from_values(raw, source='preset'):
         v['fluid.air_fraction'], v['fluid.air_polytropic_exponent'],
         v['fluid.atmospheric_pressure_pa'], v['fluid.bulk_modulus_pressure_coefficient'],
         v['fluid.uncompressed_volume'], v['actuator.joint_viscous_friction_nmsprad'],
-        v['actuator.joint_coulomb_friction_nm'], v['actuator.joint_friction_rate_radps'])
+        v['actuator.joint_coulomb_friction_nm'], v['actuator.joint_friction_rate_radps'],
+        v['actuator.friction_smoothing_velocity_mps'])
     s = 'supply.'
     supply = Supply(v[s + 'dynamic'], v[s + 'pump_max_flow_m3ps'], v[s + 'compensator_band_pa'],
                     v[s + 'accumulator_volume_m3'], v[s + 'accumulator_precharge_pa'],

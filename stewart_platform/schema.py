@@ -296,6 +296,9 @@ PRESET_FIELDS = (
        description='pressure transducer range [0, full scale]'),
     _i('sensors.seed', '-', 0, 2 ** 31 - 1, default=0,
        description='seed of the measurement-noise generator'),
+    _f('actuator.friction_smoothing_velocity_mps', 'm/s', 0.0, 10.0, default=0.0,
+       description='velocity of the tanh that smooths the Coulomb step (0: '
+                   'actuator.stribeck_velocity_mps, which then also sets the Stribeck decay)'),
 )
 
 FIELDS_BY_NAME = {f.name: f for f in PRESET_FIELDS}
