@@ -3,9 +3,14 @@
 """The paper's claims against the measured numbers, from the experiments' summaries.
 
 :func:`claims_table` turns the summaries of ``stewart experiment all`` into one list of rows
-``{id, claim, setting, paper, measured, holds, figure}`` for ``summary.json`` and the report. Each
-row reads numbers the experiments measured; nothing here computes physics.
+``{id, claim, setting, paper, measured, holds, figure, why}`` for ``summary.json`` and the report.
+Each row reads numbers the experiments measured; nothing here computes physics. ``why`` is one
+sentence wherever ``holds`` is False (why the claim fails in the model), else ``None``.
 """
+
+
+#: Why a paper claim fails where it does, one sentence per row id (docs/preset.md section 8).
+WHY = {}
 
 
 def _pct(x):
@@ -151,8 +156,64 @@ def _x_sine(s):
         holds=bool(d['model_based_mean_ok']), figure='x_sine/x_sine_legs.png')]
 
 
+def _supply(s):
+    h = s['heave']
+    acc, bare = h['shared, 1 L accumulator'], h['shared, no accumulator']
+    return [dict(
+        id='supply-sag', claim='(beyond the paper) a shared supply sags on a fast heave',
+        setting='whole platform, PF at K_v = 40, 2 Hz 20 mm heave; pump 36 L/min',
+        paper='not studied (the paper assumes a constant P_s)',
+        measured=(f'sag {acc["sag_pct"]:.1f} % of P_s with a 1 L accumulator, '
+                  f'{bare["sag_pct"]:.1f} % without (leg force -{bare["force_drop_n"]:.0f} N); '
+                  f'z error amplitude {h["constant P_s"]["z_err_amplitude_mm"]:.2f} / '
+                  f'{acc["z_err_amplitude_mm"]:.2f} / {bare["z_err_amplitude_mm"]:.2f} mm'),
+        holds=None, figure='supply/supply.png')]
+
+
+def _friction(s):
+    c = s['cases']
+    pre, seal = c['viscous B = 2000 (preset)'], c['seal + joint friction']
+    amps = list(pre['p_limit_kv'])
+    return [dict(
+        id='friction-p-limit', claim='(beyond the paper) the plain-P limit rests on the friction '
+        'model', setting=f'whole platform, plain P, perturbations {" and ".join(amps)}',
+        paper='not studied (the preset chose a viscous B = 2000 N s/m)',
+        measured=(f'K_v limit {pre["p_limit_kv"][amps[0]]:.1f} 1/s with B alone; seal + joint '
+                  f'friction {seal["p_limit_kv"][amps[0]]:.1f} / '
+                  f'{seal["p_limit_kv"][amps[-1]]:.1f} 1/s ({amps[0]} / {amps[-1]}); '
+                  'sway damping ratio '
+                  f'{pre["sway_damping_ratio"]:.3f} -> {seal["sway_damping_ratio"]:.3f}'),
+        holds=None, figure='friction/friction.png')]
+
+
+def _air(s):
+    rows = {r['air_fraction']: r for r in s['rows']}
+    return [dict(
+        id='air-heave', claim='(beyond the paper) entrained air lowers the heave mode',
+        setting='linearised full plant at home, air at atmospheric pressure',
+        paper='not studied (the preset takes an effective beta)',
+        measured=(f'heave {rows[0.0]["heave_hz_full_plant"]:.2f} Hz without air, '
+                  f'{rows[0.01]["heave_hz_full_plant"]:.2f} Hz at 1 %, '
+                  f'{rows[0.02]["heave_hz_full_plant"]:.2f} Hz at 2 %'),
+        holds=None, figure='air_content/air_content.png')]
+
+
+def _sensor(s):
+    return [dict(
+        id='sensor-offset', claim='a pressure-sensor offset becomes a static length error under '
+        'pressure feedback, (l_d - L) / beta per Pa',
+        setting='whole platform at rest, PF at K_v = 40, -1 to +1 MPa on every leg',
+        paper=f'audit arithmetic: {s["closed_form_mm_per_mpa"]:.2f} mm per MPa',
+        measured=f'{s["slope_mm_per_mpa"]:.3f} mm per MPa',
+        holds=bool(s['slope_within_5pct']), figure='sensor_offset/sensor_offset.png',
+        why=None if s['slope_within_5pct'] else
+        'the legs move the platform and their pressures with it, off the closed form')]
+
+
 EXTRACTORS = {'leg-dynamics': _leg_dynamics, 'identify': _identify, 'modes': _modes,
-              'gain-margin': _gain_margin, 'bandwidth': _bandwidth, 'x-sine': _x_sine}
+              'gain-margin': _gain_margin, 'bandwidth': _bandwidth, 'x-sine': _x_sine,
+              'supply': _supply, 'friction': _friction, 'air-content': _air,
+              'sensor-offset': _sensor}
 
 
 def claims_table(summaries):
@@ -162,6 +223,10 @@ def claims_table(summaries):
         extract = EXTRACTORS.get(name)
         if extract is not None and summary:
             rows.extend(extract(summary))
+    for row in rows:
+        row.setdefault('why', None)
+        if row['holds'] is False and not row['why']:
+            row['why'] = WHY.get(row['id'])
     return rows
 
 
@@ -171,6 +236,8 @@ def markdown(rows):
     lines = [head]
     for r in rows:
         holds = '-' if r['holds'] is None else ('yes' if r['holds'] else '**no**')
+        if r['holds'] is False and r.get('why'):
+            holds += f': {r["why"]}'
         lines.append(f'| {r["claim"]} | {r["setting"]} | {r["paper"]} | {r["measured"]} | '
                      f'{holds} | [{r["figure"].split("/")[-1]}]({r["figure"]}) |')
     return '\n'.join(lines)

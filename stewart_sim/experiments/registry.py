@@ -77,6 +77,9 @@ def _register_builtin():
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),
                             getattr(module, 'report_section', None)))
+    from stewart_sim.experiments import fidelity
+    for name, help_text, run, text, section in fidelity.EXPERIMENTS:
+        register(Experiment(name, help_text, run, None, text, section))
 
 
 _register_builtin()
