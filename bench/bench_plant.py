@@ -10,14 +10,42 @@ Cases, each with a baseline measured in the same run:
   ``PlantBatch.simulate`` call (numba ``prange`` over the platforms) against the same platforms
   simulated one after the other with ``Plant.simulate``.
 
+* one platform with every fidelity part of the preset on (:data:`ALL_PARTS`: valve leakage, slew
+  and flow limits, command D/A, line volume, air and pressure-dependent oil, V_u, seal and joint
+  friction, the shared supply with accumulator, sensors) against the default plant in the same
+  run, both with ``Plant.simulate`` and with the node's per-period path
+  (``step_zoh`` + ``leg_state``, what the plant node calls each period).
+
 The commands are the equilibrium spool plus low-pass noise (a few % of X_max), so the valves, the
-pressures and the platform all move.
+pressures and the platform all move. ``python bench/bench_plant.py [--seconds S]`` prints the
+default beside everything on.
 """
+
+import argparse
+import sys
+import time
 
 import numpy as np
 from timing import compare
 
 from stewart_sim.plant import STATE_SIZE, Plant, PlantBatch
+
+#: Every fidelity part on (typical values; docs/preset.md section 7).
+ALL_PARTS = dict(
+    valve__leakage_conductance_m3pspa=2e-12, valve__max_spool_velocity_mps=0.2,
+    valve__max_flow_m3ps=8e-4, valve__quantise_command=True, fluid__line_volume_m3=5e-5,
+    fluid__air_fraction=0.005, fluid__bulk_modulus_pressure_coefficient=8.0,
+    fluid__uncompressed_volume=True, actuator__coulomb_friction_n=100.0,
+    actuator__stribeck_ratio=1.5, actuator__friction_smoothing_velocity_mps=1e-3,
+    actuator__joint_viscous_friction_nmsprad=0.5, actuator__joint_coulomb_friction_nm=2.0,
+    supply__dynamic=True, supply__pump_max_flow_m3ps=6e-4, supply__accumulator_volume_m3=1e-3,
+    sensors__length_noise_m=5e-6, sensors__pressure_noise_pa=2e4, sensors__length_bits=16,
+    sensors__pressure_bits=12)
+
+
+def all_parts(platform):
+    """``platform`` with every fidelity part on (:data:`ALL_PARTS`)."""
+    return platform.replace(**ALL_PARTS)
 
 
 def _commands(plant, n, rng, rms=0.03):
@@ -104,3 +132,67 @@ def bench_batch(platform, n_plants, seconds, repeat, seed=6):
                                                   / res['batch'].best_per_item)
     return {'cases': out, 'n_plants': n_plants, 'sim_seconds': seconds,
             'substeps': batch.substeps, 'step_s': batch.step}
+
+
+def node_loop(plant, x0, commands):
+    """The plant node's work per period: ``step_zoh`` then ``leg_state``."""
+    x = x0.copy()
+    for u in commands:
+        plant.step_zoh(x, u)
+        plant.leg_state(x)
+    return x
+
+
+def bench_all_parts(platform, seconds, node_seconds, repeat, seed=7):
+    """Default plant beside every part on: ``simulate`` and the node's per-period path."""
+    rng = np.random.default_rng(seed)
+    plants = {'default': Plant(platform), 'all_parts': Plant(all_parts(platform))}
+    n = int(round(seconds / plants['default'].control_period))
+    nn = int(round(node_seconds / plants['default'].control_period))
+    inputs = {k: _commands(pl, n, rng) for k, pl in plants.items()}
+    jobs = {}
+    for k, pl in plants.items():
+        x0, cmds = inputs[k]
+        jobs[f'{k}_simulate'] = ((lambda pl=pl, x0=x0, c=cmds: pl.simulate(x0, c)), n)
+        jobs[f'{k}_node_loop'] = ((lambda pl=pl, x0=x0, c=cmds[:nn]: node_loop(pl, x0, c)), nn)
+    res = compare(jobs, repeat)
+    per = plants['default'].control_period
+    out = {name: {'realtime_factor_best': per / tm.best_per_item,
+                  'realtime_factor_median': per / tm.median_per_item,
+                  'us_per_period_best': tm.best_per_item * 1e6,
+                  'timing': tm.as_dict(1e6, 'us')} for name, tm in res.items()}
+    for path in ('simulate', 'node_loop'):
+        out[f'all_parts_{path}']['slowdown_vs_default_best'] = (
+            res[f'all_parts_{path}'].best_per_item / res[f'default_{path}'].best_per_item)
+    return {'cases': out, 'sim_seconds': seconds, 'node_sim_seconds': node_seconds,
+            'substeps': {k: pl.substeps for k, pl in plants.items()},
+            'state_size': {k: pl.state_size for k, pl in plants.items()},
+            'parts': {k.replace('__', '.'): v for k, v in ALL_PARTS.items()}}
+
+
+def main(argv=None):
+    """Print the plant's speed with the default preset and with every part on."""
+    from stewart_platform.preset import load_preset
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument('--seconds', type=float, default=5.0, help='simulated seconds (simulate)')
+    ap.add_argument('--node-seconds', type=float, default=1.0,
+                    help='simulated seconds of the step_zoh + leg_state loop')
+    ap.add_argument('--repeat', type=int, default=5)
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    r = bench_all_parts(load_preset(), args.seconds, args.node_seconds, max(1, args.repeat))
+    print(f'plant, one platform: default against every fidelity part on '
+          f'({args.seconds:g} s simulated; node loop {args.node_seconds:g} s; best of '
+          f'{args.repeat}); RK4 steps per 1 ms period: {r["substeps"]}')
+    for name, c in r['cases'].items():
+        extra = (f'  ({c["slowdown_vs_default_best"]:.2f} x the default\'s time)'
+                 if 'slowdown_vs_default_best' in c else '')
+        print(f'  {name:22s} x {c["realtime_factor_best"]:8.1f} real time best, '
+              f'{c["realtime_factor_median"]:8.1f} median, {c["us_per_period_best"]:7.2f} '
+              f'us/period{extra}')
+    print(f'total {time.perf_counter() - t0:.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -147,7 +147,7 @@ def supply_land_flow(x_v, p_c, p_s, hp):
     """Flow drawn from the supply port by one valve (P land and its leakage) [m^3/s].
 
     The land flows of :func:`valve_flow_at` taken apart (scaled together when the net flow
-    saturates); the shared supply (:func:`supply_rates`) adds up the six.
+    saturates); the shared supply (:func:`supply_rate`) adds up the six.
     """
     xm = hp[H_XMAX]
     x = min(max(x_v, -xm), xm)
@@ -329,25 +329,39 @@ def accumulator_capacitance(p, hp):
 
 
 @njit(**_OPTS)
-def supply_rates(p_n, p_v, draw, hp, xdot, i_s):
-    """The shared supply: pump node ``p_n`` and valve manifold ``p_v`` (gauge) [Pa].
+def pump_node_pressure(p_v, hp):
+    """Pressure at the pump [Pa] for the manifold at ``p_v`` [Pa] (the pump node holds no oil).
 
-    ``C_n p_n_dot = Q_pump(p_n) - Q_relief(p_n) - (p_n - p_v) / R`` with
-    ``C_n = C_acc(p_n) + V_m / beta`` (the pump side's hose has the manifold's volume V_m),
-    ``(V_m / beta) p_v_dot = (p_n - p_v) / R - draw``; writes ``xdot[i_s]``, ``xdot[i_s + 1]``.
+    The root of ``Q_pump(p) - Q_relief(p) = (p - p_v) / R``, decreasing and piecewise linear in
+    ``p`` with breaks at ``P_s - band``, ``P_s`` and the relief's cracking pressure (above
+    ``P_s``, checked by the preset): full pump flow, the compensator's line, no flow, the relief.
+    """
+    ps, band, qp = hp[H_PS], hp[H_DPC], hp[H_QP]
+    r, pc, kr = hp[H_RLINE], hp[H_PREL], hp[H_KREL]
+    if qp - (ps - band - p_v) / r <= 0.0:
+        return p_v + r * qp
+    if -(ps - p_v) / r <= 0.0:
+        return (qp * ps / band + p_v / r) / (qp / band + 1.0 / r)
+    if -(pc - p_v) / r <= 0.0:
+        return p_v
+    return (kr * pc + p_v / r) / (kr + 1.0 / r)
+
+
+@njit(**_OPTS)
+def supply_rate(p_v, draw, hp):
+    """The shared supply's state: the manifold pressure ``p_v`` at the valves [Pa/s].
+
+    ``(C_acc(p_v) + V_m / beta) p_v_dot = (p_n - p_v) / R - draw``: the accumulator sits on the
+    manifold beside the valves; the pump node ``p_n`` is :func:`pump_node_pressure`.
 
     :param draw: flow the legs take from the manifold [m^3/s] (:func:`actuator_rates`).
     """
-    q_line = (p_n - p_v) / hp[H_RLINE]
-    c_n = accumulator_capacitance(p_n, hp) + hp[H_VMAN] / bulk_modulus(p_n, hp)
-    rate_n = (pump_flow(p_n, hp) - relief_flow(p_n, hp) - q_line) / c_n
-    rate_v = (q_line - draw) * bulk_modulus(p_v, hp) / hp[H_VMAN]
-    if p_n <= hp[H_PFLOOR] and rate_n < 0.0:
-        rate_n = 0.0
-    if p_v <= hp[H_PFLOOR] and rate_v < 0.0:
-        rate_v = 0.0
-    xdot[i_s] = rate_n
-    xdot[i_s + 1] = rate_v
+    q_line = (pump_node_pressure(p_v, hp) - p_v) / hp[H_RLINE]
+    cap = accumulator_capacitance(p_v, hp) + hp[H_VMAN] / bulk_modulus(p_v, hp)
+    rate = (q_line - draw) / cap
+    if p_v <= hp[H_PFLOOR] and rate < 0.0:
+        return 0.0
+    return rate
 
 
 @njit(**_OPTS)

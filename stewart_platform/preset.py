@@ -164,9 +164,9 @@ class Supply:
     """The shared hydraulic supply of the six legs (``supply.dynamic``; see docs/preset.md 7).
 
     A pressure-compensated pump (full flow ``pump_max_flow`` up to ``P_s - compensator_band``,
-    none at ``P_s``), a gas accumulator (precharge volume and pressure, polytropic exponent; no
-    accumulator when the volume is 0) and a relief valve at the pump node; a laminar line
-    resistance to the valves' manifold, whose oil volume (hose, manifold) is a compliance.
+    none at ``P_s``) and a relief valve at the pump, a laminar line resistance to the valves'
+    manifold, whose oil volume (hose, manifold) and gas accumulator (precharge volume and
+    pressure, polytropic exponent; none when the volume is 0) are its compliance.
     Pressures are gauge [Pa], volumes [m^3], flows [m^3/s].
     """
 

@@ -25,8 +25,29 @@ The offset of a pressure transducer shows up as a static length error under pres
 import math
 
 import numpy as np
+from numba import njit
 
 from stewart_platform.errors import InputError
+
+
+@njit(cache=True, nogil=True)
+def _measure_kernel(y, gain, offset, noise, draws, steps, tops, out):
+    """``out = quantise(gain * y[:, (0, 2)] + offset + noise * draws)`` per channel column
+    (``steps[k] = 0``: not quantised); the rate column scaled by the length gain.
+    """
+    for i in range(y.shape[0]):
+        out[i, 1] = gain[i, 0] * y[i, 1]
+        for k in range(2):
+            v = gain[i, k] * y[i, 2 * k] + offset[i, k] + noise[k] * draws[k, i]
+            if steps[k] > 0.0:
+                v = min(max(np.rint(v / steps[k]), 0.0), tops[k]) * steps[k]
+            out[i, 2 * k] = v
+
+
+@njit(cache=True, nogil=True)
+def _bipolar_kernel(u, step, lo, hi, out):
+    for i in range(u.shape[0]):
+        out[i] = min(max(np.rint(u[i] / step), lo), hi) * step
 
 
 def lsb(bits, full_scale, bipolar=False):
@@ -59,8 +80,19 @@ def quantise(value, bits, full_scale, bipolar=False):
 
 
 def quantise_command(u, bits, bipolar_full_scale=1.0):
-    """A normalised command ``u`` (in [-1, 1]) through a ``bits``-bit bipolar D/A converter."""
-    return quantise(u, bits, bipolar_full_scale, bipolar=True)
+    """A normalised command ``u`` (in [-1, 1]) through a ``bits``-bit bipolar D/A converter:
+    :func:`quantise` with ``bipolar=True`` (compiled for a 1-D array).
+    """
+    if bits == 0:
+        return quantise(u, 0, bipolar_full_scale)
+    v = np.asarray(u, dtype=np.float64)
+    if v.ndim != 1:
+        return quantise(v, bits, bipolar_full_scale, bipolar=True)
+    top = 2.0 ** int(bits) - 1.0
+    out = np.empty(v.shape[0])
+    _bipolar_kernel(v, lsb(bits, bipolar_full_scale, True), -(top + 1.0) / 2.0,
+                    (top - 1.0) / 2.0, out)
+    return out
 
 
 class Channels:
@@ -120,10 +152,27 @@ class LegSensors:
         self.pressure = Channels(n, sp.pressure_gain[:n], sp.pressure_offset[:n],
                                  sp.pressure_noise, sp.pressure_bits, sp.pressure_full_scale, rng)
 
+        # the two channels side by side, for one vectorised pass per measurement
+        self._gain = np.column_stack([self.length.gain, self.pressure.gain])
+        self._offset = np.column_stack([self.length.offset, self.pressure.offset])
+        self._noise = np.array([self.length.noise_std, self.pressure.noise_std])
+        chans = (self.length, self.pressure)
+        self._steps = np.array([lsb(c.bits, c.full_scale) if c.bits else 0.0 for c in chans])
+        self._tops = np.array([2.0 ** c.bits - 1.0 for c in chans])
+        self._zero = np.zeros((2, n))
+        self._rng = rng
+
     def measure(self, leg_state):
-        """The measured ``leg_state`` (n, 3) of the true one (n, 3): length, rate, pressure."""
-        y = np.array(leg_state, dtype=np.float64)
-        y[:, 0] = self.length.measure(y[:, 0])
-        y[:, 1] = self.length.gain * y[:, 1]
-        y[:, 2] = self.pressure.measure(y[:, 2])
-        return y
+        """The measured ``leg_state`` (n, 3) of the true one (n, 3): length, rate, pressure.
+
+        The model of :meth:`Channels.measure` on each channel in one vectorised pass; every call
+        draws the noise of both channels (length first), even where one has none.
+        """
+        y = np.ascontiguousarray(leg_state, dtype=np.float64)
+        if y.shape != (self.n, 3):
+            raise InputError(f'leg_state must be ({self.n}, 3), got {y.shape}')
+        draws = self._rng.standard_normal((2, self.n)) if self._noise.any() else self._zero
+        out = np.empty((self.n, 3))
+        _measure_kernel(y, self._gain, self._offset, self._noise, draws, self._steps,
+                        self._tops, out)
+        return out

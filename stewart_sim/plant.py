@@ -12,11 +12,13 @@ State layout of one platform, ``x`` shape (31,) (:data:`STATE_SIZE`), SI units::
     x[19:25]  x_v     spool positions [m]
     x[25:31]  xdot_v  spool velocities [m/s]
 
-With the shared supply on (``supply.dynamic``, :class:`stewart_platform.preset.Supply`) two states
-follow (:data:`SUPPLY_STATE_SIZE`, :attr:`Plant.state_size` = 33)::
+With the shared supply on (``supply.dynamic``, :class:`stewart_platform.preset.Supply`) one state
+follows (:data:`SUPPLY_STATE_SIZE`, :attr:`Plant.state_size` = 32)::
 
-    x[31]     p_n     pump node pressure (pump, accumulator, relief valve) [Pa]
-    x[32]     p_v     valve manifold pressure, at every P port and annulus [Pa]
+    x[31]     p_v     manifold pressure (with the accumulator), at every P port and annulus [Pa]
+
+(the pump node, pump, relief valve and line, holds no oil: its pressure is algebraic,
+:func:`stewart_platform.hydraulics.pump_node_pressure`).
 
 Input ``u`` shape (6,): normalised spool commands in [-1, 1] (saturated). Optional external
 wrench ``w_ext`` shape (6,): force [N] and moment [N m] about the {p} origin, in {b}.
@@ -47,8 +49,8 @@ STATE_SIZE = 31
 SL_POS, SL_QUAT, SL_VEL, SL_OMEGA = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13)
 SL_P, SL_XV, SL_XVD = slice(13, 19), slice(19, 25), slice(25, 31)
 #: States of the shared supply, present only with ``supply.dynamic``.
-SUPPLY_STATE_SIZE = 2
-SL_SUPPLY = slice(31, 33)
+SUPPLY_STATE_SIZE = 1
+SL_SUPPLY = slice(31, 32)
 
 _OPTS = dict(cache=True, nogil=True)
 #: Default largest integration step [s]: the accuracy of the tests (halving it moves the legs by
@@ -92,11 +94,11 @@ def rhs_kernel(x, u, w_ext, b, p, rb, legs_model, hp, xdot, ws):
     kernels.quat_to_matrix(x, 3, rot)
     kernels.rigid_body_terms(b, p, rb, legs_model, d, rot, nu, mass, bias, jac, length, ldot)
     supply = hp[hydraulics.H_SUP] > 0.0
-    p_s = x[32] if supply else hp[hydraulics.H_PS]
+    p_s = x[31] if supply else hp[hydraulics.H_PS]
     draw = hydraulics.actuator_rates(x, xdot, SL_P.start, SL_XV.start, SL_XVD.start, u, length,
                                      ldot, p_s, hp, force)
     if supply:
-        hydraulics.supply_rates(x[31], x[32], draw, hp, xdot, 31)
+        xdot[31] = hydraulics.supply_rate(x[31], draw, hp)
     for i in range(6):
         xdot[19 + i] = x[25 + i]
     # rigid body: M nu_dot = J^T F + w_ext - h
@@ -235,8 +237,9 @@ def period_step(x, u, w_ext, b, p, rb, legs_model, hp, period, n_min, lam_fixed)
 
 
 def supply_pole(platform):
-    """Fastest pole of the shared supply [1/s] (0 without it): the manifold's and the pump
-    node's ``beta / V_m`` times their conductances (line, compensator, relief).
+    """Fastest pole of the shared supply [1/s] (0 without it): ``beta / V_m`` times the largest
+    conductance of the line in series with the compensator (``band / Q_max``) or the relief
+    (``1 / K_r``); the accumulator only adds capacitance.
 
     The valves' own draw on the manifold is bounded by the chamber poles (``V_m > V_dead``).
     """
@@ -244,9 +247,9 @@ def supply_pole(platform):
     if not sup.dynamic:
         return 0.0
     beta = act.bulk_modulus + act.bulk_modulus_slope * sup.relief_pressure
-    g = 1.0 / sup.line_resistance
-    return beta / sup.manifold_volume * (g + sup.pump_max_flow / sup.compensator_band
-                                         + sup.relief_conductance)
+    g = 1.0 / (sup.line_resistance + min(sup.compensator_band / sup.pump_max_flow,
+                                         1.0 / sup.relief_conductance))
+    return beta / sup.manifold_volume * g
 
 
 def structural_pole(actuator, mass, oil_stiffness):
@@ -451,7 +454,7 @@ class Plant:
         x0[SL_P] = p_c
         x0[SL_XV] = x_v
         if supply is not None:
-            x0[SL_SUPPLY] = supply
+            x0[31] = supply[1]
         return x0, x_v / act.spool_max
 
     def rhs(self, t, x, u, w_ext=None):
@@ -480,7 +483,7 @@ class Plant:
         if u.shape != (6,) or not np.all(np.isfinite(u)):
             raise InputError(f'spool command must be 6 finite values, got {u!r}')
         if self.dac_bits:
-            u = quantise_command(np.clip(u, -1.0, 1.0), self.dac_bits)
+            u = quantise_command(u, self.dac_bits)
         prm = self.params
         w = np.zeros(6) if w_ext is None else np.asarray(w_ext, dtype=np.float64)
         period_step(x, u, w, prm.b, prm.p, prm.rb, prm.legs_model, prm.hp, self.control_period,
@@ -526,7 +529,7 @@ class Plant:
 
     def supply_pressure(self, x):
         """Supply pressure at the valves [Pa]: the manifold state, or the constant P_s."""
-        return float(x[32]) if self.platform.supply.dynamic else \
+        return float(x[31]) if self.platform.supply.dynamic else \
             self.platform.actuator.supply_pressure
 
     def spool(self, x):

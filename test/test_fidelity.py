@@ -10,8 +10,8 @@
   ringing frequency of a shut single leg, ``A sqrt(beta_eff / (V M))``; the air law against a
   numerical derivative of the gas-plus-oil volume;
 * joint friction: its power against ``omega . tau`` summed joint by joint;
-* supply: the accumulator's polytropic law against a volume balance, the relief and line
-  resistance against their steady state, the equilibrium of the platform on the supply;
+* supply: the accumulator's polytropic law against a volume balance, the compensator, the relief
+  and the line resistance against their steady states, the platform at rest on the supply;
 * sensors and converters: LSB, rounding and clipping, noise statistics and seeding, offsets on
   the plant's measurement, the spool command's D/A codes.
 """
@@ -257,34 +257,27 @@ SUPPLY = dict(supply__dynamic=True, supply__accumulator_volume_m3=1e-3,
 
 
 def _integrate_supply(hp, p0, draw, seconds, h=1e-5):
-    """RK4 of the two supply states alone (the legs replaced by a constant ``draw``)."""
-    xdot = np.zeros(2)
-
-    def f(x):
-        hyd.supply_rates(x[0], x[1], draw, hp, xdot, 0)
-        return xdot.copy()
-
-    x = np.array([p0, p0])
+    """RK4 of the supply's state alone (the legs replaced by a constant ``draw``)."""
+    p = p0
     for _ in range(int(round(seconds / h))):
-        k1 = f(x)
-        k2 = f(x + 0.5 * h * k1)
-        k3 = f(x + 0.5 * h * k2)
-        k4 = f(x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x[0], x[1]
+        k1 = hyd.supply_rate(p, draw, hp)
+        k2 = hyd.supply_rate(p + 0.5 * h * k1, draw, hp)
+        k3 = hyd.supply_rate(p + 0.5 * h * k2, draw, hp)
+        k4 = hyd.supply_rate(p + h * k3, draw, hp)
+        p += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return p
 
 
 def test_accumulator_follows_the_polytropic_law(before):
-    """Pump shut off (below its compensator? no: a pump of 1e-9 m^3/s), a constant draw for
-    0.4 s: the volume drawn equals the gas expansion ``V_0 ((p_0/p_1)^(1/n) - (p_0/p_2)^(1/n))``
-    plus the hoses' ``2 V_m / beta`` of oil compression, and ``p_n - p_v = R Q``.
+    """A pump of 1e-12 m^3/s (none), a constant draw for 0.4 s: the volume drawn equals the gas
+    expansion ``V_0 ((p_0/p_1)^(1/n) - (p_0/p_2)^(1/n))`` plus the manifold's oil
+    decompression ``V_m / beta (p_1 - p_2)``.
     """
     pf = before.replace(supply__pump_max_flow_m3ps=1e-12, **SUPPLY)
     hp = hyd.pack_hydraulics(pf)
     sup = pf.supply
     q, seconds, p0 = 1e-4, 0.4, 6.5e6
-    # start in steady flow: p_v = p_n - R q
-    p_n, p_v = _integrate_supply(hp, p0, q, seconds)
+    p_v = _integrate_supply(hp, p0, q, seconds)
     pa, n, beta = 101325.0, 1.4, pf.actuator.bulk_modulus
     pre = sup.accumulator_precharge + pa
     hose = sup.manifold_volume / beta
@@ -292,15 +285,27 @@ def test_accumulator_follows_the_polytropic_law(before):
     def gas(pp):
         return sup.accumulator_volume * (pre / (pp + pa)) ** (1 / n)
 
-    def balance(pp):                 # the manifold p_v - p_n apart, as integrated
-        return (gas(pp) - gas(p0)) + hose * (p0 - pp) + hose * (p0 - pp - (p_v - p_n)) \
-            - q * seconds
-    assert p_n == pytest.approx(brentq(balance, 1e6, p0), rel=1e-7)
-    assert p_n < 0.97 * p0
-    # the line: q_line = q + (V_m / beta) p_v_dot, p_v following p_n at its rate
-    rates = np.empty(2)
-    hyd.supply_rates(p_n, p_v, q, hp, rates, 0)
-    assert p_n - p_v == pytest.approx(sup.line_resistance * (q + hose * rates[0]), rel=1e-3)
+    def balance(pp):
+        return (gas(pp) - gas(p0)) + hose * (p0 - pp) - q * seconds
+    assert p_v == pytest.approx(brentq(balance, 1e6, p0), rel=1e-8)
+    assert p_v < 0.97 * p0
+
+
+def test_compensator_and_line_in_steady_flow(before):
+    """A steady draw ``Q < Q_max``: the pump sits on its compensator's line,
+    ``p_n = P_s - band Q / Q_max``, and the manifold ``R Q`` below it.
+    """
+    pf = before.replace(supply__dynamic=True)
+    hp = hyd.pack_hydraulics(pf)
+    sup = pf.supply
+    q = 0.4 * sup.pump_max_flow
+    p_v = _integrate_supply(hp, 5e6, q, 0.05)
+    p_n = pf.actuator.supply_pressure - sup.compensator_band * q / sup.pump_max_flow
+    assert hyd.pump_node_pressure(p_v, hp) == pytest.approx(p_n, rel=1e-9)
+    assert p_v == pytest.approx(p_n - sup.line_resistance * q, rel=1e-9)
+    # beyond the pump's flow the pump node is a flow source: p_n = p_v + R Q_max
+    assert hyd.pump_node_pressure(1e6, hp) == pytest.approx(1e6 + sup.line_resistance
+                                                            * sup.pump_max_flow, rel=1e-12)
 
 
 def test_relief_and_line_take_returned_flow(before):
@@ -311,9 +316,10 @@ def test_relief_and_line_take_returned_flow(before):
     hp = hyd.pack_hydraulics(pf)
     sup = pf.supply
     q = 2e-4
-    p_n, p_v = _integrate_supply(hp, sup.relief_pressure, -q, 0.5)
-    assert p_n == pytest.approx(sup.relief_pressure + q / sup.relief_conductance, rel=1e-6)
-    assert p_v - p_n == pytest.approx(sup.line_resistance * q, rel=1e-5)
+    p_v = _integrate_supply(hp, sup.relief_pressure, -q, 0.5)
+    p_n = sup.relief_pressure + q / sup.relief_conductance
+    assert hyd.pump_node_pressure(p_v, hp) == pytest.approx(p_n, rel=1e-6)
+    assert p_v == pytest.approx(p_n + sup.line_resistance * q, rel=1e-6)
 
 
 def test_platform_rests_on_the_compensated_supply(before):
@@ -323,15 +329,16 @@ def test_platform_rests_on_the_compensated_supply(before):
     """
     pf = before.replace(**SUPPLY)
     plant = Plant(pf)
-    assert plant.state_size == 33
+    assert plant.state_size == 32
     x0, u0 = plant.equilibrium()
     hp = plant.params.hp
-    p_v = x0[32]
+    p_v = x0[31]
     draw = sum(hyd.supply_land_flow(x0[19 + i], x0[13 + i], p_v, hp) for i in range(6))
     sup = pf.supply
-    assert x0[31] == pytest.approx(6.895e6 - sup.compensator_band * draw / sup.pump_max_flow,
-                                   rel=1e-9)
-    assert x0[31] - x0[32] == pytest.approx(sup.line_resistance * draw, rel=1e-6)
+    p_n = hyd.pump_node_pressure(p_v, hp)
+    assert p_n == pytest.approx(6.895e6 - sup.compensator_band * draw / sup.pump_max_flow,
+                                rel=1e-9)
+    assert p_n - p_v == pytest.approx(sup.line_resistance * draw, rel=1e-6)
     forces = static_leg_forces(pf, legs='exact')
     np.testing.assert_allclose(x0[13:19], hyd.static_pressures(pf, forces, p_v), rtol=1e-9)
     assert p_v < pf.actuator.supply_pressure
@@ -368,6 +375,27 @@ def test_channels_noise_is_seeded_and_has_its_std():
     np.testing.assert_allclose(draws.std(axis=0), 0.1, rtol=0.06)
     again = sensors.Channels(6, gain=2.0, offset=np.arange(6.0), noise_std=0.1, rng=42)
     np.testing.assert_array_equal(again.measure(np.ones(6)), draws[0])
+
+
+def test_leg_sensors_are_the_channels_side_by_side(before):
+    """:class:`LegSensors` gives what two :class:`Channels` on one generator give."""
+    pf = before.replace(sensors__pressure_offset_pa=(1e5,) * 6, sensors__length_noise_m=1e-5,
+                        sensors__pressure_noise_pa=3e4, sensors__pressure_bits=12,
+                        sensors__length_bits=16, sensors__seed=11)
+    legs = sensors.LegSensors(pf.sensors)
+    sp = pf.sensors
+    rng = np.random.default_rng(11)
+    length = sensors.Channels(6, sp.length_gain, sp.length_offset, sp.length_noise,
+                              sp.length_bits, sp.length_full_scale, rng)
+    pressure = sensors.Channels(6, sp.pressure_gain, sp.pressure_offset, sp.pressure_noise,
+                                sp.pressure_bits, sp.pressure_full_scale, rng)
+    y = np.column_stack([np.linspace(1.1, 1.4, 6), np.linspace(-0.1, 0.1, 6),
+                         np.linspace(2e6, 5e6, 6)])
+    for _ in range(3):
+        got = legs.measure(y)
+        np.testing.assert_array_equal(got[:, 0], length.measure(y[:, 0]))
+        np.testing.assert_array_equal(got[:, 2], pressure.measure(y[:, 2]))
+        np.testing.assert_array_equal(got[:, 1], y[:, 1])
 
 
 def test_plant_measures_through_its_sensors(before):

@@ -110,7 +110,7 @@ def run_supply(platform, out_dir, args=None):
         plant = Plant(pf)
         res, x0 = _run_pose(plant, _pf_law(plant), poses)
         z = pose_of_state(res.states)[:, 2]
-        p_v = (res.states[:, SL_SUPPLY.stop - 1] if pf.supply.dynamic
+        p_v = (res.states[:, SL_SUPPLY.start] if pf.supply.dynamic
                else np.full(k_total, act.supply_pressure))
         err = z - poses[:, 2]
         late = t >= 0.5
@@ -128,7 +128,7 @@ def run_supply(platform, out_dir, args=None):
         offsets[int(round(0.05 / period)):, 0] = 5e-3
         res_c, x0_c = _run_legs(plant, _pf_law(plant), offsets)
         dev = res_c.length - plant.leg_state(x0_c)[:, 0]
-        p_vc = (res_c.states[:, SL_SUPPLY.stop - 1] if pf.supply.dynamic
+        p_vc = (res_c.states[:, SL_SUPPLY.start] if pf.supply.dynamic
                 else np.full(k_c, act.supply_pressure))
         coupling[name] = {'t': res_c.t, 'dev': dev, 'p_v': p_vc,
                           'sag_pa': float(p_vc[0] - p_vc.min()),
