@@ -1,6 +1,8 @@
 # Default platform preset `ubc_1997`: a reconstruction of the platform of Li and Salcudean (1997).
-# Every value, its source (paper / derived / chosen) and the arithmetic that checks it:
-# docs/preset.md (the values in sections 2 and 3, the checks in sections 4 and 5).
+# Every value, its source (paper / datasheet-typical / derived / chosen) and the arithmetic that
+# checks it: docs/preset.md (values in sections 2 and 3, checks in 4 and 5, the revision of issue
+# 12 in section 7: the valve's null region, the leg mass split, V_u; the plant's optional parts,
+# all off here, in section 7.5).
 # Units are SI. Loadable by the nodes with `--ros-args --params-file config/ubc_1997.yaml`.
 /**:
   ros__parameters:
@@ -26,13 +28,14 @@
       gravity_mps2: 9.81
 
     leg:
-      # paper: 15 kg per leg; chosen split: barrel 10 kg, rod + piston + eye 5 kg.
-      cylinder_mass_kg: 10.0
-      cylinder_com_m: 0.30          # from the base (ceiling) joint
-      cylinder_inertia_kgm2: 0.469  # chosen: 10 kg tube of 0.75 m, m L^2 / 12, about its CoM
-      rod_mass_kg: 5.0
-      rod_com_m: 0.35               # from the platform joint
-      rod_inertia_kgm2: 0.3375      # chosen: 5 kg rod of 0.9 m, m L^2 / 12, about its CoM
+      # paper: 15 kg per leg; split derived from the geometry (docs/preset.md 7.2): steel rod
+      # 25.4 mm x 0.75 m (2.983 kg) + piston (0.149 kg) + eye (0.30 kg, chosen) = 3.432 kg.
+      cylinder_mass_kg: 11.568      # derived: 15 kg less the rod side
+      cylinder_com_m: 0.30          # chosen: valve and manifold at the base end
+      cylinder_inertia_kgm2: 0.542  # derived: 11.568 kg tube of 0.75 m, m L^2 / 12
+      rod_mass_kg: 3.432            # derived
+      rod_com_m: 0.3596             # derived, from the platform joint
+      rod_inertia_kgm2: 0.1962      # derived, about its CoM
 
     actuator:
       bore_diameter_m: 0.0381       # chosen: 1.5 in, A = 1.1401e-3 m^2
@@ -54,13 +57,17 @@
       bulk_modulus_pa: 0.7e+9        # chosen: effective, with entrained air and line compliance
       laminar_pressure_pa: 2.0e+5    # chosen: orifice laminar regularisation, 3 % of P_s
       pressure_floor_pa: 1.0e+4      # chosen: blind-end pressure floor (cavitation)
+      uncompressed_volume: true      # paper: eq. 20/24 divide by V_u = V / (1 - P_c / beta)
 
     valve:
       # Moog 760/G761-class two-stage servovalve, 15 gpm at 1000 psi drop, used three-way.
       discharge_coefficient: 0.61
       port_width_m: 0.03485         # derived from the rated flow at X_max
       spool_max_m: 5.0e-4           # chosen: X_max = 0.5 mm
-      underlap_m: 5.0e-6            # chosen: 5 um
+      # null region (docs/preset.md 7.1): lap plus laminar leakage across the radial clearance,
+      # derived from datasheet-typical 0.6 L/min null leakage and 50 % of P_s per 1 % pressure gain
+      underlap_m: 5.95e-7           # derived
+      leakage_conductance_m3pspa: 2.577e-12   # derived
       natural_frequency_hz: 70.0    # chosen: omega_e = 2 pi 70 = 440 rad/s
       damping_ratio: 0.7
       dac_bits: 12
@@ -69,5 +76,7 @@
     control:
       sample_period_s: 0.001        # chosen: 1 kHz
       delay_samples: 1              # one sample of computation delay
-      kp_p_only_per_m2: 10.8        # derived: K_v = K_p K_q = 20 1/s (usable)
+      # derived with the outside-lap K_q = 1.853 m^2/s, the flow gain the model has at the
+      # paper's amplitudes (spool 20-100 um: within 3-6 %; docs/preset.md 7.3): K_v = K_p K_q
+      kp_p_only_per_m2: 10.8        # derived: K_v = 20 1/s (usable)
       kp_pressure_feedback_per_m2: 21.6   # derived: K_v = 40 1/s, 8.9 Hz vertical bandwidth

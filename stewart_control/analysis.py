@@ -77,13 +77,32 @@ def flow_gain(platform, p_c=None):
 
 
 def lap_gain_ratio(platform, p_c=None):
-    """``K_q(null) / K_q(outside the lap)``: 2.04 for the preset's 5 um underlap, 0 if U = 0.
+    """``K_q(null) / K_q(outside the lap)``: 2.04 inside an underlap (both lands), 0 if U = 0.
 
     (With ``U = 0`` the null has no small-signal gain of its own: use 1.)
     """
     p_c = static_pressure(platform) if p_c is None else float(p_c)
     op = hydraulics.operating_point(platform, p_c)
     return op.k_q / op.k_q_outside_lap
+
+
+def effective_flow_gain(platform, amplitude, p_c=None, samples=512):
+    """Describing-function flow gain of the valve about its null for a spool sine of
+    ``amplitude`` [m] at ``p_c`` (default home) [m^2/s]: the first harmonic of
+    ``Q(x_0 + a sin theta)`` over ``a`` (midpoint rule over ``samples`` points of a period).
+
+    The small-signal gain the model really has at that amplitude: the inside-lap gain (both
+    lands) for ``a << U``, tending to the mean of the two lands' outside-lap gains for ``a >> U``;
+    leakage does not change it.
+    """
+    if not (math.isfinite(amplitude) and amplitude > 0.0):
+        raise InputError(f'amplitude = {amplitude!r} must be finite and positive [m]')
+    p_c = static_pressure(platform) if p_c is None else float(p_c)
+    hp = hydraulics.pack_hydraulics(platform)
+    x0 = hydraulics.null_spool(p_c, hp)
+    theta = (np.arange(samples) + 0.5) / samples * 2.0 * math.pi
+    q = np.array([hydraulics.valve_flow(x0 + amplitude * math.sin(t), p_c, hp) for t in theta])
+    return float(2.0 * np.mean(q * np.sin(theta)) / amplitude)
 
 
 def kp_from_kv(platform, kv, p_c=None):

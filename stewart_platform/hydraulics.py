@@ -555,6 +555,79 @@ def operating_point(platform, p_c, x_v=None):
 
 
 @dataclass(frozen=True)
+class NullCharacteristics:
+    """A valve's null as a datasheet gives it, at blind-end pressure ``p_c`` [Pa].
+
+    :param x_v: null spool [m]; :param leakage: supply-to-tank flow through the spool at the null
+        [m^3/s] (the P land's flow, equal to the T land's); :param k_q: small-signal flow gain
+        dQ/dX_v [m^2/s]; :param k_c: flow-pressure coefficient -dQ/dP_c [m^3/(s Pa)];
+        :param pressure_gain: blocked-port pressure gain ``K_q / K_c`` [Pa/m];
+        :param pressure_gain_pct: the same in % of P_s per 1 % of X_max.
+    """
+
+    p_c: float
+    x_v: float
+    leakage: float
+    k_q: float
+    k_c: float
+    pressure_gain: float
+    pressure_gain_pct: float
+
+
+def null_characteristics(platform, p_c=None):
+    """:class:`NullCharacteristics` of the preset's valve at ``p_c`` (default the home pressure,
+    eq. 14): lap (underlap U) and laminar leakage (``C_l``) together.
+    """
+    act = platform.actuator
+    p_c = home_pressure(platform, legs='none') if p_c is None else float(p_c)
+    hp = pack_hydraulics(platform)
+    op = operating_point(platform, p_c)
+    leak = supply_land_flow(op.x_v, p_c, act.supply_pressure, hp)
+    gain = op.k_q / op.k_c if op.k_c > 0.0 else math.inf
+    return NullCharacteristics(p_c, op.x_v, float(leak), op.k_q, op.k_c, gain,
+                               gain * 0.01 * act.spool_max / act.supply_pressure * 100.0)
+
+
+def null_region_for(platform, leakage, pressure_gain_pct, p_c=None):
+    """Underlap U [m] and leakage conductance C_l [m^3/(s Pa)] that give a datasheet's null
+    leakage ``leakage`` [m^3/s] and pressure gain ``pressure_gain_pct`` (% of P_s per 1 % of
+    X_max) at ``p_c`` (default home): the root in U of the pressure gain, with C_l at each U the
+    root of the null leakage (the lap's orifice flow plus ``C_l (P_s - P_c)``).
+
+    :raises InputError: when no U >= 0 gives both (the pressure gain is then too low for the
+        leakage, or the leakage too low for it).
+    """
+    from scipy.optimize import brentq
+    act = platform.actuator
+    p_c = home_pressure(platform, legs='none') if p_c is None else float(p_c)
+
+    def with_leak(u, c_l):
+        return platform.replace(valve__underlap_m=u, valve__leakage_conductance_m3pspa=c_l)
+
+    def variant(u):
+        c_max = leakage / (act.supply_pressure - p_c)
+        if null_characteristics(with_leak(u, 0.0), p_c).leakage >= leakage:
+            return with_leak(u, 0.0)
+        c_l = brentq(lambda c: null_characteristics(with_leak(u, c), p_c).leakage - leakage,
+                     0.0, c_max, xtol=1e-20, rtol=1e-12)
+        return with_leak(u, c_l)
+
+    def miss(u):
+        return null_characteristics(variant(u), p_c).pressure_gain_pct - pressure_gain_pct
+
+    u_max = brentq(lambda u: null_characteristics(platform.replace(
+        valve__underlap_m=u, valve__leakage_conductance_m3pspa=0.0), p_c).leakage - leakage,
+        1e-9, act.spool_max)
+    lo, hi = 1e-9, u_max * (1.0 - 1e-9)
+    if miss(lo) * miss(hi) > 0.0:
+        raise InputError(f'no underlap in [0, {u_max:.3g}] m gives {pressure_gain_pct:g} % of '
+                         f'P_s per 1 % with a null leakage of {leakage:.3g} m^3/s')
+    u = brentq(miss, lo, hi, xtol=1e-13)
+    v = variant(u)
+    return u, v.actuator.leakage_conductance
+
+
+@dataclass(frozen=True)
 class LegLinearModel:
     """The paper's linear single-cylinder model (eq. 31) at an operating point.
 

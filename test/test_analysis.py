@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 
 from stewart_control import analysis as an
 from stewart_platform.errors import InputError
-from stewart_platform.preset import load_preset
 
 pytestmark = pytest.mark.model
 
@@ -28,7 +28,9 @@ def close(value, expected, rel=0.05):
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

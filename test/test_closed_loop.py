@@ -7,12 +7,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 
 from stewart_control.feedforward import pressure_feedforward
 from stewart_control.laws import make_law
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
-from stewart_platform.preset import load_preset
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.plant import Plant, pose_of_state
 from stewart_sim.single_leg import SingleLegPlant
@@ -43,7 +43,9 @@ def null_spool(p_c):
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

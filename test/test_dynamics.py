@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 import reference_dynamics as ref
 import scipy.linalg
+from first_reconstruction import first_reconstruction
 
 from stewart_platform import dynamics as dyn
 from stewart_platform import kinematics as kin
 from stewart_platform.errors import InputError
-from stewart_platform.preset import load_preset
 
 pytestmark = pytest.mark.model
 
@@ -28,7 +28,9 @@ OFFSET_COM = (0.05, -0.03, -0.25)
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

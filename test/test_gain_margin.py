@@ -11,10 +11,10 @@ import json
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 
 from stewart_control import analysis as an
 from stewart_control.laws import make_law
-from stewart_platform.preset import load_preset
 from stewart_sim.closed_loop import run_closed_loop
 from stewart_sim.experiments import gain_margin as gm
 
@@ -23,7 +23,9 @@ pytestmark = pytest.mark.model
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

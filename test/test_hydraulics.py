@@ -12,10 +12,11 @@ import math
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 
 from stewart_platform import hydraulics as hyd
 from stewart_platform.errors import InputError, PresetError
-from stewart_platform.preset import load_preset, platform_from_values
+from stewart_platform.preset import platform_from_values
 from stewart_platform.schema import FIELDS_BY_NAME
 
 pytestmark = pytest.mark.model
@@ -27,7 +28,9 @@ M3S_TO_LPM = 60000.0
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

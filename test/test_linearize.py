@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 from scipy import signal
 from scipy.spatial.transform import Rotation
 
 from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 from stewart_platform.kinematics import leg_lengths
-from stewart_platform.preset import load_preset
 from stewart_platform.rotations import quaternion_multiply
 from stewart_sim import linearize as lin
 from stewart_sim.experiments import modes as modes_exp
@@ -27,7 +27,9 @@ PARAMETERS_MD_HZ = (17.7, 17.7, 27.5, 34.3, 34.3, 39.3)
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 from scipy.integrate import solve_ivp
 
 from stewart_platform import dynamics as dyn
 from stewart_platform import hydraulics as hyd
 from stewart_platform.errors import InputError, WorkspaceError
-from stewart_platform.preset import load_preset
 from stewart_sim.plant import Plant, PlantBatch, StepSizeError, pose_of_state
 
 pytestmark = pytest.mark.model
@@ -31,7 +31,9 @@ F_HEAVE = 39.3
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

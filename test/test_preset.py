@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 import yaml
+from first_reconstruction import first_reconstruction
 
 from stewart_platform import kinematics as kin
 from stewart_platform.errors import PresetError
@@ -26,7 +27,9 @@ GPM = 3.785411784          # L/min per US gallon per minute
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')

@@ -8,9 +8,9 @@ import math
 
 import numpy as np
 import pytest
+from first_reconstruction import first_reconstruction
 
 from stewart_platform.errors import InputError
-from stewart_platform.preset import load_preset
 from stewart_sim.experiments import x_sine
 
 pytestmark = pytest.mark.model
@@ -26,7 +26,9 @@ SUMMARY_KEYS = {'experiment', 'paper', 'preset', 'trajectory', 'error_sign', 'le
 
 @pytest.fixture(scope='module')
 def platform():
-    return load_preset('ubc_1997')
+    # the first reconstruction: the numbers of docs/preset.md sections 2-6 (issue 12 revised
+    # the default preset, section 7; test_preset_revision.py)
+    return first_reconstruction()
 
 
 @pytest.fixture(scope='module')
