@@ -235,9 +235,11 @@ def test_demo_writes_report_and_summary(tmp_path):
         assert (out / row['figure']).is_file(), row
         # a verdict wherever the paper (or the analysis) states a claim; none where it does not
         assert (row['holds'] is None) == row['paper'].startswith('not studied'), row
-    # the paper's claims that the model reproduces whatever the preset's reconstruction
+        # a failing claim says why in one sentence (issue 12)
+        assert (row['holds'] is False) == bool(row['why']), row
+    # the paper's claims that the model reproduces whatever the preset's reconstruction (the
+    # x-sine's 8 mm done-when left this set with the revised valve null of issue 12)
     holds = {row['id'] for row in summary['claims'] if row['holds']}
-    assert {'identify', 'modes', 'p-unstable', 'sway-peak', 'x-sine',
-            'bandwidth-single-leg'} <= holds
+    assert {'identify', 'modes', 'p-unstable', 'sway-peak', 'bandwidth-single-leg'} <= holds
     links = re.findall(r'\]\(([^)]+\.(?:png|md))\)', text)
     assert links and all((out / rel).is_file() for rel in links)

@@ -394,7 +394,7 @@ def _plot_sweep(path, sweep, u0):
     f = sweep['freqs_hz']
     for i, r in enumerate(sweep['rows']):
         ax.semilogx(f, _db(r['h']), 'o-', ms=3, lw=1.0, color=f'C{i}',
-                    label=f'U = 5 um, {1e3 * r["amplitude_m"]:g} mm')
+                    label=f'preset valve, {1e3 * r["amplitude_m"]:g} mm')
     ax.semilogx(f, _db(u0['measured']['h']), 's-', ms=3, lw=1.0, color='k',
                 label='U = 0, 1 mm')
     ax.semilogx(f, _db(u0['analysis']['h']), '--', lw=0.8, color='k',

@@ -9,8 +9,37 @@ sentence wherever ``holds`` is False (why the claim fails in the model), else ``
 """
 
 
-#: Why a paper claim fails where it does, one sentence per row id (docs/preset.md section 8).
-WHY = {}
+#: The why of a failing row that docs/preset.md 7.4 does not explain (another preset).
+UNEXPLAINED = ("this preset fails it where the default does not; the experiment's section has "
+               'the numbers')
+#: Why a claim fails where it does in the model: one sentence per row id (docs/preset.md 7.4).
+#: Shown only when the row's ``holds`` is False.
+WHY = {
+    'leg-dynamics': ('the six 15 kg legs weigh 64 % of the 140 kg platform, so their inertia '
+                     "alone is above 10 % of the worst leg's force in this 1 g, 2 Hz test, "
+                     'with the rod side derived from the geometry (3.4 kg)'),
+    'gain-ratio-nominal': ("the 2 um local test runs inside the valve's null, where both lands "
+                           'meter (2.04x the flow gain over the +/-0.6 um lap), so both limits '
+                           "drop to about half the analysis' margins while their ratio stays "
+                           "in the paper's 4-5"),
+    'gain-ratio-critically_lapped': ('with U = 0 the datasheet leakage (K_c = 2 C_l) damps the '
+                                     'plain-P loop, so its margin at K_v = 40 ends just above '
+                                     'the 2 the row asks (the analysis gives 1.9)'),
+    'bandwidth-heave-u0': ('a critically lapped valve gives the loop the outside-lap flow gain, '
+                           'with which the linear analysis itself has 8.86 Hz at K_v = 40, 1 % '
+                           "below the paper's 9 Hz"),
+    'x-sine': ("the revised null (0.6 um lap plus leakage) no longer adds the 5 um underlap's "
+               'doubled flow gain where the spool reverses, so the error exceeds the 8 mm '
+               'done-when (7.65 mm with the old lap)'),
+}
+
+
+def _zeta(z):
+    return 'no ringing' if z is None else f'{z:.3f}'
+
+
+def _hz(f):
+    return '> 40 Hz' if f is None else f'{f:.2f} Hz'
 
 
 def _pct(x):
@@ -70,7 +99,7 @@ def _modes(s):
 def _gain_margin(s):
     c = s['claims']
     out = []
-    for valve, label in (('nominal', 'preset valve, U = 5 um'),
+    for valve, label in (('nominal', 'preset valve'),
                          ('critically_lapped', 'critically lapped valve, U = 0')):
         loc = c.get(f'single_leg/{valve}/local')
         if loc is None:
@@ -118,11 +147,15 @@ def _bandwidth(s):
             '8.86 Hz)', measured=f'{u0["f_3db_hz"]:.3f} Hz, peak {u0["peak_db"]:+.1f} dB',
             holds=bool(c['pf_heave_u0_at_least_9hz_no_peak_over_3db']),
             figure='bandwidth/bandwidth_platform_u0.png'))
+    sweep = s.get('amplitude_sweep', {}).get('rows', [])
+    curve = ', '.join(f'{_hz(r["f_3db_hz"])} at {1e3 * r["amplitude_m"]:g} mm' for r in sweep)
     out.append(dict(
         id='bandwidth-single-leg', claim='PF bandwidth of the single cylinder at K_v = 40',
-        setting='nonlinear single leg, 1 mm; preset valve and U = 0', paper='analysis 8.87 Hz',
-        measured=(f'{c["single_leg_pf_bandwidth_hz"]:.2f} Hz (U = 5 um), '
-                  f'{c["single_leg_pf_u0_bandwidth_hz"]:.2f} Hz (U = 0)'),
+        setting='nonlinear single leg, 1 mm; preset valve and U = 0; the preset valve over '
+                'amplitude', paper='analysis 8.87 Hz',
+        measured=(f'{c["single_leg_pf_bandwidth_hz"]:.2f} Hz (preset valve), '
+                  f'{c["single_leg_pf_u0_bandwidth_hz"]:.2f} Hz (U = 0); over amplitude: '
+                  f'{curve}'),
         holds=bool(c['single_leg_pf_u0_within_5pct_of_8_87']),
         figure='bandwidth/bandwidth_single_leg.png'))
     out.append(dict(
@@ -181,8 +214,8 @@ def _friction(s):
         measured=(f'K_v limit {pre["p_limit_kv"][amps[0]]:.1f} 1/s with B alone; seal + joint '
                   f'friction {seal["p_limit_kv"][amps[0]]:.1f} / '
                   f'{seal["p_limit_kv"][amps[-1]]:.1f} 1/s ({amps[0]} / {amps[-1]}); '
-                  'sway damping ratio '
-                  f'{pre["sway_damping_ratio"]:.3f} -> {seal["sway_damping_ratio"]:.3f}'),
+                  f'sway damping ratio {_zeta(pre["sway_damping_ratio"])} -> '
+                  f'{_zeta(seal["sway_damping_ratio"])}'),
         holds=None, figure='friction/friction.png')]
 
 
@@ -205,9 +238,7 @@ def _sensor(s):
         setting='whole platform at rest, PF at K_v = 40, -1 to +1 MPa on every leg',
         paper=f'audit arithmetic: {s["closed_form_mm_per_mpa"]:.2f} mm per MPa',
         measured=f'{s["slope_mm_per_mpa"]:.3f} mm per MPa',
-        holds=bool(s['slope_within_5pct']), figure='sensor_offset/sensor_offset.png',
-        why=None if s['slope_within_5pct'] else
-        'the legs move the platform and their pressures with it, off the closed form')]
+        holds=bool(s['slope_within_5pct']), figure='sensor_offset/sensor_offset.png')]
 
 
 EXTRACTORS = {'leg-dynamics': _leg_dynamics, 'identify': _identify, 'modes': _modes,
@@ -226,7 +257,7 @@ def claims_table(summaries):
     for row in rows:
         row.setdefault('why', None)
         if row['holds'] is False and not row['why']:
-            row['why'] = WHY.get(row['id'])
+            row['why'] = WHY.get(row['id'], UNEXPLAINED)
     return rows
 
 

@@ -9,7 +9,8 @@ valve's lap, docs/preset.md 4.4, so ``K_v = 40`` is ``K_p = 21.6``) of both laws
 nonlinear models, by bisection on ``K_v``, and puts the discrete linear analysis
 (:mod:`stewart_control.analysis`) alongside.
 
-Why there is more than one "largest stable gain": the preset's valve is underlapped by 5 um.
+Why there is more than one "largest stable gain": the preset's valve is underlapped (5 um in the
+first reconstruction; 0.6 um plus laminar leakage in the revised preset, docs/preset.md 7.1).
 Inside the lap both lands meter and the small-signal flow gain is twice the large-signal one
 (3.78 vs 1.85 m^2/s), so a loop that is stable for motions that open the valve past the lap can
 be unstable about its equilibrium; its oscillation then grows until it spends enough time outside
@@ -30,7 +31,7 @@ plant's null command: no offset transient):
   (0.4-0.5 s on the single leg, 1.4-1.5 s on the platform, whose sway modes ring with
   B-damping alone for ~0.2 s per e-fold) is below 2 % of the step.
 
-Each is measured with the nominal valve (U = 5 um) and with a critically lapped one (U = 0,
+Each is measured with the nominal valve (the preset's U) and with a critically lapped one (U = 0,
 ``platform.replace(valve__underlap_m=0.0)``), which is what the linear analysis models.
 Models: the single cylinder of the paper (:class:`stewart_sim.single_leg.SingleLegPlant`, the
 heave-equivalent mass) and the whole platform (:class:`stewart_sim.plant.Plant`, exact leg
@@ -466,8 +467,8 @@ def _plot_limits(path, single, platform_res, an):
     if platform_res:
         groups += [('platform P', platform_res, 'p', an['platform_exact_modes']),
                    ('platform PF', platform_res, 'pf', an['platform_exact_modes'])]
-    bars = [('nominal', 'local', 'meas. local, U = 5 um'),
-            ('nominal', 'small_motion', 'meas. 1 mm, U = 5 um'),
+    bars = [('nominal', 'local', 'meas. local, preset valve'),
+            ('nominal', 'small_motion', 'meas. 1 mm, preset valve'),
             ('critically_lapped', 'local', 'meas. local, U = 0'),
             ('critically_lapped', 'small_motion', 'meas. 1 mm, U = 0')]
     ana = [('parameters_md', 'analysis, half null K_c (as docs/preset.md)'),
