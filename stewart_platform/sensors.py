@@ -19,7 +19,7 @@ ROS-free, for the simulated plant and for a hardware virtual rig alike. One chan
   (``valve.dac_bits`` over ``+/- valve.dac_full_scale_v``, i.e. ``u`` in [-1, 1]).
 
 The offset of a pressure transducer shows up as a static length error under pressure feedback
-(``docs/preset.md`` section 7.6).
+(``docs/preset.md`` section 7.5).
 """
 
 import math

@@ -225,7 +225,7 @@ def friction_cases(platform):
             'seal + joint friction': platform.replace(**SEAL, **JOINT)}
 
 
-def p_limit(plant, amplitude, guess=10.0, resolution=0.06):
+def p_limit(plant, amplitude, guess=10.0, resolution=0.08):
     """Largest ``K_v`` [1/s] of plain P for which a mode perturbation of ``amplitude`` [m]
     decays (the ``local`` criterion of :mod:`.gain_margin` applied to that amplitude).
     """
@@ -238,11 +238,11 @@ def p_limit(plant, amplitude, guess=10.0, resolution=0.06):
     for _ in range(10):
         if stable(lo):
             break
-        hi, lo = lo, lo / 1.5
+        hi, lo = lo, lo / 2.0
     for _ in range(10):
         if not stable(hi):
             break
-        lo, hi = hi, hi * 1.5
+        lo, hi = hi, hi * 2.0
     while hi / lo - 1.0 > resolution:
         mid = math.sqrt(lo * hi)
         if stable(mid):
