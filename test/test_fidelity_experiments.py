@@ -38,7 +38,7 @@ def test_sensor_offset_static_error(platform, tmp_path):
     assert s['slope_mm_per_mpa'] == pytest.approx(closed, rel=0.02)
     np.testing.assert_allclose(s['length_offset_0_1mm_error_mm'], -0.1, atol=2e-3)
     assert (tmp_path / 'sensor_offset.png').stat().st_size > 10_000
-    row, = claims.EXTRACTORS['sensor-offset'](s)
+    row, = claims.claims_table({'sensor-offset': s})
     assert row['holds'] is True and row['why'] is None
 
 
@@ -69,3 +69,16 @@ def test_supply_sag_and_coupling(platform, tmp_path):
     assert s['coupling_through_supply_mm'] > 0.0
     for row in claims.EXTRACTORS['supply'](s):
         assert row['holds'] is None and row['paper'].startswith('not studied')
+
+
+def test_failing_rows_say_why():
+    """A row whose claim fails carries one sentence of why (its own, or the fallback), shown in
+    the markdown; a row that holds, or one beyond the paper, carries none."""
+    sensor = {'closed_form_mm_per_mpa': 0.491, 'slope_mm_per_mpa': 0.6, 'slope_within_5pct': False}
+    row, = claims.claims_table({'sensor-offset': sensor})
+    assert row['holds'] is False and row['why'] == claims.UNEXPLAINED
+    assert row['why'] in claims.markdown([row])
+    sensor.update(slope_mm_per_mpa=0.49, slope_within_5pct=True)
+    row, = claims.claims_table({'sensor-offset': sensor})
+    assert row['holds'] is True and row['why'] is None
+    assert all(isinstance(v, str) and v and '.' not in v[-1:] for v in claims.WHY.values())
