@@ -73,7 +73,8 @@ def test_supply_sag_and_coupling(platform, tmp_path):
 
 def test_failing_rows_say_why():
     """A row whose claim fails carries one sentence of why (its own, or the fallback), shown in
-    the markdown; a row that holds, or one beyond the paper, carries none."""
+    the markdown; a row that holds, or one beyond the paper, carries none.
+    """
     sensor = {'closed_form_mm_per_mpa': 0.491, 'slope_mm_per_mpa': 0.6, 'slope_within_5pct': False}
     row, = claims.claims_table({'sensor-offset': sensor})
     assert row['holds'] is False and row['why'] == claims.UNEXPLAINED
