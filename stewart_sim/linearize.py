@@ -14,6 +14,7 @@ about an operating point (default: the static equilibrium at home) and returns a
     dx[12:18]  delta p_c     blind-end pressures, legs A..F [Pa]
     dx[18:24]  delta x_v     spool positions [m]
     dx[24:30]  delta xdot_v  spool velocities [m/s]
+    dx[30]     delta p_v     manifold pressure, only with the shared supply [Pa]
 
 i.e. the plant state (:mod:`stewart_sim.plant`) with the quaternion ``x[3:7]`` replaced by the
 rotation vector (:func:`retract` maps a tangent vector back to a full state). The rotation rate is
@@ -76,14 +77,17 @@ def _inv_left_jacobian(phi):
 
 # -- state maps --------------------------------------------------------------------------------
 def retract(x0, dx):
-    """Full plant state (31,) of the tangent vector ``dx`` (30,) about ``x0`` (31,)."""
+    """Full plant state (n,) of the tangent vector ``dx`` (n - 1,) about ``x0`` (n,); n = 31, or
+    32 with the shared supply (its state follows the spool velocities in both).
+    """
     x0 = np.asarray(x0, dtype=np.float64)
     dx = np.asarray(dx, dtype=np.float64)
-    x = np.empty(plant_mod.STATE_SIZE)
+    x = np.empty(x0.size)
     x[0:3] = x0[0:3] + dx[0:3]
     q = quaternion_multiply(quaternion_exp(dx[3:6]), x0[3:7])
     x[3:7] = q / np.linalg.norm(q)
     x[7:31] = x0[7:31] + dx[6:30]
+    x[31:] = x0[31:] + dx[30:]
     return x
 
 
@@ -95,21 +99,23 @@ def tangent_rate(x, xdot, dtheta):
     q, qdot = x[3:7], xdot[3:7]
     conj = np.array([-q[0], -q[1], -q[2], q[3]])
     omega = 2.0 * quaternion_multiply(qdot, conj)[:3]           # q_dot = 1/2 (omega, 0) (x) q
-    out = np.empty(TANGENT_SIZE)
+    out = np.empty(x.size - 1)
     out[0:3] = xdot[0:3]
     out[3:6] = _inv_left_jacobian(dtheta) @ omega
     out[6:30] = xdot[7:31]
+    out[30:] = xdot[31:]
     return out
 
 
 def tangent_scales(plant):
     """Characteristic scale of each tangent state (30,), the finite-difference step per ``eps``."""
     act = plant.platform.actuator
-    scale = np.empty(TANGENT_SIZE)
+    scale = np.empty(plant.state_size - 1)
     scale[0:12] = 1.0
     scale[GROUPS['pressure']] = act.supply_pressure
     scale[18:24] = act.spool_max
     scale[24:30] = act.omega_e * act.spool_max
+    scale[30:] = act.supply_pressure
     return scale
 
 
@@ -122,7 +128,7 @@ def linearize(plant, x0=None, u0=None, eps=1e-6, w_ext=None):
     :param eps: relative step; each state's step is ``eps`` times :func:`tangent_scales`.
     :param w_ext: external wrench held during the differentiation (6,), default none.
     :returns: :class:`scipy.signal.StateSpace` with ``A`` (30, 30), ``B`` (30, 6), ``C`` (6, 30),
-        ``D`` (6, 6) in the tangent coordinates of the module docstring.
+        ``D`` (6, 6) in the tangent coordinates of the module docstring (31 with the supply).
     :raises InputError: on a non-finite or mis-shaped operating point or step.
     """
     from scipy import signal
@@ -132,9 +138,9 @@ def linearize(plant, x0=None, u0=None, eps=1e-6, w_ext=None):
         u0 = ue if u0 is None else u0
     x0 = np.asarray(x0, dtype=np.float64)
     u0 = np.asarray(u0, dtype=np.float64)
-    if x0.shape != (plant_mod.STATE_SIZE,) or not np.all(np.isfinite(x0)):
-        raise InputError(f'x0 must be {plant_mod.STATE_SIZE} finite values, got shape '
-                         f'{x0.shape}')
+    nx = getattr(plant, 'state_size', plant_mod.STATE_SIZE)
+    if x0.shape != (nx,) or not np.all(np.isfinite(x0)):
+        raise InputError(f'x0 must be {nx} finite values, got shape {x0.shape}')
     if u0.shape != (6,) or not np.all(np.isfinite(u0)):
         raise InputError(f'u0 must be 6 finite values, got {u0!r}')
     if not (math.isfinite(eps) and 0.0 < eps < 1e-2):
@@ -145,17 +151,18 @@ def linearize(plant, x0=None, u0=None, eps=1e-6, w_ext=None):
         x = retract(x0, dx)
         return tangent_rate(x, plant.rhs(0.0, x, u, w_ext), dx[3:6])
 
-    a = np.empty((TANGENT_SIZE, TANGENT_SIZE))
-    c = np.empty((6, TANGENT_SIZE))
-    for j in range(TANGENT_SIZE):
-        dx = np.zeros(TANGENT_SIZE)
+    nt = nx - 1
+    a = np.empty((nt, nt))
+    c = np.empty((6, nt))
+    for j in range(nt):
+        dx = np.zeros(nt)
         h = eps * scale[j]
         dx[j] = h
         a[:, j] = (f(dx, u0) - f(-dx, u0)) / (2.0 * h)
         c[:, j] = (plant.leg_outputs(retract(x0, dx))[0]
                    - plant.leg_outputs(retract(x0, -dx))[0]) / (2.0 * h)
-    b = np.empty((TANGENT_SIZE, 6))
-    zero = np.zeros(TANGENT_SIZE)
+    b = np.empty((nt, 6))
+    zero = np.zeros(nt)
     for j in range(6):
         du = np.zeros(6)
         du[j] = eps
@@ -219,7 +226,8 @@ def modes(ss, pose_weights=None, include_real=True, cluster_rtol=1e-6):
     columns) and ``'leg-drift'`` for a real one (the legs creeping through the valve leakage
     ``K_c`` against the weight's small geometric stiffness).
 
-    :param ss: :class:`scipy.signal.StateSpace` (30 states, tangent layout of this module).
+    :param ss: :class:`scipy.signal.StateSpace` (30 states, tangent layout of this module; 31
+        with the shared supply, whose mode is ``'supply'``).
     :param pose_weights: weights of the pose part (6,), e.g. :func:`pose_weights`; default 1 m =
         1 rad.
     :param include_real: include the real (non-oscillatory) modes.
@@ -228,8 +236,9 @@ def modes(ss, pose_weights=None, include_real=True, cluster_rtol=1e-6):
     """
     from scipy import linalg
     a = np.asarray(ss.A, dtype=np.float64)
-    if a.shape != (TANGENT_SIZE, TANGENT_SIZE):
-        raise InputError(f'expected a {TANGENT_SIZE}-state model, got A of shape {a.shape}')
+    if a.shape not in ((TANGENT_SIZE, TANGENT_SIZE), (TANGENT_SIZE + 1, TANGENT_SIZE + 1)):
+        raise InputError(f'expected a {TANGENT_SIZE}-state model (or {TANGENT_SIZE + 1} with the '
+                         f'supply), got A of shape {a.shape}')
     lam, left, right = linalg.eig(a, left=True, right=True)
     out, vectors = [], []
     for k in range(lam.size):
@@ -241,8 +250,12 @@ def modes(ss, pose_weights=None, include_real=True, cluster_rtol=1e-6):
         part = part / part.sum()
         groups = {'mechanical': float(part[0:12].sum()), 'pressure': float(part[12:18].sum()),
                   'spool': float(part[18:30].sum())}
+        if a.shape[0] > TANGENT_SIZE:
+            groups['supply'] = float(part[30:].sum())
         if groups['spool'] > 0.5:
             kind = 'valve'
+        elif groups.get('supply', 0.0) > 0.5:
+            kind = 'supply'
         elif s.imag > 0.0:
             kind = 'oil-spring'
         else:

@@ -427,3 +427,23 @@ def test_command_quantisation_is_the_dac(before):
     coded = sensors.quantise_command(u, 12)
     assert np.all(np.abs(coded * 2048 - np.round(coded * 2048)) == 0.0)
     assert np.all(np.abs(coded - u) <= 0.5 / 2048)
+
+
+def test_linearised_supply_mode(before):
+    """With the shared supply the linear model has 31 tangent states; the supply's own mode is
+    real at ``-g / C``: the line in series with the compensator, ``g = 1 / (R + band / Q_max)``,
+    against the accumulator's and the manifold's capacitance at the rest pressure.
+    """
+    from stewart_sim import linearize as lin
+    pf = before.replace(**SUPPLY)
+    plant = Plant(pf)
+    x0, u0 = plant.equilibrium()
+    ss = lin.linearize(plant, x0, u0)
+    assert ss.A.shape == (31, 31)
+    supply = [m for m in lin.modes(ss) if m.kind == 'supply']
+    assert len(supply) == 1
+    sup, hp = pf.supply, plant.params.hp
+    cap = hyd.accumulator_capacitance(x0[31], hp) + sup.manifold_volume / pf.actuator.bulk_modulus
+    g = 1.0 / (sup.line_resistance + sup.compensator_band / sup.pump_max_flow)
+    assert supply[0].eigenvalue.real == pytest.approx(-g / cap, rel=0.02)
+    assert supply[0].eigenvalue.imag == 0.0
