@@ -227,29 +227,10 @@ def friction_cases(platform):
 
 def p_limit(plant, amplitude, guess=10.0, resolution=0.08):
     """Largest ``K_v`` [1/s] of plain P for which a mode perturbation of ``amplitude`` [m]
-    decays (the ``local`` criterion of :mod:`.gain_margin` applied to that amplitude).
+    decays (:func:`.gain_margin.measure_limit`, its ``local`` criterion at that amplitude).
     """
-    step = gm.mode_perturbation(plant, amplitude)
-
-    def stable(kv):
-        return gm.judge(gm.step_run(plant, 'p', kv, step, 1.0), 'local', 'platform')[0]
-
-    lo, hi = guess / 1.3, guess * 1.3
-    for _ in range(10):
-        if stable(lo):
-            break
-        hi, lo = lo, lo / 2.0
-    for _ in range(10):
-        if not stable(hi):
-            break
-        lo, hi = hi, hi * 2.0
-    while hi / lo - 1.0 > resolution:
-        mid = math.sqrt(lo * hi)
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return math.sqrt(lo * hi)
+    return gm.measure_limit(plant, 'p', 'local', 'platform', guess, resolution, keep=False,
+                            amplitude=amplitude)['kv_max']
 
 
 def ringing(t, y, t_from):

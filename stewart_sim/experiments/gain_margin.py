@@ -255,17 +255,20 @@ def judge(run, definition, model):
     return frac < d['fraction'], frac
 
 
-def measure_limit(plant, law_name, definition, model, guess, resolution=0.02, keep=True):
+def measure_limit(plant, law_name, definition, model, guess, resolution=0.02, keep=True,
+                  amplitude=None):
     """Largest stable ``K_v`` by geometric bisection.
 
     :param guess: starting estimate [1/s] (the bracket is grown by factors of 1.6 from it).
     :param resolution: stop when ``hi / lo - 1 < resolution``.
+    :param amplitude: perturbation or step [m] instead of the definition's (the limit of a
+        nonlinear loop depends on it).
     :returns: dict ``kv_max`` (geometric mean of the bracket), ``bracket``, ``runs`` (count),
         ``metric_below``, ``metric_above`` and (``keep``) the runs at both ends ``below``,
         ``above``.
     """
     d = DEFINITIONS[definition]
-    amp = d['step_m']
+    amp = d['step_m'] if amplitude is None else float(amplitude)
     step = mode_perturbation(plant, amp)
     dur = d['duration_s'][model]
     cache = {}
