@@ -447,3 +447,21 @@ def test_linearised_supply_mode(before):
     g = 1.0 / (sup.line_resistance + sup.compensator_band / sup.pump_max_flow)
     assert supply[0].eigenvalue.real == pytest.approx(-g / cap, rel=0.02)
     assert supply[0].eigenvalue.imag == 0.0
+
+
+def test_new_fields_are_validated(before):
+    """Every new field is checked with its unit and range, and the supply as a whole."""
+    from stewart_platform.errors import PresetError
+    cases = [({'valve__leakage_conductance_m3pspa': -1e-12}, 'valve.leakage_conductance_m3pspa'),
+             ({'fluid__air_fraction': 0.7}, 'fluid.air_fraction'),
+             ({'sensors__pressure_bits': 40}, 'sensors.pressure_bits'),
+             ({'sensors__length_gain': (1.0,) * 5}, 'sensors.length_gain'),
+             ({'supply__dynamic': 'yes'}, 'supply.dynamic'),
+             ({'supply__dynamic': True, 'supply__relief_pressure_pa': 6e6},
+              'supply.relief_pressure_pa'),
+             ({'supply__dynamic': True, 'supply__compensator_band_pa': 7e6},
+              'supply.compensator_band_pa')]
+    for override, field in cases:
+        with pytest.raises(PresetError, match=field.replace('.', r'\.')) as err:
+            before.replace(**override)
+        assert err.value.field == field
