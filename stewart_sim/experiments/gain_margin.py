@@ -463,7 +463,7 @@ def _plot_runs(path, res, title):
 
 
 def _plot_limits(path, single, platform_res, an):
-    fig = report.new_figure((11.0, 5.5))
+    fig = report.new_figure((11.0, 6.2))
     ax = fig.add_subplot(1, 1, 1)
     groups = [('single leg P', single, 'p', an['single_leg']),
               ('single leg PF', single, 'pf', an['single_leg'])]
@@ -495,7 +495,7 @@ def _plot_limits(path, single, platform_res, an):
     ax.set_yscale('log')
     ax.set_ylabel('largest stable K_v [1/s]')
     ax.grid(True, axis='y', alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=4, loc='upper center', bbox_to_anchor=(0.5, -0.09))
     fig.tight_layout()
     report.save_figure(fig, path)
 
