@@ -9,7 +9,8 @@ valve's lap, docs/preset.md 4.4, so ``K_v = 40`` is ``K_p = 21.6``) of both laws
 nonlinear models, by bisection on ``K_v``, and puts the discrete linear analysis
 (:mod:`stewart_control.analysis`) alongside.
 
-Why there is more than one "largest stable gain": the preset's valve is underlapped by 5 um.
+Why there is more than one "largest stable gain": the preset's valve is underlapped (5 um in the
+first reconstruction; 0.6 um plus laminar leakage in the revised preset, docs/preset.md 7.1).
 Inside the lap both lands meter and the small-signal flow gain is twice the large-signal one
 (3.78 vs 1.85 m^2/s), so a loop that is stable for motions that open the valve past the lap can
 be unstable about its equilibrium; its oscillation then grows until it spends enough time outside
@@ -30,7 +31,7 @@ plant's null command: no offset transient):
   (0.4-0.5 s on the single leg, 1.4-1.5 s on the platform, whose sway modes ring with
   B-damping alone for ~0.2 s per e-fold) is below 2 % of the step.
 
-Each is measured with the nominal valve (U = 5 um) and with a critically lapped one (U = 0,
+Each is measured with the nominal valve (the preset's U) and with a critically lapped one (U = 0,
 ``platform.replace(valve__underlap_m=0.0)``), which is what the linear analysis models.
 Models: the single cylinder of the paper (:class:`stewart_sim.single_leg.SingleLegPlant`, the
 heave-equivalent mass) and the whole platform (:class:`stewart_sim.plant.Plant`, exact leg
@@ -254,17 +255,20 @@ def judge(run, definition, model):
     return frac < d['fraction'], frac
 
 
-def measure_limit(plant, law_name, definition, model, guess, resolution=0.02, keep=True):
+def measure_limit(plant, law_name, definition, model, guess, resolution=0.02, keep=True,
+                  amplitude=None):
     """Largest stable ``K_v`` by geometric bisection.
 
     :param guess: starting estimate [1/s] (the bracket is grown by factors of 1.6 from it).
     :param resolution: stop when ``hi / lo - 1 < resolution``.
+    :param amplitude: perturbation or step [m] instead of the definition's (the limit of a
+        nonlinear loop depends on it).
     :returns: dict ``kv_max`` (geometric mean of the bracket), ``bracket``, ``runs`` (count),
         ``metric_below``, ``metric_above`` and (``keep``) the runs at both ends ``below``,
         ``above``.
     """
     d = DEFINITIONS[definition]
-    amp = d['step_m']
+    amp = d['step_m'] if amplitude is None else float(amplitude)
     step = mode_perturbation(plant, amp)
     dur = d['duration_s'][model]
     cache = {}
@@ -459,15 +463,15 @@ def _plot_runs(path, res, title):
 
 
 def _plot_limits(path, single, platform_res, an):
-    fig = report.new_figure((11.0, 5.5))
+    fig = report.new_figure((11.0, 6.2))
     ax = fig.add_subplot(1, 1, 1)
     groups = [('single leg P', single, 'p', an['single_leg']),
               ('single leg PF', single, 'pf', an['single_leg'])]
     if platform_res:
         groups += [('platform P', platform_res, 'p', an['platform_exact_modes']),
                    ('platform PF', platform_res, 'pf', an['platform_exact_modes'])]
-    bars = [('nominal', 'local', 'meas. local, U = 5 um'),
-            ('nominal', 'small_motion', 'meas. 1 mm, U = 5 um'),
+    bars = [('nominal', 'local', 'meas. local, preset valve'),
+            ('nominal', 'small_motion', 'meas. 1 mm, preset valve'),
             ('critically_lapped', 'local', 'meas. local, U = 0'),
             ('critically_lapped', 'small_motion', 'meas. 1 mm, U = 0')]
     ana = [('parameters_md', 'analysis, half null K_c (as docs/preset.md)'),
@@ -491,7 +495,7 @@ def _plot_limits(path, single, platform_res, an):
     ax.set_yscale('log')
     ax.set_ylabel('largest stable K_v [1/s]')
     ax.grid(True, axis='y', alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=4, loc='upper center', bbox_to_anchor=(0.5, -0.09))
     fig.tight_layout()
     report.save_figure(fig, path)
 
