@@ -25,6 +25,11 @@
   <exec_depend>python3-numba</exec_depend>
   <!-- bags: the rosbags library (pip: rosbags; rosdep key python3-rosbags-pip) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- stewart sweep: the distributed engine, the results table, the progress bar -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- independent readers of the bags in the tests (pip: mcap, mcap-ros2-support) -->

@@ -22,7 +22,17 @@ Laws (gains in physical units):
   ``l_min - V_dead / A``, not the stroke); the static offset of this form is
   ``-(l_d - L) P_c0 / beta`` (about -1.8 mm for the default preset);
 * ``model_based``: pressure feedback on ``P_c - P_c,ff``, which removes that offset, plus an
-  optional velocity feed-forward ``X_v,ff = k_ff A l_dot_d / K_q``.
+  optional velocity feed-forward ``X_v,ff = k_ff A l_dot_d / K_q``;
+* ``modal_pressure_feedback`` (beyond the paper): eq. 39 plus a pressure feedback per oil-spring
+  mode, ``- K_p A (l_d - L) / beta * sum_j (g_j - 1) phi_j phi_j^T (P_c - P_c0)``, with the
+  leg-space mode shapes ``phi_j`` of the platform at home (orthonormal eigenvectors of the
+  leg-space mass matrix ``J^-T M J^-1``; :func:`leg_space_modes`). ``g_j = 1`` is the paper's law
+  in that mode; ``g_j > 1`` adds a modal damping ``~ (g_j - 1) K_v m_j`` (docs/nodes.md). The
+  default raises only the two sway modes (``g_sway = 2.5``), so the heave loop is the paper's.
+
+Every law takes the bulk modulus it assumes, ``bulk_modulus`` [Pa] (default the preset's; a scalar
+or one per leg), as the attribute :attr:`LegLaw.beta`, which
+:class:`stewart_control.estimators.AdaptiveBulkModulusLaw` updates on line.
 """
 
 import math
@@ -31,7 +41,7 @@ import numpy as np
 
 from stewart_platform.errors import InputError
 
-LAW_NAMES = ('p', 'pressure_feedback', 'model_based')
+LAW_NAMES = ('p', 'pressure_feedback', 'model_based', 'modal_pressure_feedback')
 
 
 def _check_gain(name, value):
@@ -44,25 +54,43 @@ def _check_gain(name, value):
     return v
 
 
+def check_bulk_modulus(value, n_legs):
+    """A bulk modulus [Pa] a law may assume: a finite positive scalar (float) or ``(n_legs,)``.
+
+    :raises InputError: naming the value.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f'bulk_modulus = {value!r} is not a number') from None
+    if arr.shape not in ((), (n_legs,)) or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise InputError(f'bulk_modulus = {value!r} must be finite and > 0 [Pa], one value or '
+                         f'{n_legs}')
+    return float(arr) if arr.shape == () else arr.copy()
+
+
 class LegLaw:
     """Common parts: gains, saturation, the safe output and the fault flag.
 
     :param platform: :class:`stewart_platform.preset.Platform` (areas, X_max, beta, L).
     :param kp: position gain K_p [1/m^2] (``X_v = K_p A e``).
     :param n_legs: number of legs (6 on the platform, 1 for the single-cylinder studies).
+    :param bulk_modulus: the bulk modulus the law assumes [Pa], a scalar or (n,) (default: the
+        preset's ``fluid.bulk_modulus_pa``).
     """
 
     name = ''
     #: Names of the gains :meth:`set_gains` may change.
     gain_names = ('kp',)
 
-    def __init__(self, platform, kp, n_legs=6):
+    def __init__(self, platform, kp, n_legs=6, bulk_modulus=None):
         act = platform.actuator
         self.area = act.bore_area
         self.spool_max = act.spool_max
-        self.beta = act.bulk_modulus
-        self.zero_volume_length = act.zero_volume_length(platform.geometry.l_min)
         self.n_legs = int(n_legs)
+        self.beta = check_bulk_modulus(act.bulk_modulus if bulk_modulus is None
+                                       else bulk_modulus, self.n_legs)
+        self.zero_volume_length = act.zero_volume_length(platform.geometry.l_min)
         self.kp = _check_gain('kp', kp)
         self.fault = np.zeros(self.n_legs, dtype=bool)
         self.last_command = np.zeros(self.n_legs)
@@ -137,8 +165,8 @@ class ModelBasedLaw(LegLaw):
     name = 'model_based'
     gain_names = ('kp', 'kq', 'kff')
 
-    def __init__(self, platform, kp, n_legs=6, kq=1.85, kff=0.0):
-        super().__init__(platform, kp, n_legs)
+    def __init__(self, platform, kp, n_legs=6, kq=1.85, kff=0.0, bulk_modulus=None):
+        super().__init__(platform, kp, n_legs, bulk_modulus)
         self.kq = _check_gain('kq', kq)
         self.kff = _check_gain('kff', kff)
 
@@ -156,8 +184,133 @@ class ModelBasedLaw(LegLaw):
         return x_v
 
 
+#: Default modal pressure gains ``g_j`` by mode name (docs/nodes.md: the choice).
+MODAL_GAINS = {'sway': 2.5, 'yaw': 1.0, 'roll/pitch': 1.0, 'heave': 1.0}
+
+
+def leg_space_modes(platform, payload_mass=0.0, mass_model='exact'):
+    """The oil-spring modes of the platform at home in leg coordinates.
+
+    With the same oil stiffness ``k_h`` on every leg, ``K = k_h J^T J`` against ``M`` has the
+    leg-space shapes ``phi_j = J v_j``: the eigenvectors of ``J^-T M J^-1``, orthogonal.
+
+    :param payload_mass: extra mass at the platform CoM [kg].
+    :param mass_model: see :func:`stewart_control.analysis.oil_spring_modes`.
+    :returns: ``(names, shapes)``: mode names (6,) (``'sway'``, ``'yaw'``, ``'roll/pitch'``,
+        ``'heave'``) by increasing frequency and the unit leg-space shapes as columns (6, 6).
+    """
+    from stewart_control.analysis import oil_spring_modes
+    from stewart_platform.kinematics import jacobian
+    geo = platform.geometry
+    jac = jacobian(geo, geo.home_pose)
+    modes = oil_spring_modes(platform, payload_mass, mass_model=mass_model)
+    shapes = np.column_stack([jac @ m.shape for m in modes])
+    shapes /= np.linalg.norm(shapes, axis=0)
+    return tuple(m.name for m in modes), shapes
+
+
+class ModalPressureFeedbackLaw(PressureFeedbackLaw):
+    """Eq. 39 plus a pressure feedback per oil-spring mode (see the module docstring).
+
+    ``X_v = eq. 39 - K_p A (l_d - L) / beta * Phi diag(g - 1) Phi^T (P_c - P_c0)``. The modal
+    term needs all six pressures: a sample with a non-finite one holds the last modal term (and
+    the leg of that pressure goes to null, as with every law). With ``n_legs = 1`` (the paper's
+    single cylinder) the one mode is heave.
+
+    :param modal_gains: ``g_j`` by mode name (missing names: :data:`MODAL_GAINS`), each finite and
+        in [0, 20].
+    :param p_static: the static pressures ``P_c0`` (n,) [Pa] the modal term is taken about
+        (default: the holding pressures at home, exact legs, no payload).
+    :param payload_mass: payload [kg] the mode shapes are computed with (default 0).
+    """
+
+    name = 'modal_pressure_feedback'
+    gain_names = ('kp', 'g_sway', 'g_yaw', 'g_roll_pitch', 'g_heave')
+    _GAIN_KEYS = {'sway': 'g_sway', 'yaw': 'g_yaw', 'roll/pitch': 'g_roll_pitch',
+                  'heave': 'g_heave'}
+
+    def __init__(self, platform, kp, n_legs=6, modal_gains=None, p_static=None,
+                 payload_mass=0.0, bulk_modulus=None):
+        if int(n_legs) not in (1, 6):
+            raise InputError(f'{self.name} acts on the six legs of the platform (or the single '
+                             f'leg of the heave mode), got n_legs = {n_legs!r}')
+        super().__init__(platform, kp, n_legs, bulk_modulus)
+        gains = dict(MODAL_GAINS)
+        for key, value in (modal_gains or {}).items():
+            if key not in gains:
+                raise InputError(f'modal gain for unknown mode {key!r}; modes: '
+                                 f'{", ".join(gains)}')
+            gains[key] = value
+        for key, value in gains.items():
+            v = _check_gain(self._GAIN_KEYS[key], value)
+            if v > 20.0:
+                raise InputError(f'gain {self._GAIN_KEYS[key]} = {value!r} must be <= 20')
+            setattr(self, self._GAIN_KEYS[key], v)
+        from stewart_platform.hydraulics import holding_pressures
+        if self.n_legs == 1:
+            # the single cylinder of the paper: its one mode is heave
+            self.mode_names, self.shapes = ('heave',), np.ones((1, 1))
+            p_default = [float(np.mean(holding_pressures(platform, legs='exact')))]
+        else:
+            self.mode_names, self.shapes = leg_space_modes(platform, payload_mass)
+            p_default = holding_pressures(platform, legs='exact')
+            if np.ptp(p_default) <= 1e-9 * np.mean(p_default):
+                # a symmetric platform: equal up to round-off, made equal (so that equal
+                # measured pressures have exactly no modal part)
+                p_default = np.full(6, np.mean(p_default))
+        p0 = np.asarray(p_default if p_static is None else p_static, dtype=np.float64)
+        if p0.shape != (self.n_legs,) or not np.all(np.isfinite(p0)):
+            raise InputError(f'p_static must be {self.n_legs} finite pressures [Pa], got '
+                             f'{p_static!r}')
+        self.p_static = p0.copy()
+        self._modal = np.zeros(self.n_legs)
+
+    def _modal_term(self, dp):
+        """``Phi diag(g - 1) Phi^T dp`` over the modes with ``g != 1``; a mode orthogonal to
+        equal pressures on all legs projects ``dp - dp[0]`` (the same in exact arithmetic), so
+        equal pressures give exactly zero.
+        """
+        out = np.zeros(self.n_legs)
+        ones = np.ones(self.n_legs)
+        for j, g in enumerate(self.modal_gain_vector):
+            if g == 1.0:
+                continue
+            phi = self.shapes[:, j]
+            d = dp - dp[0] if abs(phi @ ones) < 1e-9 else dp
+            out += (g - 1.0) * (phi @ d) * phi
+        return out
+
+    def reset(self):
+        """As :meth:`LegLaw.reset`, and the held modal term back to zero."""
+        super().reset()
+        self._modal = np.zeros(self.n_legs)
+
+    def set_gains(self, **gains):
+        """As :meth:`LegLaw.set_gains`; the modal gains must also be <= 20."""
+        for key, value in gains.items():
+            if key.startswith('g_') and _check_gain(key, value) > 20.0:
+                raise InputError(f'gain {key} = {value!r} must be <= 20')
+        super().set_gains(**gains)
+
+    @property
+    def modal_gain_vector(self):
+        """``g_j`` (6,) in the order of :attr:`mode_names`."""
+        return np.array([getattr(self, self._GAIN_KEYS[n]) for n in self.mode_names])
+
+    def _spool(self, l_d, y, feedforward):
+        ka = self.kp * self.area
+        dp = y[:, 2] - self.p_static
+        if np.all(np.isfinite(dp)):
+            self._modal = self._modal_term(dp)
+        # else: the modal term needs every pressure; hold the last one over this sample (the
+        # leg with the bad pressure goes to null in update())
+        modal = self._modal
+        return super()._spool(l_d, y, feedforward) \
+            - ka * (l_d - self.zero_volume_length) * modal / self.beta
+
+
 LAWS = {'p': ProportionalLaw, 'pressure_feedback': PressureFeedbackLaw,
-        'model_based': ModelBasedLaw}
+        'model_based': ModelBasedLaw, 'modal_pressure_feedback': ModalPressureFeedbackLaw}
 
 
 def make_law(name, platform, kp=None, n_legs=6, **kwargs):
