@@ -793,16 +793,19 @@ def _local_pool(tasks, spec, base, workers, retries, on_row):
         while busy:
             ready = wait([p.conn for p in busy] + [p.sentinel for p in busy])
             for p in list(busy):
+                got = None
                 if p.conn in ready:
                     try:
-                        rid, row = p.conn.recv()
+                        got = p.conn.recv()
                     except (EOFError, OSError):
-                        continue            # died while sending: the sentinel handles it
+                        got = None          # it died (before or while sending)
+                if got is not None:
+                    rid, row = got
                     busy.pop(p)
                     row['attempts'] = attempts[rid]
                     on_row(row)
                     assign(p)
-                elif p.sentinel in ready:
+                elif p.conn in ready or p.sentinel in ready:
                     rid, pt = busy.pop(p)
                     procs.remove(p)
                     p.join()
@@ -834,7 +837,7 @@ def connect(address, timeout_s=10.0):
     """
     from distributed import Client
     try:
-        return Client(address, timeout=f'{timeout_s}s', set_as_default=False)
+        return Client(address, timeout=f'{timeout_s}s')
     except (OSError, TimeoutError, ValueError) as exc:
         reason = ' '.join(str(exc).split()) or type(exc).__name__
         raise SchedulerError(f'cannot reach the Dask scheduler {address!r}: {reason}') \
@@ -850,7 +853,7 @@ def _dask(tasks, spec, base, client, on_row):
         fut = client.submit(_dask_run, spec, pt, rid, base_values, key=f'sweep-{digest}-{rid}',
                             pure=False)
         futures[fut] = (rid, pt)
-    for fut in as_completed(futures):
+    for fut in as_completed(list(futures), loop=client.loop):
         rid, pt = futures[fut]
         try:
             row = fut.result()

@@ -18,6 +18,8 @@ Subcommands::
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
     stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
     stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
+    stewart sweep SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
+                                             parameter sweep: results.csv, report.md, figures
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -463,6 +465,21 @@ def _add_bag_parser(sub, common, argv=None):
             _bag_module(name).configure_parser(p)
 
 
+def cmd_sweep(args):
+    """``stewart sweep SPEC.yaml`` (:mod:`stewart_platform.app.sweep`)."""
+    from stewart_platform.app import sweep
+    return sweep.command(args, _load_platform(args))
+
+
+def _add_sweep_parser(sub, common):
+    from stewart_platform.app import sweep
+    text = ('parameter sweep of the closed loop: grid or random draws, local cores or a Dask '
+            'scheduler; results.csv, report.md, figures (docs/sweeps.md)')
+    p = sub.add_parser('sweep', parents=[common], help=text, description=text, epilog=_EPILOG)
+    sweep.configure_parser(p)
+    p.set_defaults(handler=cmd_sweep)
+
+
 def _selects(argv, *words):
     """Whether the positional words of ``argv`` start with ``words``."""
     positional = [a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith('-')]
@@ -624,6 +641,7 @@ def build_parser(argv=None):
                           'instead of the trajectory node (bit-exact with a --sync recording)')
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)
+    _add_sweep_parser(sub, common)
     return parser
 
 
