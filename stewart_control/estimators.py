@@ -12,9 +12,10 @@ The pressure, the length and the velocity are measured (``leg_state``); the spoo
 not, so :class:`ValveModel` runs eq. 30 (exact zero-order-hold discretisation) on the commands
 the controller itself sent, delayed by the preset's computation delay. The equation is linear in
 ``beta``; to keep the sensor noise out of a numerical derivative, both sides are integrated over
-a window of ``N`` samples (trapezoid)::
+a window of ``N`` periods (Simpson's rule per period, the spool at the period's midpoint from the
+valve model: the spool moves at 70 Hz, faster than anything measured)::
 
-    Y_k = P_k - P_{k-N}  =  beta * Phi_k,     Phi_k = T_s sum (phi_j + phi_{j+1}) / 2,
+    Y_k = P_k - P_{k-N}  =  beta * Phi_k,     Phi_k = integral of phi over the window,
     phi = (Q(X_v, P_c) - A l_dot) / V(l)                                          [1/s]
 
 and :class:`BulkModulusRLS` estimates ``beta`` per leg by recursive least squares with a
@@ -42,7 +43,7 @@ from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 
 #: Defaults of the estimator.
-DEFAULTS = {'forgetting': 0.999, 'window': 10, 'threshold_pa': 5e3, 'bounds': (0.2, 5.0)}
+DEFAULTS = {'forgetting': 0.999, 'window': 10, 'threshold_pa': 1e3, 'bounds': (0.2, 5.0)}
 
 
 class ValveModel:
@@ -68,7 +69,10 @@ class ValveModel:
         aug[:2, 2] = b * self.period
         e = linalg.expm(aug)
         self._ad, self._bd = e[:2, :2], e[:2, 2]
+        e = linalg.expm(0.5 * aug)
+        self._ad_half, self._bd_half = e[:2, :2], e[:2, 2]
         self.state = None           # (2, n): spool position [m] and velocity [m/s]
+        self.midpoint = None        # (n,): spool position half a period after the last sample
         self._queue = []
 
     def start(self, x_v):
@@ -88,6 +92,7 @@ class ValveModel:
         if self.delay:
             self._queue.append(u)
             u = self._queue.pop(0)
+        self.midpoint = (self._ad_half @ self.state + np.outer(self._bd_half, u))[0]
         self.state = self._ad @ self.state + np.outer(self._bd, u)
 
 
@@ -134,8 +139,10 @@ class BulkModulusRLS:
         self.theta = np.ones(self.n_legs)
         self.cov = np.full(self.n_legs, self.p_max)
         self.updates = np.zeros(self.n_legs, dtype=np.int64)
-        self._p = []
-        self._phi = []
+        self._p = []            # pressure change over each period of the window [Pa]
+        self._phi = []          # integral of phi over each period [-]
+        self._y_last = None
+        self._phi_last = None
         self.valve.state = None
 
     @property
@@ -143,8 +150,7 @@ class BulkModulusRLS:
         """The estimate (n,) [Pa]."""
         return self.theta * self.beta0
 
-    def _rate_regressor(self, y):
-        x_v = self.valve.position
+    def _rate_regressor(self, y, x_v):
         out = np.empty(self.n_legs)
         for i in range(self.n_legs):
             q = hydraulics.valve_flow(x_v[i], y[i, 2], self.hp)
@@ -158,20 +164,23 @@ class BulkModulusRLS:
         """
         y = np.asarray(y, dtype=np.float64)
         if not np.all(np.isfinite(y)):
-            self._p, self._phi = [], []
+            self._p, self._phi, self._y_last = [], [], None
             return self.beta
         if self.valve.state is None:
             self.valve.start([hydraulics.null_spool(p, self.hp) for p in y[:, 2]])
-        self._p.append(y[:, 2].copy())
-        self._phi.append(self._rate_regressor(y))
-        if len(self._p) > self.window + 1:
+        phi = self._rate_regressor(y, self.valve.position)
+        if self._y_last is not None and self.valve.midpoint is not None:
+            # Simpson over the last period: the spool at its midpoint from the valve model, the
+            # measured signals (slower than the spool) at the mean of their two samples
+            mid = self._rate_regressor(0.5 * (y + self._y_last), self.valve.midpoint)
+            self._phi.append(self.period / 6.0 * (self._phi_last + 4.0 * mid + phi))
+            self._p.append(y[:, 2] - self._y_last[:, 2])
+        self._y_last, self._phi_last = y.copy(), phi
+        if len(self._p) > self.window:
             self._p.pop(0)
             self._phi.pop(0)
-        if len(self._p) == self.window + 1:
-            phi = np.array(self._phi)
-            big = self.beta0 * self.period * (0.5 * (phi[0] + phi[-1]) + phi[1:-1].sum(axis=0))
-            dp = self._p[-1] - self._p[0]
-            self._update(dp, big)
+        if len(self._p) == self.window:
+            self._update(np.sum(self._p, axis=0), self.beta0 * np.sum(self._phi, axis=0))
         return self.beta
 
     def _update(self, dp, big):

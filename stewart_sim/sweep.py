@@ -14,7 +14,9 @@ function of the spec and its point) builds the plant and the law and measures it
   null spool), a 2 um leg-space perturbation of every oil-spring mode
   (:func:`stewart_sim.experiments.gain_margin.mode_perturbation`), judged by the small-signal
   criterion of :mod:`stewart_sim.experiments.gain_margin` (``local``): the decay rate of the
-  response's envelope [1/s] and ``stable``;
+  response's envelope [1/s] and ``stable`` (with identification, whose law moves its own
+  equilibrium as the estimate settles: a negative rate and a last window below the
+  perturbation);
 * ``kv_limit``: the largest ``K_v`` with ``stability`` (geometric bisection from the linear
   analysis' prediction, to ``kv_resolution``); additive sensor noise is left out of this probe (it
   does not move a stability limit and would hide the perturbation), offsets are kept;
@@ -23,7 +25,10 @@ function of the spec and its point) builds the plant and the law and measures it
   over the window (the static offset), the peak spool opening; with identification, the final
   bulk-modulus estimate.
 
-Sensor offsets and noise act on the measured ``leg_state`` the law sees (:class:`SensorModel`,
+The law (and the estimator of ``law.identify_bulk_modulus``) knows the run's preset, except the
+bulk modulus it assumes (``law.bulk_modulus_pa`` or ``law.bulk_modulus_ratio``, default the
+plant's) and the payload (the plant's alone). Sensor offsets and noise act on the measured
+``leg_state`` the law sees (:class:`SensorModel`,
 :class:`SensedLaw`; the plant is untouched), one independent normal draw per sample and leg,
 seeded by the spec's ``seed`` and the run's index (a resumed run draws the same noise).
 
@@ -481,12 +486,13 @@ def _law_setup(base, plant_platform, point):
         kwargs['kq'] = analysis.flow_gain(plant_platform)
 
     def factory(platform, kp_, n_legs):
-        # the law is designed on the spec's preset (what the controller knows), with the
-        # bulk modulus it assumes; the plant may differ
-        law = make_law(name, base, kp=kp_, n_legs=n_legs, bulk_modulus=beta_law, **kwargs)
+        # the law (and its estimator) knows the run's preset, except the bulk modulus it
+        # assumes (law.bulk_modulus_*); the payload is the plant's alone
+        law = make_law(name, plant_platform, kp=kp_, n_legs=n_legs, bulk_modulus=beta_law,
+                       **kwargs)
         if identify:
             from stewart_control.estimators import AdaptiveBulkModulusLaw
-            law = AdaptiveBulkModulusLaw(law, base)
+            law = AdaptiveBulkModulusLaw(law, plant_platform)
         return law
 
     resolved = {'kv_per_s': kv, 'kp_per_m2': kp, 'beta_plant_pa': beta_plant,
@@ -507,7 +513,12 @@ def _stability(plant, factory, kp, sensors, opts):
     d = dict(gm.DEFINITIONS['local'])
     mids, amps = gm.envelope(run['t'], run['deviation'], d['fit_from_s'], d['window_s'])
     rate = float(np.polyfit(mids, np.log(np.maximum(amps, 1e-300)), 1)[0])
-    grew = bool(np.max(amps) > gm.GROWTH_FACTOR * np.max(np.abs(step)))
+    if hasattr(law.law, 'estimator'):
+        # an identifying law moves its own equilibrium while it learns (eq. 39's offset goes
+        # with 1 / beta): stable when the oscillation decays to below where it started
+        grew = bool(amps[-1] >= np.max(np.abs(step)))
+    else:
+        grew = bool(np.max(amps) > gm.GROWTH_FACTOR * np.max(np.abs(step)))
     return {'stable': bool(rate < 0.0 and not grew), 'decay_rate_per_s': rate,
             'final_p2p_m': float(amps[-1])}
 
