@@ -19,9 +19,10 @@ valve model: the spool moves at 70 Hz, faster than anything measured)::
     phi = (Q(X_v, P_c) - A l_dot) / V(l)                                          [1/s]
 
 and :class:`BulkModulusRLS` estimates ``beta`` per leg by recursive least squares with a
-forgetting factor ``lambda`` (memory ``T_s / (1 - lambda)``, 1 s at the defaults), updating only
-while the window carries information (``|beta_hat Phi| >= threshold``: the pressure moved), the
-estimate clamped to [0.2, 5] x its initial value and the covariance bounded (no wind-up at rest).
+forgetting factor ``lambda`` (memory ``T_s / (1 - lambda)``, 0.2 s at the defaults), updating
+only while the window carries information (``|beta_hat Phi| >= threshold``: the pressure
+moved), the estimate clamped to [0.2, 5] x its initial value and the covariance bounded (no
+wind-up at rest).
 
 What it needs: a valve model that predicts the flow to well within the compressibility share of it
 (``V / beta dP/dt`` against ``A l_dot``: under 1 % at 1 Hz motions, tens of % in the oil-spring
@@ -43,7 +44,7 @@ from stewart_platform import hydraulics
 from stewart_platform.errors import InputError
 
 #: Defaults of the estimator.
-DEFAULTS = {'forgetting': 0.999, 'window': 10, 'threshold_pa': 1e3, 'bounds': (0.2, 5.0)}
+DEFAULTS = {'forgetting': 0.995, 'window': 10, 'threshold_pa': 1e3, 'bounds': (0.2, 5.0)}
 
 
 class ValveModel:

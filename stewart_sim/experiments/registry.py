@@ -66,13 +66,17 @@ def run_experiment(name, platform, out_dir, args=None):
 def _register_builtin():
     from stewart_sim.experiments import (
         bandwidth,
+        bulk_modulus_id,
         gain_margin,
         leg_dynamics,
         modes,
         noise_identification,
+        robustness,
+        sway_damping,
         x_sine,
     )
-    for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine):
+    for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine,
+                   robustness, bulk_modulus_id, sway_damping):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),

@@ -36,7 +36,7 @@ from stewart_sim.experiments import bandwidth as bw
 from stewart_sim.experiments import gain_margin as gm
 
 NAME = 'sway-damping'
-HELP = ('modal pressure feedback that damps the sway modes, against the paper\'s law: heave and x '
+HELP = ("modal pressure feedback that damps the sway modes, against the paper's law: heave and x "
         'bandwidth, x-sine')
 FILES = {'data': 'sway_damping.json', 'bode_plot': 'sway_damping_bode.png',
          'x_sine_plot': 'sway_damping_x_sine.png'}
