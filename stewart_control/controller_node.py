@@ -9,12 +9,15 @@ Topics (relative names; ``msg_docs/`` has the details):
   desired leg velocity [m/s]; used by the ``model_based`` law);
 * publishes ``valve_command`` (Float64MultiArray (6,), always in [-1, 1]) and ``diagnostics``.
 
-The law (:mod:`stewart_control.laws`: ``p``, ``pressure_feedback``, ``model_based``) is chosen by
-the read-only parameter ``law``; its gains (``kp_per_m2``, and ``kq_m2ps``, ``kff`` of
-``model_based``) change at run time and are validated by the law before they apply. ``kp_per_m2``
-defaults to the preset's gain for the law (``control.kp_p_only_per_m2`` or
-``control.kp_pressure_feedback_per_m2``); ``kq_m2ps`` to the valve's flow gain just outside the
-lap at the static pressure at home (as the x-sine experiment uses).
+The law (:mod:`stewart_control.laws`: ``p``, ``pressure_feedback``, ``model_based``,
+``modal_pressure_feedback``) is chosen by the read-only parameter ``law``; with
+``identify_bulk_modulus`` its bulk modulus is identified on line
+(:class:`stewart_control.estimators.AdaptiveBulkModulusLaw`); its gains (``kp_per_m2``, and
+``kq_m2ps``, ``kff`` of ``model_based``) change at run time and are validated by the law before
+they apply. ``kp_per_m2`` defaults to the preset's gain for the law
+(``control.kp_p_only_per_m2`` or ``control.kp_pressure_feedback_per_m2``); ``kq_m2ps`` to the
+valve's flow gain just outside the lap at the static pressure at home (as the x-sine experiment
+uses).
 
 Every ``leg_state`` sample is answered by exactly one ``valve_command`` (also when a leg faults:
 the law puts a leg with a non-finite measurement at null, ``u = 0``). A ``leg_state`` of the
@@ -60,6 +63,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
+from stewart_control.estimators import AdaptiveBulkModulusLaw
 from stewart_control.feedforward import friction
 from stewart_control.laws import LAW_NAMES, make_law
 from stewart_control.setpoint import SetpointGate
@@ -95,6 +99,10 @@ PARAMS = (
               description='with sync_setpoints, wait for a new setpoint only on every n-th '
                           'leg_state sample (counted from the first): a trajectory at the plant '
                           'rate / n; the samples between use the latest setpoint'),
+    Param('identify_bulk_modulus', 'bool', False, read_only=True,
+              description='identify the bulk modulus on line (RLS per leg, '
+                          'stewart_control.estimators) and use the estimate in the pressure '
+                          'feedback; not with law p'),
     Param('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
               description='wall-clock wait for a new setpoint with sync_setpoints before the '
                           'latest one is used (keep it below command_timeout_s of the plant)'),
@@ -132,6 +140,11 @@ class ControllerNode(Node):
             self.law = make_law(prm['law'], self.platform, kp=prm['kp_per_m2'], **options)
         except InputError as exc:
             raise ParameterError(f'parameter law: {exc}', name='law') from None
+        if prm['identify_bulk_modulus']:
+            if prm['law'] == 'p':
+                raise ParameterError('parameter identify_bulk_modulus = true needs a law with '
+                                     'pressure feedback, not p', name='identify_bulk_modulus')
+            self.law = AdaptiveBulkModulusLaw(self.law, self.platform)
         self.model_based = prm['law'] == 'model_based'
         self.sync = prm['sync_setpoints']
         self.gate = SetpointGate(prm['setpoint_timeout_s'], self.sync, prm['sync_every_n'],
@@ -249,6 +262,8 @@ class ControllerNode(Node):
                   'last command': self.command}
         if self.model_based:
             values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
+        if hasattr(self.law, 'estimator'):
+            values['bulk modulus estimate [Pa]'] = self.law.estimator.beta
         if self.gate.latched is not None:
             values['held lengths [m]'] = self.gate.latched
         values.update(dict(self.counts))

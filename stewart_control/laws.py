@@ -26,7 +26,8 @@ Laws (gains in physical units):
 * ``modal_pressure_feedback`` (beyond the paper): eq. 39 plus a pressure feedback per oil-spring
   mode, ``- K_p A (l_d - L) / beta * sum_j (g_j - 1) phi_j phi_j^T (P_c - P_c0)``, with the
   leg-space mode shapes ``phi_j`` of the platform at home (orthonormal eigenvectors of the
-  leg-space mass matrix ``J^-T M J^-1``; :func:`leg_space_modes`). ``g_j = 1`` is the paper's law
+  leg-space mass matrix ``J^-T M J^-1``; :func:`leg_space_modes`), the pressure deviation
+  high-passed at 2 Hz (the slow motions' pressures stay out). ``g_j = 1`` is the paper's law
   in that mode; ``g_j > 1`` adds a modal damping ``~ (g_j - 1) K_v m_j`` (docs/nodes.md). The
   default raises only the two sway modes (``g_sway = 2.5``), so the heave loop is the paper's.
 
@@ -184,6 +185,10 @@ class ModelBasedLaw(LegLaw):
         return x_v
 
 
+#: Corner of the modal law's washout on the pressure deviation [Hz] (0: none): the quasi-static
+#: pressures of a slow motion (1 Hz x-sine) stay out of the modal term, the sway mode's 16 Hz
+#: pass (gain 0.99, 7 deg of lead).
+WASHOUT_HZ = 2.0
 #: Default modal pressure gains ``g_j`` by mode name (docs/nodes.md: the choice).
 MODAL_GAINS = {'sway': 2.5, 'yaw': 1.0, 'roll/pitch': 1.0, 'heave': 1.0}
 
@@ -222,6 +227,8 @@ class ModalPressureFeedbackLaw(PressureFeedbackLaw):
     :param p_static: the static pressures ``P_c0`` (n,) [Pa] the modal term is taken about
         (default: the holding pressures at home, exact legs, no payload).
     :param payload_mass: payload [kg] the mode shapes are computed with (default 0).
+    :param washout_hz: corner of a first-order high pass on ``P_c - P_c0`` before the modal
+        projection [Hz] (:data:`WASHOUT_HZ`; 0: none).
     """
 
     name = 'modal_pressure_feedback'
@@ -230,7 +237,7 @@ class ModalPressureFeedbackLaw(PressureFeedbackLaw):
                   'heave': 'g_heave'}
 
     def __init__(self, platform, kp, n_legs=6, modal_gains=None, p_static=None,
-                 payload_mass=0.0, bulk_modulus=None):
+                 payload_mass=0.0, bulk_modulus=None, washout_hz=WASHOUT_HZ):
         if int(n_legs) not in (1, 6):
             raise InputError(f'{self.name} acts on the six legs of the platform (or the single '
                              f'leg of the heave mode), got n_legs = {n_legs!r}')
@@ -263,7 +270,12 @@ class ModalPressureFeedbackLaw(PressureFeedbackLaw):
             raise InputError(f'p_static must be {self.n_legs} finite pressures [Pa], got '
                              f'{p_static!r}')
         self.p_static = p0.copy()
-        self._modal = np.zeros(self.n_legs)
+        w = float(washout_hz)
+        if not (math.isfinite(w) and w >= 0.0):
+            raise InputError(f'washout_hz = {washout_hz!r} must be finite and >= 0 [Hz]')
+        self.washout_hz = w
+        self._alpha = 1.0 / (1.0 + 2.0 * math.pi * w * platform.control.sample_period)
+        self.reset()
 
     def _modal_term(self, dp):
         """``Phi diag(g - 1) Phi^T dp`` over the modes with ``g != 1``; a mode orthogonal to
@@ -281,9 +293,11 @@ class ModalPressureFeedbackLaw(PressureFeedbackLaw):
         return out
 
     def reset(self):
-        """As :meth:`LegLaw.reset`, and the held modal term back to zero."""
+        """As :meth:`LegLaw.reset`, and the washout and the held modal term back to zero."""
         super().reset()
         self._modal = np.zeros(self.n_legs)
+        self._dp_last = None
+        self._dp_hp = np.zeros(self.n_legs)
 
     def set_gains(self, **gains):
         """As :meth:`LegLaw.set_gains`; the modal gains must also be <= 20."""
@@ -301,6 +315,12 @@ class ModalPressureFeedbackLaw(PressureFeedbackLaw):
         ka = self.kp * self.area
         dp = y[:, 2] - self.p_static
         if np.all(np.isfinite(dp)):
+            if self.washout_hz > 0.0:
+                # first-order high pass (backward Euler), starting at rest on the first sample
+                last = dp if self._dp_last is None else self._dp_last
+                self._dp_hp = self._alpha * (self._dp_hp + dp - last)
+                self._dp_last = dp
+                dp = self._dp_hp
             self._modal = self._modal_term(dp)
         # else: the modal term needs every pressure; hold the last one over this sample (the
         # leg with the bad pressure goes to null in update())
