@@ -12,8 +12,9 @@ The pressure, the length and the velocity are measured (``leg_state``); the spoo
 not, so :class:`ValveModel` runs eq. 30 (exact zero-order-hold discretisation) on the commands
 the controller itself sent, delayed by the preset's computation delay. The equation is linear in
 ``beta``; to keep the sensor noise out of a numerical derivative, both sides are integrated over
-a window of ``N`` periods (Simpson's rule per period, the spool at the period's midpoint from the
-valve model: the spool moves at 70 Hz, faster than anything measured)::
+a window of ``N`` periods (the valve's flow by Simpson's rule per period, the spool at the
+period's midpoint from the valve model: it moves at 70 Hz, faster than anything measured; the
+piston's flow exactly from the measured length change, ``A (l_k - l_{k-1}) / V``)::
 
     Y_k = P_k - P_{k-N}  =  beta * Phi_k,     Phi_k = integral of phi over the window,
     phi = (Q(X_v, P_c) - A l_dot) / V(l)                                          [1/s]
@@ -151,11 +152,12 @@ class BulkModulusRLS:
         """The estimate (n,) [Pa]."""
         return self.theta * self.beta0
 
-    def _rate_regressor(self, y, x_v):
+    def _flow_term(self, y, x_v):
+        """``Q(X_v, P_c) / V(l)`` per leg [1/s]."""
         out = np.empty(self.n_legs)
         for i in range(self.n_legs):
-            q = hydraulics.valve_flow(x_v[i], y[i, 2], self.hp)
-            out[i] = (q - self.area * y[i, 1]) / hydraulics.chamber_volume(y[i, 0], self.hp)
+            out[i] = hydraulics.valve_flow(x_v[i], y[i, 2], self.hp) / \
+                hydraulics.chamber_volume(y[i, 0], self.hp)
         return out
 
     def observe(self, y):
@@ -169,12 +171,16 @@ class BulkModulusRLS:
             return self.beta
         if self.valve.state is None:
             self.valve.start([hydraulics.null_spool(p, self.hp) for p in y[:, 2]])
-        phi = self._rate_regressor(y, self.valve.position)
+        phi = self._flow_term(y, self.valve.position)
         if self._y_last is not None and self.valve.midpoint is not None:
-            # Simpson over the last period: the spool at its midpoint from the valve model, the
-            # measured signals (slower than the spool) at the mean of their two samples
-            mid = self._rate_regressor(0.5 * (y + self._y_last), self.valve.midpoint)
-            self._phi.append(self.period / 6.0 * (self._phi_last + 4.0 * mid + phi))
+            # over the last period: the valve's flow by Simpson's rule, the spool at its midpoint
+            # from the valve model and the pressure and length at the mean of their two
+            # samples; the piston's flow exactly, A (l_k - l_{k-1}), over the mean volume
+            mid_y = 0.5 * (y + self._y_last)
+            mid = self._flow_term(mid_y, self.valve.midpoint)
+            v_mid = np.array([hydraulics.chamber_volume(x, self.hp) for x in mid_y[:, 0]])
+            self._phi.append(self.period / 6.0 * (self._phi_last + 4.0 * mid + phi)
+                             - self.area * (y[:, 0] - self._y_last[:, 0]) / v_mid)
             self._p.append(y[:, 2] - self._y_last[:, 2])
         self._y_last, self._phi_last = y.copy(), phi
         if len(self._p) > self.window:
