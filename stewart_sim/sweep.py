@@ -729,6 +729,34 @@ def read_results(path):
     return df.drop_duplicates('run_id', keep='last').sort_values('run_id').reset_index(drop=True)
 
 
+_LOCKS = {}
+
+
+def _lock(out):
+    """Hold an exclusive lock on ``out/.sweep.lock`` for the life of this process.
+
+    :raises SpecError: if another process is running a sweep in ``out``.
+    """
+    import fcntl
+    key = str(Path(out).resolve())
+    if key in _LOCKS:
+        return
+    fh = open(Path(out) / '.sweep.lock', 'a+')
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise SpecError(f'{out} is in use by another running sweep') from None
+    _LOCKS[key] = fh
+
+
+def release(out_dir):
+    """Release this process's lock on a sweep directory (if it holds one)."""
+    fh = _LOCKS.pop(str(Path(out_dir).resolve()), None)
+    if fh is not None:
+        fh.close()
+
+
 def prepare_out_dir(out_dir, spec):
     """Create or reopen a sweep directory for ``spec``.
 
@@ -738,6 +766,7 @@ def prepare_out_dir(out_dir, spec):
     """
     from stewart_sim.report import ensure_out_dir
     out = ensure_out_dir(out_dir)
+    _lock(out)
     spec_file = out / FILES['spec']
     results = out / FILES['results']
     digest = spec_hash(spec)
@@ -910,11 +939,11 @@ def execute(spec, out_dir, *, base=None, workers=None, scheduler=None, progress=
         if progress is not None:
             progress(sum(counts.values()), len(tasks))
 
-    if tasks:
-        if scheduler is None:
+    try:
+        if tasks and scheduler is None:
             _local_pool(tasks, spec, base, workers or os.cpu_count() or 1, spec['retries'],
                         on_row)
-        else:
+        elif tasks:
             own = isinstance(scheduler, str)
             client = connect(scheduler) if own else scheduler
             try:
@@ -922,6 +951,8 @@ def execute(spec, out_dir, *, base=None, workers=None, scheduler=None, progress=
             finally:
                 if own:
                     client.close()
+    finally:
+        release(out_dir)
     return {'total': len(pts), 'skipped': len(pts) - len(tasks) if limit is None else
             len(done), 'ran': len(tasks), 'ok': counts['ok'], 'errors': counts['error'],
             'failed': counts['failed'], 'wall_s': time.perf_counter() - t0,

@@ -178,6 +178,15 @@ def test_table_keeps_whole_rows_and_refuses_another_spec(tmp_path):
     assert (tmp_path / 'results.csv').read_text().endswith('\n')
     with pytest.raises(sweep.SpecError, match='holds a sweep of another spec'):
         sweep.prepare_out_dir(tmp_path, sweep.validate_spec(_spec(n=3)))
+    sweep.release(tmp_path)
+    held = tmp_path / 'held'
+    sweep.prepare_out_dir(held, spec)                       # this process holds its lock
+    other = subprocess.run([sys.executable, '-c', 'import sys; from stewart_sim import sweep; '
+                            'sweep.prepare_out_dir(sys.argv[1], sweep.validate_spec('
+                            '{"grid": {"payload_kg": [0.0]}}))', str(held)],
+                           capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert other.returncode != 0 and 'in use by another running sweep' in other.stderr
+    sweep.release(held)
     stranger = tmp_path / 'other'
     stranger.mkdir()
     (stranger / 'results.csv').write_text('precious\n')
