@@ -72,12 +72,16 @@ def main(argv=None):
         rows = pd.read_csv(Path(tmp) / 'local' / 'results.csv').to_dict('records')
         out['local_2_workers'] = _figures(res, rows, 2)
         from distributed import Client, LocalCluster
+        t_start = time.perf_counter()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
                           dashboard_address=None) as lc, Client(lc) as client:
-            client.run(lambda: sweep.run_point(spec, pts[0], 0, None))   # warm the workers
             res = sweep.execute(spec, Path(tmp) / 'dask', base=base, scheduler=client)
+            res['wall_s'] = time.perf_counter() - t_start       # with the cluster's start
             rows = pd.read_csv(Path(tmp) / 'dask' / 'results.csv').to_dict('records')
             out['dask_2_workers'] = _figures(res, rows, 2)
+            res = sweep.execute(spec, Path(tmp) / 'dask_warm', base=base, scheduler=client)
+            rows = pd.read_csv(Path(tmp) / 'dask_warm' / 'results.csv').to_dict('records')
+            out['dask_2_workers_warm'] = _figures(res, rows, 2)
     out['meta']['load_end'] = os.getloadavg()
     ref = out['baseline_in_process']['platform_s_per_s']
     print(f'sweep throughput, {args.runs} runs x {args.sim_s:g} s of x-sine '
@@ -86,7 +90,8 @@ def main(argv=None):
           f'{"overhead/run [s]":>16s}')
     print(f'  {"one run in process":26s} {ref:12.2f} {1.0:10.2f} {one:9.2f} {"-":>16s}')
     for key, label in (('local_2_workers', 'local pool, 2 workers'),
-                       ('dask_2_workers', 'Dask LocalCluster, 2')):
+                       ('dask_2_workers', 'Dask LocalCluster, 2'),
+                       ('dask_2_workers_warm', 'the same cluster, warm')):
         f = out[key]
         print(f'  {label:26s} {f["platform_s_per_s"]:12.2f} {f["platform_s_per_s"] / ref:10.2f} '
               f'{f["wall_s"]:9.2f} {f["overhead_per_run_s"]:16.3f}')

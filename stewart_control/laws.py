@@ -26,8 +26,8 @@ Laws (gains in physical units):
 * ``modal_pressure_feedback`` (beyond the paper): eq. 39 plus a pressure feedback per oil-spring
   mode, ``- K_p A (l_d - L) / beta * sum_j (g_j - 1) phi_j phi_j^T (P_c - P_c0)``, with the
   leg-space mode shapes ``phi_j`` of the platform at home (orthonormal eigenvectors of the
-  leg-space mass matrix ``J^-T M J^-1``; :func:`leg_space_modes`), the pressure deviation
-  high-passed at 2 Hz (the slow motions' pressures stay out). ``g_j = 1`` is the paper's law
+  leg-space mass matrix ``J^-T M J^-1``; :func:`leg_space_modes`), optionally high-passed
+  (``washout_hz``). ``g_j = 1`` is the paper's law
   in that mode; ``g_j > 1`` adds a modal damping ``~ (g_j - 1) K_v m_j`` (docs/nodes.md). The
   default raises only the two sway modes (``g_sway = 2.5``), so the heave loop is the paper's.
 
@@ -185,10 +185,11 @@ class ModelBasedLaw(LegLaw):
         return x_v
 
 
-#: Corner of the modal law's washout on the pressure deviation [Hz] (0: none): the quasi-static
-#: pressures of a slow motion (1 Hz x-sine) stay out of the modal term, the sway mode's 16 Hz
-#: pass (gain 0.99, 7 deg of lead).
-WASHOUT_HZ = 2.0
+#: Default corner of the modal law's optional washout on the pressure deviation [Hz] (0: none).
+#: A washout keeps the quasi-static pressures of slow motions out of the modal term (at 2 Hz: the
+#: x-sine error 7.69 instead of 8.07 mm) but takes damping from the lap's 9 Hz hump (x peak
+#: +3.7 instead of +2.9 dB; docs/nodes.md): off by default.
+WASHOUT_HZ = 0.0
 #: Default modal pressure gains ``g_j`` by mode name (docs/nodes.md: the choice).
 MODAL_GAINS = {'sway': 2.5, 'yaw': 1.0, 'roll/pitch': 1.0, 'heave': 1.0}
 
