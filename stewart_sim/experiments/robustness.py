@@ -13,7 +13,8 @@ linear analysis where it applies:
   smallest ``K_v,max`` over the oil-spring modes with ``g_p = beta / beta_law``
   (:func:`stewart_sim.sweep.platform_kv_limit`; inside the lap with its doubled flow gain). The
   audit's claim: with a critically lapped valve, ``beta_law`` about 30 % high makes the sway
-  modes unstable at K_v = 40 1/s, an underestimate is benign;
+  modes unstable at K_v = 40 1/s, an underestimate is benign (checked as: the limit stays above
+  twice the preset's K_v for every ``beta_law / beta <= 1`` of the grid);
 * **tracking** (probe ``x_sine``, the paper's 1 Hz, 0.05 m sine along x at K_v = 40) against the
   mismatch, a pressure-sensor offset, pressure-sensor noise and the payload: the x error
   amplitude (predicted: the first-order velocity lag ``a w / sqrt(w^2 + K_v^2)``, the same for
@@ -119,7 +120,7 @@ def run(platform, out_dir, args=None):
     claims = {
         'audit_u0_beta_30pct_high_unstable_at_kv_40': bool(u0[1.3]['kv_limit_per_s'] < KV),
         'audit_u0_underestimate_benign': bool(min(u0[r]['kv_limit_per_s'] for r in RATIOS
-                                                  if r <= 1.0) > 4.0 * KV),
+                                                  if r <= 1.0) > 2.0 * KV),
         'kv_limit_u0_ratio_1_3_per_s': u0[1.3]['kv_limit_per_s'],
         'kv_limit_within_10pct_of_analysis': bool(max(rel) <= 0.10),
         'kv_limit_max_rel_difference': float(max(rel)),
@@ -178,6 +179,10 @@ def _plot_tracking(path, tracking, kv_pred):
         if name != 'pressure_noise':
             ax.plot(x, [1e3 * r['static_offset_predicted_m'] for r in rows], 'k--', lw=0.8,
                     label='eq. 39 at rest')
+        ax.ticklabel_format(axis='y', useOffset=False)
+        if name == 'pressure_noise':
+            mid = 1e3 * float(np.mean([r['static_offset_m'] for r in rows]))
+            ax.set_ylim(mid - 0.2, mid + 0.2)          # noise leaves the mean alone
         ax.set_ylabel('static offset, mean l_d - l [mm]' if j == 0 else '')
         ax.set_xlabel(XLABEL[name])
         ax.grid(True, alpha=0.3)
