@@ -209,16 +209,18 @@ def _plot_stability(path, traces, kv_lim):
         ax = fig.add_subplot(1, 2, i + 1)
         for leg in range(6):
             ax.plot(t, 1e6 * dev[:, leg], lw=0.7, label=f'leg {LEG_NAMES[leg]}')
-        ax.set_ylim(-6.0, 6.0)
+        ax.set_yscale('symlog', linthresh=1.0)
+        ax.set_ylim(-1e3, 1e3)
         ax.set_xlabel('t [s]')
-        ax.set_ylabel('leg length deviation [um] (last 0.5 s mean removed)')
+        ax.set_ylabel('leg length - final mean [um] (linear within 1 um)')
         ax.set_title(('identifying law' if ident else 'fixed law') + ': beta_law = 1.3 beta, '
                      'U = 0, K_v = 40', fontsize=9)
         ax.grid(True, alpha=0.3)
         if i == 0:
             ax.legend(fontsize=7, ncol=3)
-    fig.suptitle(f'2 um all-mode perturbation (analysis: sway unstable above K_v = {kv_lim:.1f} '
-                 '1/s with the fixed law)', fontsize=10)
+    fig.suptitle(f'2 um all-mode perturbation (analysis: the fixed law is unstable above K_v = '
+                 f'{kv_lim:.1f} 1/s)\nidentifying: the estimate settles within 50 ms and moves '
+                 "eq. 39's offset by 0.4 mm, which rings out", fontsize=9)
     fig.tight_layout()
     report.save_figure(fig, path)
 
