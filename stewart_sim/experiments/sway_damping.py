@@ -152,8 +152,9 @@ def _plot_bode(path, curves, dense):
         ax.grid(True, which='both', alpha=0.3)
         ax.set_xlabel('frequency [Hz]')
         ax.set_ylabel(f'|{axis_name} / {axis_name}_cmd| [dB]')
-        ax.set_title(f'{"heave" if axis_name == "z" else "horizontal x"}, 1 mm stepped sines, '
-                     'K_v = 40 1/s', fontsize=9)
+        what = 'heave (the same law for both: the curves coincide)' if axis_name == 'z' \
+            else 'horizontal x'
+        ax.set_title(f'{what}, 1 mm stepped sines, K_v = 40 1/s', fontsize=9)
         ax.legend(fontsize=6, loc='lower left')
     fig.suptitle('Platform (exact legs, 5 um underlap): modal pressure feedback damps the sway '
                  'mode; red dash-dot: +3 dB', fontsize=10)
