@@ -309,9 +309,13 @@ def load_spec(path):
     return validate_spec(doc, p.name)
 
 
-def spec_hash(spec):
-    """A short stable hash of a normalised spec (what identifies a sweep directory)."""
-    text = json.dumps(spec, sort_keys=True, separators=(',', ':'))
+def spec_hash(spec, base=None):
+    """A short stable hash of a normalised spec and its preset's values (``base``, a Platform):
+    what identifies a sweep directory.
+    """
+    doc = {'spec': spec, 'preset': None if base is None else
+           {k: list(v) if isinstance(v, tuple) else v for k, v in base.values.items()}}
+    text = json.dumps(doc, sort_keys=True, separators=(',', ':'))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -750,6 +754,19 @@ def _lock(out):
     _LOCKS[key] = fh
 
 
+def clear(out_dir):
+    """Remove a sweep directory's table, spec and report files, if a sweep wrote them (its
+    ``spec.json`` is there); nothing else. For experiments that own their sweep directories.
+    """
+    out = Path(out_dir)
+    if not (out / FILES['spec']).is_file():
+        return
+    for name in list(FILES.values()) + ['report.md', 'summary.json']:
+        (out / name).unlink(missing_ok=True)
+    for png in out.glob('sweep_*.png'):
+        png.unlink()
+
+
 def release(out_dir):
     """Release this process's lock on a sweep directory (if it holds one)."""
     fh = _LOCKS.pop(str(Path(out_dir).resolve()), None)
@@ -757,8 +774,8 @@ def release(out_dir):
         fh.close()
 
 
-def prepare_out_dir(out_dir, spec):
-    """Create or reopen a sweep directory for ``spec``.
+def prepare_out_dir(out_dir, spec, base=None):
+    """Create or reopen a sweep directory for ``spec`` on the preset ``base``.
 
     :returns: ``(ResultsTable, resumed)``.
     :raises SpecError: if the directory holds another spec's sweep, or files of our names that
@@ -769,15 +786,15 @@ def prepare_out_dir(out_dir, spec):
     _lock(out)
     spec_file = out / FILES['spec']
     results = out / FILES['results']
-    digest = spec_hash(spec)
+    digest = spec_hash(spec, base)
     if spec_file.exists():
         try:
             stored = json.loads(spec_file.read_text())
         except (OSError, ValueError):
             raise SpecError(f'{spec_file}: not a sweep spec written by stewart sweep') from None
         if stored.get('hash') != digest:
-            raise SpecError(f'{out} holds a sweep of another spec (hash {stored.get("hash")}, '
-                            f'this one {digest}): choose another --out')
+            raise SpecError(f'{out} holds a sweep of another spec or preset (hash '
+                            f'{stored.get("hash")}, this one {digest}): choose another --out')
         return ResultsTable(results, columns(spec)), results.exists()
     if results.exists():
         raise SpecError(f'{results} exists but no sweep spec beside it: not overwriting it')
@@ -924,7 +941,7 @@ def execute(spec, out_dir, *, base=None, workers=None, scheduler=None, progress=
     """
     base = base_platform(spec) if base is None else base
     check_points(spec, base)
-    table, _ = prepare_out_dir(out_dir, spec)
+    table, _ = prepare_out_dir(out_dir, spec, base)
     pts = points(spec)
     done = table.completed()
     tasks = [(i, pt) for i, pt in enumerate(pts) if i not in done]

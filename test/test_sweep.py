@@ -81,9 +81,13 @@ def test_random_draws_are_reproducible_and_inside_their_bounds():
     assert [p['payload_kg'] for p in other] != list(pay)
 
 
-def test_spec_hash_tells_specs_apart():
+def test_spec_hash_tells_specs_and_presets_apart():
     assert sweep.spec_hash(_spec()) == sweep.spec_hash(_spec())
     assert sweep.spec_hash(_spec()) != sweep.spec_hash(_spec(seed=1))
+    pl = sweep.base_platform(_spec())
+    other = pl.replace(supply__supply_pressure_pa=7.0e6)
+    assert sweep.spec_hash(_spec(), pl) == sweep.spec_hash(_spec(), sweep.base_platform(_spec()))
+    assert sweep.spec_hash(_spec(), pl) != sweep.spec_hash(_spec(), other)
 
 
 def test_sensor_model_offsets_and_noise():

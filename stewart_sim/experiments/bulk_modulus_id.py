@@ -13,7 +13,7 @@ controller's own commands) sets the ``beta`` that eq. 39 assumes
   times the true one, and 1.3 times with 10 kPa of white pressure-sensor noise: the estimate
   against time, per leg;
 * **tracks a change**: the same motion while the plant's bulk modulus drops from 0.7 to 0.5 GPa
-  at t = 3 s (air entrained, or a warmer oil), the estimate follows;
+  at t = 2.5 s (air entrained, or a warmer oil), the estimate follows;
 * **keeps the loop stable**: a critically lapped valve and the law's ``beta`` 1.3 times the true
   one, where the fixed law's sway modes are unstable at K_v = 40 (the linear analysis:
   K_v,max = 36.9 1/s, :func:`stewart_sim.sweep.platform_kv_limit`); the 2 um all-mode
@@ -48,8 +48,8 @@ HELP = ('on-line RLS identification of the bulk modulus feeding pressure feedbac
         'tracks a change, keeps the loop stable')
 FILES = {'data': 'bulk_modulus_id.json', 'estimates_plot': 'bulk_modulus_id_estimates.png',
          'stability_plot': 'bulk_modulus_id_stability.png'}
-DURATION_S = 6.0
-CHANGE_AT_S = 3.0
+DURATION_S = 4.5
+CHANGE_AT_S = 2.5
 BETA_AFTER_PA = 0.5e9
 TOLERANCE = 0.02
 
@@ -130,7 +130,7 @@ def run(platform, out_dir, args=None):
                      'rms_rel_error': _settled(t, est, true, check, rms=True),
                      'final_estimate_pa': est[-1]}
     u0 = platform.replace(valve__underlap_m=0.0)
-    spec = sweep.validate_spec({'probes': ['stability'], 'options': {'stability_duration_s': 2.0},
+    spec = sweep.validate_spec({'probes': ['stability'], 'options': {'stability_duration_s': 1.5},
                                 'grid': {'law.identify_bulk_modulus': [False, True]}})
     stab = {}
     for ident in (False, True):
@@ -171,7 +171,7 @@ def _perturbation_trace(platform, identify):
     inner = law.law if identify else law
     l_trim = gm.trim_setpoint(plant, inner, x0, u0)
     step = gm.mode_perturbation(plant, 2e-6)
-    res = run_closed_loop(plant, law, np.tile(l_trim + step, (3000, 1)), x0=x0, u0=u0)
+    res = run_closed_loop(plant, law, np.tile(l_trim + step, (2500, 1)), x0=x0, u0=u0)
     dev = res.length - plant.leg_state(x0)[:, 0]
     # the identifying law moves its equilibrium (eq. 39's offset with 1 / beta): detrend by the
     # last 0.5 s mean to show the oscillation

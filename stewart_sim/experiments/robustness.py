@@ -23,7 +23,9 @@ linear analysis where it applies:
   payload) and the sensor offset ``dP``.
 
 JSON ``robustness.json`` (keys ``sweeps``, ``stability``, ``tracking``, ``claims``, ``files``);
-plots ``robustness_stability.png``, ``robustness_tracking.png``; each sweep under ``sweeps/NAME/``.
+plots ``robustness_stability.png``, ``robustness_tracking.png``; each sweep under ``sweeps/NAME/``
+(run again on the same directory, a sweep of the same spec and preset resumes; one of another is
+replaced, as the experiments replace their files).
 """
 
 import time
@@ -41,25 +43,29 @@ HELP = ("robustness maps of the paper's law: stability limit and x-sine tracking
         'modulus mismatch, pressure-sensor offset and noise, payload')
 FILES = {'data': 'robustness.json', 'stability_plot': 'robustness_stability.png',
          'tracking_plot': 'robustness_tracking.png'}
-RATIOS = (0.6, 0.8, 1.0, 1.15, 1.25, 1.3, 1.4)
+RATIOS = (0.6, 1.0, 1.15, 1.25, 1.3, 1.4)
 KV = 40.0
+#: The x-sine of the tracking sweeps: 3 s, statistics over the two periods after 1 s.
+X_SINE = {'x_sine_duration_s': 3.0}
 SPECS = {
     'kv_limit_u0': {'description': 'largest stable K_v against beta_law / beta, U = 0',
                     'probes': ['kv_limit'], 'fixed': {'valve.underlap_m': 0.0},
                     'grid': {'law.bulk_modulus_ratio': list(RATIOS)},
-                    'options': {'kv_resolution': 0.04}},
+                    'options': {'kv_resolution': 0.05}},
     'kv_limit_nominal': {'description': 'largest stable K_v against beta_law / beta, U = 5 um',
                          'probes': ['kv_limit'],
                          'grid': {'law.bulk_modulus_ratio': list(RATIOS)},
-                         'options': {'kv_resolution': 0.04}},
+                         'options': {'kv_resolution': 0.05}},
     'mismatch': {'probes': ['stability', 'x_sine'], 'fixed': {'law.kv_per_s': KV},
-                 'grid': {'law.bulk_modulus_ratio': [0.6, 0.8, 1.0, 1.2, 1.4]}},
+                 'grid': {'law.bulk_modulus_ratio': [0.6, 0.8, 1.0, 1.2, 1.4]},
+                 'options': X_SINE},
     'pressure_offset': {'probes': ['x_sine'], 'fixed': {'law.kv_per_s': KV},
-                        'grid': {'sensor.pressure_offset_pa': [-4e5, -2e5, 0.0, 2e5, 4e5]}},
+                        'grid': {'sensor.pressure_offset_pa': [-4e5, 0.0, 4e5]},
+                        'options': X_SINE},
     'pressure_noise': {'probes': ['x_sine'], 'fixed': {'law.kv_per_s': KV},
-                       'grid': {'sensor.pressure_noise_pa': [0.0, 1e4, 3e4, 1e5]}},
+                       'grid': {'sensor.pressure_noise_pa': [0.0, 3e4, 1e5]}, 'options': X_SINE},
     'payload': {'probes': ['stability', 'x_sine'], 'fixed': {'law.kv_per_s': KV},
-                'grid': {'payload_kg': [0.0, 40.0, 80.0, 120.0]}},
+                'grid': {'payload_kg': [0.0, 60.0, 120.0]}, 'options': X_SINE},
 }
 TRACKING = ('mismatch', 'pressure_offset', 'pressure_noise', 'payload')
 FIELD = {'mismatch': 'law.bulk_modulus_ratio', 'pressure_offset': 'sensor.pressure_offset_pa',
@@ -87,6 +93,11 @@ def run(platform, out_dir, args=None):
     for name, doc in SPECS.items():
         spec = sweep.validate_spec(dict(doc, name=name), name)
         d = Path(out) / 'sweeps' / name
+        try:
+            sweep.prepare_out_dir(d, spec, platform)
+        except sweep.SpecError:
+            sweep.release(d)
+            sweep.clear(d)     # this experiment's own sweep of another spec or preset
         results[name] = sweep.execute(spec, d, base=platform)
         sweep_report.write_report(d, spec)
         tables[name] = (spec, sweep.read_results(d / sweep.FILES['results']))
