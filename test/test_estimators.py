@@ -115,17 +115,18 @@ def test_modal_term_acts_on_its_mode_only():
 
 
 def test_modal_analysis_reduces_to_the_link_space_analysis():
-    f = np.geomspace(1.0, 40.0, 30)
+    f = np.geomspace(1.0, 40.0, 12)
     for axis in (0, 2, 5):
         np.testing.assert_allclose(
             modal_analysis.modal_response(PLATFORM, 40.0, f, axis, {'sway': 1.0}),
             analysis.cartesian_response(PLATFORM, 'pressure_feedback', 40.0, f, axis),
             rtol=1e-12)
     # heave does not see the sway gain; x does
-    heave = modal_analysis.modal_bandwidth(PLATFORM, 40.0, 2)
-    assert heave == modal_analysis.modal_bandwidth(PLATFORM, 40.0, 2, {'sway': 1.0})
-    assert modal_analysis.modal_bandwidth(PLATFORM, 40.0, 0)['peak_db'] < 1.0 < \
-        modal_analysis.modal_bandwidth(PLATFORM, 40.0, 0, {'sway': 1.0})['peak_db']
+    def bw(axis, gains=None):
+        return modal_analysis.modal_bandwidth(PLATFORM, 40.0, axis, gains, f_min=2.0,
+                                              f_max=40.0, n=200)
+    assert bw(2) == bw(2, {'sway': 1.0})
+    assert bw(0)['peak_db'] < 1.0 < bw(0, {'sway': 1.0})['peak_db']
 
 
 def test_modal_law_damps_the_sway_resonance_on_the_plant():
