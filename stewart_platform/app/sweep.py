@@ -42,8 +42,11 @@ def configure_parser(parser):
 def _progress_bar(total, enabled):
     if not enabled or total == 0 or not sys.stderr.isatty():
         return None, None
+    import shutil
+
     from tqdm import tqdm
-    bar = tqdm(total=total, file=sys.stderr, unit='run', dynamic_ncols=True)
+    cols = shutil.get_terminal_size((80, 24)).columns or 80   # a pty of size 0: 80
+    bar = tqdm(total=total, file=sys.stderr, unit='run', ncols=cols)
 
     def update(done, remaining):
         bar.total = remaining
