@@ -26,6 +26,12 @@ from stewart_platform.errors import ParameterError, PresetError
 from stewart_platform.schema import FIELDS_BY_NAME, PRESET_FIELDS
 
 DEFAULT_PRESET = 'ubc_1997'
+#: Longest ``preset_name`` [characters].
+MAX_NAME_LENGTH = 100
+#: Shortest stroke ``l_max - l_min`` of a preset [m].
+MIN_STROKE_M = 1e-3
+#: Smallest principal moment of inertia of the platform [kg m^2].
+MIN_PRINCIPAL_INERTIA = 1e-4
 
 
 def _frozen_array(values, shape=None):
@@ -223,6 +229,165 @@ def available_presets():
     return sorted(p.stem for p in config_dir().glob('*.yaml'))
 
 
+#: Largest YAML file read (a preset is a few kB; ``metadata.yaml`` of a bag a few tens) [bytes].
+MAX_YAML_BYTES = 1 << 20
+#: Deepest nesting of mappings and sequences in a YAML file read.
+MAX_YAML_DEPTH = 16
+#: Most scalars in a YAML file read.
+MAX_YAML_SCALARS = 20000
+
+# ROS reads parameter files with libyaml (rcl_yaml_param_parser): an unquoted scalar is a bool,
+# an integer or a double whenever it parses as one (6.895e6 included, which YAML 1.1 resolvers
+# read as a string), and a quoted scalar is always a string.
+_INT_RE = r'^[-+]?[0-9]+$'
+_FLOAT_RE = (r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
+             r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$')
+
+
+class _RosYamlLoader(yaml.SafeLoader):
+    """SafeLoader with ROS's number rules (see above); no aliases reach it (see
+    :func:`load_yaml_file`).
+    """
+
+
+def _ros_resolvers():
+    import re
+    resolvers = {}
+    for first, entries in yaml.SafeLoader.yaml_implicit_resolvers.items():
+        kept = [(tag, rx) for tag, rx in entries
+                if tag not in ('tag:yaml.org,2002:int', 'tag:yaml.org,2002:float')]
+        if kept:
+            resolvers[first] = kept
+    for tag, rx, firsts in (('tag:yaml.org,2002:int', _INT_RE, '-+0123456789'),
+                            ('tag:yaml.org,2002:float', _FLOAT_RE, '-+.0123456789')):
+        for first in firsts:
+            resolvers.setdefault(first, []).append((tag, re.compile(rx)))
+    return resolvers
+
+
+_RosYamlLoader.yaml_implicit_resolvers = _ros_resolvers()
+
+
+def _construct_int(loader, node):
+    return int(loader.construct_scalar(node), 10)
+
+
+def _construct_float(loader, node):
+    text = loader.construct_scalar(node)
+    low = text.lower()
+    if low.endswith('.inf'):
+        return -math.inf if low.startswith('-') else math.inf
+    if low == '.nan':
+        return math.nan
+    return float(text)
+
+
+_RosYamlLoader.add_constructor('tag:yaml.org,2002:int', _construct_int)
+_RosYamlLoader.add_constructor('tag:yaml.org,2002:float', _construct_float)
+
+
+def _yaml_failure(label, exc):
+    mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
+    where = f' at line {mark.line + 1}' if mark is not None else ''
+    return f'{label}: not valid YAML{where}'
+
+
+def _check_yaml_events(text, label, max_depth, max_scalars, error):
+    """Walk the YAML event stream (no recursion, nothing built): refuse aliases and anchors,
+    nesting deeper than ``max_depth``, more than ``max_scalars`` scalars and duplicate keys.
+    """
+    depth, scalars = 0, 0
+    # per open collection: [is_mapping, expecting a key, keys seen]
+    stack = []
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            line = f' (line {event.start_mark.line + 1})'
+            if isinstance(event, yaml.AliasEvent) or getattr(event, 'anchor', None):
+                raise error(f'{label}: YAML anchors and aliases (&name, *name) are not '
+                            f'supported{line}')
+            is_key = bool(stack) and stack[-1][0] and stack[-1][1]
+            if stack and stack[-1][0] and not isinstance(
+                    event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                stack[-1][1] = not stack[-1][1]       # keys and values alternate
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                if is_key:
+                    raise error(f'{label}: a mapping or list as a key is not supported{line}')
+                depth += 1
+                if depth > max_depth:
+                    raise error(f'{label}: nested deeper than {max_depth} levels{line}')
+                stack.append([isinstance(event, yaml.MappingStartEvent), True, set()])
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+                stack.pop()
+            elif isinstance(event, yaml.ScalarEvent):
+                scalars += 1
+                if scalars > max_scalars:
+                    raise error(f'{label}: more than {max_scalars} values')
+                if is_key:
+                    if event.value in stack[-1][2]:
+                        raise error(f'{label}: duplicate key {event.value!r}{line}')
+                    stack[-1][2].add(event.value)
+    except yaml.YAMLError as exc:
+        raise error(_yaml_failure(label, exc)) from None
+
+
+def load_yaml_file(path, label=None, error=PresetError, max_bytes=MAX_YAML_BYTES,
+                   max_depth=MAX_YAML_DEPTH, max_scalars=MAX_YAML_SCALARS):
+    """Read one YAML document from a regular file, bounded, with ROS's number rules.
+
+    Bounded so that no file can make it hang or exhaust memory: at most ``max_bytes`` read,
+    ``max_depth`` levels, ``max_scalars`` values; no anchors or aliases (ROS parameter files
+    refuse them too), no duplicate keys; unquoted numbers as ROS reads them (``6.895e6`` is a
+    float), quoted scalars stay strings.
+
+    :param path: the file.
+    :param label: name of the file in messages (default the path).
+    :param error: exception class raised (one-line message naming the file).
+    :returns: the document (``None`` for an empty file).
+    :raises error: not a regular file, too large, not UTF-8 text, not valid or not supported
+        YAML, more than one document.
+    """
+    import stat
+    path = Path(path)
+    label = str(path) if label is None else label
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise error(f'{label}: no such file') from None
+    except OSError as exc:
+        raise error(f'{label}: cannot read it: {exc.strerror or exc}') from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f'{label}: is a directory, not a YAML file')
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f'{label}: not a regular file (a FIFO, socket or device?)')
+    if st.st_size > max_bytes:
+        raise error(f'{label}: {st.st_size} bytes, larger than the {max_bytes} bytes a YAML '
+                    'file may have here')
+    try:
+        with open(path, 'rb') as fh:
+            raw = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise error(f'{label}: cannot read it: {exc.strerror or exc}') from None
+    if len(raw) > max_bytes:
+        raise error(f'{label}: larger than the {max_bytes} bytes a YAML file may have here')
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise error(f'{label}: not UTF-8 text (byte {exc.start})') from None
+    if '\x00' in text:
+        raise error(f'{label}: not a text file (it holds NUL bytes)')
+    _check_yaml_events(text, label, max_depth, max_scalars, error)
+    try:
+        docs = list(yaml.load_all(text, Loader=_RosYamlLoader))
+    except yaml.YAMLError as exc:
+        raise error(_yaml_failure(label, exc)) from None
+    except (ValueError, OverflowError, RecursionError, TypeError) as exc:
+        raise error(f'{label}: not valid YAML ({exc})') from None
+    if len(docs) > 1:
+        raise error(f'{label}: {len(docs)} YAML documents; one expected')
+    return docs[0] if docs else None
+
+
 def _flatten(tree, prefix=''):
     flat = {}
     for key, value in tree.items():
@@ -247,25 +412,11 @@ def _unwrap_ros(doc, source):
     return doc
 
 
-def _yaml_number(value):
-    """YAML 1.1 reads 6.895e6 (no sign in the exponent) as a string; ROS reads it as a double."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
-    if isinstance(value, (list, tuple)):
-        return [_yaml_number(v) for v in value]
-    return value
-
-
 def check_field(field, value, source='preset'):
     """Return ``value`` checked and converted by ``field`` (arrays as tuples of floats).
 
     :raises PresetError: ``'<source>: <name> = <value> <reason>; allowed <range>'``.
     """
-    if field.kind != 'string':
-        value = _yaml_number(value)
     try:
         out = field.check(value)
     except ParameterError as exc:
@@ -343,11 +494,26 @@ def platform_from_values(raw, source='preset'):
 def _check_platform(platform, source):
     """Whole-preset checks that no single field's range can express."""
     geo, act = platform.geometry, platform.actuator
-    if geo.l_max <= geo.l_min:
+    name = platform.name
+    if len(name) > MAX_NAME_LENGTH or not name.isprintable():
+        shown = name if len(name) <= 40 else name[:37] + '...'
+        raise PresetError(
+            f'{source}: preset_name = {shown!r} must be printable text (no control '
+            f'characters) of at most {MAX_NAME_LENGTH} characters', field='preset_name',
+            value=name, allowed=f'printable text, at most {MAX_NAME_LENGTH} characters')
+    if geo.l_max < geo.l_min + MIN_STROKE_M:
         raise PresetError(
             f'{source}: geometry.leg_max_length_m = {geo.l_max!r} must exceed '
-            f'geometry.leg_min_length_m = {geo.l_min!r}', field='geometry.leg_max_length_m',
-            value=geo.l_max, allowed=f'({geo.l_min:g}, 50] m')
+            f'geometry.leg_min_length_m = {geo.l_min!r} by at least {MIN_STROKE_M:g} m (the '
+            'stroke)', field='geometry.leg_max_length_m',
+            value=geo.l_max, allowed=f'[{geo.l_min + MIN_STROKE_M:g}, 50] m')
+    for field, value in (('leg.cylinder_com_m', platform.legs.l_u),
+                         ('leg.rod_com_m', platform.legs.l_l)):
+        if value > geo.l_min:
+            raise PresetError(
+                f'{source}: {field} = {value!r} m lies beyond the leg: a centre of mass on the '
+                f'leg is at most geometry.leg_min_length_m = {geo.l_min!r} m from its joint',
+                field=field, value=value, allowed=f'[0, {geo.l_min:g}] m')
     if act.rod_diameter >= act.bore_diameter:
         raise PresetError(
             f'{source}: actuator.rod_diameter_m = {act.rod_diameter!r} must be smaller than '
@@ -361,11 +527,18 @@ def _check_platform(platform, source):
             f'supply.supply_pressure_pa = {act.supply_pressure!r}',
             field='supply.tank_pressure_pa',
             value=act.tank_pressure, allowed=f'[0, {act.supply_pressure:g}) Pa')
+    if act.pressure_floor >= act.supply_pressure:
+        raise PresetError(
+            f'{source}: fluid.pressure_floor_pa = {act.pressure_floor!r} must be below '
+            f'supply.supply_pressure_pa = {act.supply_pressure!r}',
+            field='fluid.pressure_floor_pa', value=act.pressure_floor,
+            allowed=f'[0, {act.supply_pressure:g}) Pa')
     eig = np.linalg.eigvalsh(platform.body.p_inertia)
-    if eig.min() <= 0.0 or eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
+    if eig.min() < MIN_PRINCIPAL_INERTIA or eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
         raise PresetError(
             f'{source}: platform.inertia_kgm2 = {platform.values["platform.inertia_kgm2"]!r} is '
-            'not a physical inertia (positive definite, triangle inequality)',
+            'not a physical inertia (positive definite with principal moments of at least '
+            f'{MIN_PRINCIPAL_INERTIA:g} kg m^2, triangle inequality)',
             field='platform.inertia_kgm2', value=platform.values['platform.inertia_kgm2'])
     for name, joints in (('base', geo.b_b_i), ('platform', geo.p_p_i)):
         dist = np.linalg.norm(joints[:, None, :] - joints[None, :, :], axis=-1)
@@ -414,14 +587,8 @@ def load_preset(name_or_path=DEFAULT_PRESET):
             raise PresetError(
                 f'unknown preset {text!r}; available: {", ".join(available_presets())}',
                 field='preset', value=text)
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise PresetError(f'preset file {str(path)!r} does not exist', field='preset', value=text)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise PresetError(f'{path}: not valid YAML{where}', field='preset', value=str(path)) \
-            from None
+    doc = load_yaml_file(path, f'preset file {str(path)!r}')
     params = _unwrap_ros(doc, str(path))
     return platform_from_values(_flatten(params), source=path.name)

@@ -282,10 +282,24 @@ def test_strings_and_booleans_are_not_numbers(tmp_path, values, name, index):
     _check_error(info.value, name, 'high')
 
 
-def test_numeric_strings_as_yaml_1_1_reads_them_are_accepted(values):
-    """YAML 1.1 reads 6.895e6 (no exponent sign) as a string; ROS reads a double: accept it."""
-    plat = platform_from_values(_with(values, 'supply.supply_pressure_pa', None, '6.895e6'))
-    assert plat.actuator.supply_pressure == 6.895e6
+def test_numbers_are_read_as_ros_reads_them_and_strings_are_refused(tmp_path, values):
+    """YAML 1.1 reads 6.895e6 (no exponent sign) as a string; ROS (libyaml in
+    rcl_yaml_param_parser) reads an unquoted 6.895e6 as a double and a quoted "6.895e6" as a
+    string. The loader reads the file as ROS does; a string for a number field is refused.
+    """
+    path = _write(tmp_path, values)
+    text = path.read_text()
+    assert 'supply_pressure_pa: 6895000.0' in text
+    path.write_text(text.replace('supply_pressure_pa: 6895000.0', 'supply_pressure_pa: 6.895e6'))
+    assert load_preset(path).actuator.supply_pressure == 6.895e6
+    for quoted in ('"6.895e6"', "'6.895e6'"):
+        path.write_text(text.replace('supply_pressure_pa: 6895000.0',
+                                     f'supply_pressure_pa: {quoted}'))
+        with pytest.raises(PresetError, match='not a number') as info:
+            load_preset(path)
+        assert info.value.field == 'supply.supply_pressure_pa'
+    with pytest.raises(PresetError, match='not a number'):
+        platform_from_values(_with(values, 'supply.supply_pressure_pa', None, '6.895e6'))
 
 
 def test_int_field_rejects_fractions(values):

@@ -57,6 +57,6 @@ def test_preset_fields_are_read_only_and_named_once():
     assert len(names) == len(set(names))
     assert all(f.read_only for f in PRESET_FIELDS)
     mass = dict(zip(names, PRESET_FIELDS))['platform.mass_kg']
-    assert mass.allowed() == '(0, 100000] kg'
+    assert mass.allowed() == '[0.1, 100000] kg'
     with pytest.raises(ParameterError, match='out of range'):
         mass.check(2e6)

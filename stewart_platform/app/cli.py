@@ -158,7 +158,7 @@ def _load_platform(args):
     from stewart_platform.preset import load_preset
     if args.config is not None:
         path = Path(args.config)
-        if not path.is_file():
+        if not args.config or not (path.exists() or path.is_symlink()):
             raise CommandError(f'--config {args.config!r}: no such file')
         return load_preset(path)
     return load_preset(args.preset)
