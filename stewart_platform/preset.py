@@ -388,6 +388,21 @@ def load_yaml_file(path, label=None, error=PresetError, max_bytes=MAX_YAML_BYTES
     return docs[0] if docs else None
 
 
+def ros_value(text):
+    """A parameter value given on a command line (``-p name:=VALUE``) as ROS reads it: YAML with
+    ROS's number rules (:func:`load_yaml_file`), no anchors or aliases.
+
+    :raises PresetError: the text is not one YAML value.
+    """
+    if len(text) > 10000:
+        raise PresetError(f'value of {len(text)} characters is too long')
+    _check_yaml_events(text, f'value {text!r}', 2, 1000, PresetError)
+    try:
+        return yaml.load(text, Loader=_RosYamlLoader)
+    except (yaml.YAMLError, ValueError) as exc:
+        raise PresetError(_yaml_failure(f'value {text!r}', exc)) from None
+
+
 def _flatten(tree, prefix=''):
     flat = {}
     for key, value in tree.items():

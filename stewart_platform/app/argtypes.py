@@ -65,6 +65,158 @@ def positive_int(text):
     return value
 
 
+def _interval(low, high, low_open, unit):
+    text = f'{"(" if low_open else "["}{low:g}, {high:g}]'
+    return f'{text} {unit}' if unit else text
+
+
+def bounded_float(low, high, unit='', low_open=False):
+    """Argparse type: a finite float in ``[low, high]`` (``(low, high]`` with ``low_open``).
+
+    Every numeric option is bounded: a value beyond what the tool can do in finite time and
+    memory (a duration of 1e308 s, a rate of 1e-300) is refused with the allowed range.
+    """
+    allowed = _interval(low, high, low_open, unit)
+
+    def parse(text):
+        value = finite_float(text)
+        if value < low or (low_open and value == low) or value > high:
+            raise argparse.ArgumentTypeError(f'{text} is out of range; allowed {allowed}')
+        return value
+    parse.__name__ = 'number'
+    parse.allowed = allowed
+    return parse
+
+
+def bounded_int(low, high, unit=''):
+    """Argparse type: an integer in ``[low, high]`` (decimal digits only)."""
+    allowed = _interval(low, high, False, unit)
+
+    def parse(text):
+        stripped = text.strip()
+        if not re.fullmatch(r'[-+]?[0-9]+', stripped):
+            raise argparse.ArgumentTypeError(f'{text!r} is not an integer')
+        if len(stripped) > 30:
+            raise argparse.ArgumentTypeError(f'{stripped[:12]}... ({len(stripped)} digits) is '
+                                             f'out of range; allowed {allowed}')
+        value = int(stripped)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'{text} is out of range; allowed {allowed}')
+        return value
+    parse.__name__ = 'integer'
+    parse.allowed = allowed
+    return parse
+
+
+#: Longest namespace accepted [characters] (rmw allows topic names of 255 characters in all).
+MAX_NAMESPACE_LENGTH = 128
+_NS_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+
+
+def check_namespace(text):
+    """A ROS namespace (``''``, ``'rig1'``, ``'/rig1'``, ``'/a/b'``) as ``'/a/b'`` or ``''``.
+
+    The rules of rmw's namespace validation: tokens of letters, digits and underscores, not
+    starting with a digit, separated by single slashes, no trailing slash (one is tolerated).
+
+    :raises ValueError: naming the namespace and what is wrong.
+    """
+    ns = text.strip()
+    if ns != text:
+        raise ValueError(f'namespace {text!r} has leading or trailing white space')
+    if ns in ('', '/'):
+        return ''
+    if len(ns) > MAX_NAMESPACE_LENGTH:
+        raise ValueError(f'namespace of {len(ns)} characters is longer than '
+                         f'{MAX_NAMESPACE_LENGTH}')
+    body = ns[1:] if ns.startswith('/') else ns
+    if body.endswith('/'):
+        body = body[:-1]
+    for token in body.split('/'):
+        if not token:
+            raise ValueError(f'namespace {text!r} has an empty token (repeated slashes)')
+        if not _NS_TOKEN.fullmatch(token):
+            why = 'starts with a digit' if token[0].isdigit() else \
+                'has characters other than letters, digits and _'
+            raise ValueError(f'namespace {text!r}: token {token!r} {why}')
+    return '/' + body
+
+
+def namespace(text):
+    """Argparse type: a ROS namespace (see :func:`check_namespace`); returns the text as given
+    (``''`` for the root).
+    """
+    try:
+        check_namespace(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return '' if text in ('', '/') else text
+
+
+def describe_error(exc):
+    """One line for an error: an ``OSError`` names its file (no bare ``[Errno 5]``)."""
+    if isinstance(exc, OSError) and exc.strerror:
+        names = [n for n in (exc.filename, exc.filename2) if n is not None]
+        if names:
+            return f'{" -> ".join(str(n) for n in names)}: {exc.strerror}'
+        return exc.strerror
+    if isinstance(exc, MemoryError):
+        return 'out of memory'
+    if isinstance(exc, RecursionError):
+        return 'input nested too deeply'
+    return one_line(exc)
+
+
+def silence_broken_pipe():
+    """Standard output was closed by its reader (``stewart ... | head``): point it at
+    ``/dev/null`` so that the interpreter's last flush cannot fail either.
+    """
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
+def run_guarded(label, command, args):
+    """Run ``command(args)`` as every entry point does: the exit status, one line
+    ``<label>: error: ...`` and status 2 on bad input, no traceback.
+
+    A closed standard output (a reader such as ``head`` that has what it wants) ends the
+    command quietly with status 0. An exception that is not bad input is a bug: one line
+    ``<label>: internal error: ...`` and :data:`EXIT_INTERNAL` (``STEWART_TRACEBACK=1`` shows
+    the traceback).
+    """
+    import os
+    try:
+        status = command(args)
+        sys.stdout.flush()
+        return status
+    except BrokenPipeError:
+        silence_broken_pipe()
+        return 0
+    except (StewartError, ValueError, OSError, MemoryError, RecursionError) as exc:
+        if isinstance(exc, OSError) and exc.errno == 32:
+            silence_broken_pipe()
+            return 0
+        print(f'{label}: error: {describe_error(exc)}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:    # noqa: BLE001 -- a bug: one line, no traceback by default
+        if os.environ.get('STEWART_TRACEBACK'):
+            raise
+        print(f'{label}: internal error (a bug, please report it; STEWART_TRACEBACK=1 shows '
+              f'where): {type(exc).__name__}: {one_line(exc, 300)}', file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+#: Exit status of an internal error (a bug; not bad input).
+EXIT_INTERNAL = 3
+
+
 def one_line(exc, limit=None):
     """An exception (or text) as one line (cut to ``limit`` characters with '...')."""
     text = ' '.join(str(exc).split()) or type(exc).__name__
@@ -106,10 +258,4 @@ def standalone_main(label, prog, description, configure_parser, command, argv=No
     """
     parser = OneLineParser(prog=prog, description=description, label=label)
     args = configure_parser(parser).parse_args(argv)
-    try:
-        return command(args)
-    except (StewartError, ValueError, OSError) as exc:
-        print(f'{label}: error: {one_line(exc)}', file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        return 130
+    return run_guarded(label, command, args)

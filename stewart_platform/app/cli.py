@@ -34,23 +34,26 @@ import sys
 from pathlib import Path
 
 from stewart_platform.app.argtypes import (
-    EXIT_USAGE,
+    EXIT_USAGE,  # noqa: F401 (re-exported)
     OneLineParser,
-    finite_float,
-    nonnegative_float,
-    nonnegative_int,
+    bounded_float,
+    bounded_int,
+    namespace,
     one_line,
-    positive_float,
-    positive_int,
+    run_guarded,
 )
 from stewart_platform.conventions import AXES, LEG_NAMES
-from stewart_platform.errors import StewartError
 
 POSE_NAMES = ('X', 'Y', 'Z', 'ROLL', 'PITCH', 'YAW')
 LENGTH_NAMES = ('L1', 'L2', 'L3', 'L4', 'L5', 'L6')
 
 #: Exit status of a valid question with a negative answer (leg outside stroke, FK not converged).
 EXIT_NEGATIVE = 1
+#: Allowed ``fk --tol`` [m] and ``fk --max-iter``.
+FK_TOL_RANGE = (1e-15, 1e-3)
+FK_MAX_ITER_RANGE = (1, 1000)
+#: Longest ``--duration`` of ``stewart run`` [s] (about 11.6 days).
+MAX_DURATION_S = 1e6
 
 
 class CommandError(ValueError):
@@ -64,14 +67,25 @@ class _Parser(OneLineParser):
         super().__init__(*args, label='stewart', hint=True, **kwargs)
 
 
-def _number(name, text):
-    """Parse one number of the command line; reject non-numbers and non-finite values."""
+#: Largest |x|, |y|, |z| of a pose and largest leg length on the command line [m].
+MAX_POSITION_M = 100.0
+#: Largest |roll|, |pitch|, |yaw| on the command line [rad] (two turns).
+MAX_ANGLE_RAD = 4.0 * math.pi
+
+
+def _number(name, text, low=-math.inf, high=math.inf, unit='', low_open=False):
+    """Parse one number of the command line; reject non-numbers, non-finite values and values
+    outside ``[low, high]`` (``(low, high]`` with ``low_open``).
+    """
     try:
         value = float(text)
     except ValueError:
         raise CommandError(f'{name} = {text!r} is not a number') from None
     if not math.isfinite(value):
         raise CommandError(f'{name} = {text} is not finite')
+    if value < low or value > high or (low_open and value == low):
+        raise CommandError(f'{name} = {text} is out of range; allowed '
+                           f'{"(" if low_open else "["}{low:g}, {high:g}] {unit}'.rstrip())
     return value
 
 
@@ -83,11 +97,24 @@ def _numbers(names, texts, what):
     return [_number(n, t) for n, t in zip(names, texts)]
 
 
-_finite_float = finite_float
-_positive_float = positive_float
-_nonnegative_float = nonnegative_float
-_nonnegative_int = nonnegative_int
-_positive_int = positive_int
+def _pose_numbers(texts, what, degrees, prefix=''):
+    """Six pose numbers, each bounded: positions within 100 m, angles within two turns."""
+    values = _numbers(POSE_NAMES, texts, what)
+    limit = math.degrees(MAX_ANGLE_RAD) if degrees else MAX_ANGLE_RAD
+    unit = 'deg' if degrees else 'rad'
+    for i, (name, text) in enumerate(zip(POSE_NAMES, texts)):
+        if i < 3:
+            _number(prefix + name, text, -MAX_POSITION_M, MAX_POSITION_M, 'm')
+        else:
+            _number(prefix + name, text, -limit, limit, unit)
+    return values
+
+
+def _length_numbers(texts):
+    values = _numbers(LENGTH_NAMES, texts, 'fk')
+    for name, text in zip(LENGTH_NAMES, texts):
+        _number(name, text, 0.0, MAX_POSITION_M, 'm', low_open=True)
+    return values
 
 
 # --- conversions and formatting --------------------------------------------------------------
@@ -167,7 +194,7 @@ def _load_platform(args):
 def cmd_ik(args):
     """``stewart ik``."""
     from stewart_platform.app.summaries import ik_summary
-    values = _numbers(POSE_NAMES, args.pose, 'ik')
+    values = _pose_numbers(args.pose, 'ik', args.degrees)
     platform = _load_platform(args)
     pose = _pose_in(values, args.degrees)
     res = ik_summary(platform.geometry, pose)
@@ -207,10 +234,10 @@ def cmd_ik(args):
 
 def cmd_fk(args):
     """``stewart fk``."""
-    lengths = _numbers(LENGTH_NAMES, args.lengths, 'fk')
+    lengths = _length_numbers(args.lengths)
     guess = None
     if args.guess is not None:
-        guess = _pose_in([_number(f'--guess {n}', t) for n, t in zip(POSE_NAMES, args.guess)],
+        guess = _pose_in(_pose_numbers(args.guess, '--guess', args.degrees, '--guess '),
                          args.degrees)
     platform = _load_platform(args)
     from stewart_platform.kinematics import forward_kinematics
@@ -249,7 +276,15 @@ def cmd_workspace(args):
     from stewart_platform.app.summaries import workspace_summary
     platform = _load_platform(args)
     geo = platform.geometry
-    rows = workspace_summary(geo, margin=args.margin)
+    from stewart_platform.errors import WorkspaceError
+    if args.margin >= 0.5 * geo.stroke:
+        raise CommandError(f'--margin {args.margin:g} m leaves no stroke: it must be below half '
+                           f'the stroke, {0.5 * geo.stroke:g} m')
+    try:
+        rows = workspace_summary(geo, margin=args.margin)
+    except WorkspaceError as exc:
+        raise CommandError(f'--margin {args.margin:g} m: {one_line(exc)} (home must be inside '
+                           'the stroke less the margin)') from None
     scale = [1.0] * 3 + [180.0 / math.pi if args.degrees else 1.0] * 3
     if args.json:
         out = []
@@ -356,10 +391,53 @@ def _node_param(text):
     return node, name, value
 
 
+def node_parameters(node):
+    """``{name: Param}`` of what ``node`` (one of the bring-up's nodes) declares: its module's
+    ``PARAMS``, the common parameters, the preset fields and rclpy's ``use_sim_time``; read
+    from the modules without starting ROS.
+    """
+    import importlib
+
+    from stewart_platform.app.bringup.commands import NODES
+    from stewart_platform.ros.params import COMMON_PARAMS
+    from stewart_platform.schema import PRESET_FIELDS, Param
+    module = importlib.import_module(dict(NODES)[node])
+    own = tuple(getattr(module, 'PARAMS', ()))
+    out = {p.name: p for p in COMMON_PARAMS + PRESET_FIELDS}
+    out['use_sim_time'] = Param('use_sim_time', 'bool', False)
+    out.update({p.name: p for p in own})
+    return out, [p.name for p in own]
+
+
+def check_node_params(items):
+    """Check ``[(node, name, value text), ...]`` of ``--param`` against what each node declares
+    (name and value, as the node will check them).
+
+    :raises CommandError: naming the parameter and what is wrong.
+    """
+    from stewart_platform.errors import ParameterError, PresetError
+    from stewart_platform.preset import ros_value
+    cache = {}
+    for node, name, text in items:
+        if node not in cache:
+            cache[node] = node_parameters(node)
+        params, own = cache[node]
+        where = f'--param {node}:{name}:={text}'
+        if name not in params:
+            raise CommandError(f'{where}: {node} declares no parameter {name!r} (its own: '
+                               f'{", ".join(own)}; and the preset fields, diagnostics_period_s, '
+                               'frame_id, executor, use_sim_time)')
+        try:
+            params[name].check(ros_value(text))
+        except (ParameterError, PresetError) as exc:
+            raise CommandError(f'{where}: {one_line(exc)}') from None
+
+
 def cmd_run(args):
     """``stewart run``."""
     from stewart_platform.app import bringup
     from stewart_platform.preset import config_dir
+    check_node_params(args.param or ())
     platform = _load_platform(args)
     preset_file = Path(args.config) if args.config is not None else \
         config_dir() / f'{args.preset}.yaml'
@@ -406,6 +484,7 @@ def cmd_run(args):
 def cmd_bag_info(args):
     """``stewart bag info BAG``."""
     from stewart_platform.app.bag import bagio
+    _load_platform(args)            # a bad --config / --preset is refused, as everywhere
     with bagio.open_bag(args.bag) as bag:
         d = bagio.info(bag)
     if args.json:
@@ -531,10 +610,12 @@ def build_parser(argv=None):
                     help='leg lengths of legs A..F [m]')
     fk.add_argument('--guess', nargs=6, metavar=POSE_NAMES,
                     help='starting pose (default home) [m, and rad or deg with --degrees]')
-    fk.add_argument('--tol', type=_positive_float, default=None, metavar='M',
-                    help=f'tolerance on max |l(pose) - L| [m] (default {FK_TOL:g})')
-    fk.add_argument('--max-iter', type=_nonnegative_int, default=None, metavar='N',
-                    help=f'Newton iteration cap per attempt (default {FK_MAX_ITER})')
+    fk.add_argument('--tol', type=bounded_float(*FK_TOL_RANGE, 'm'), default=None, metavar='M',
+                    help=f'tolerance on max |l(pose) - L| [m] (default {FK_TOL:g}, allowed '
+                         f'[{FK_TOL_RANGE[0]:g}, {FK_TOL_RANGE[1]:g}])')
+    fk.add_argument('--max-iter', type=bounded_int(*FK_MAX_ITER_RANGE), default=None,
+                    metavar='N', help=f'Newton iteration cap per attempt (default {FK_MAX_ITER}, '
+                                      f'allowed {FK_MAX_ITER_RANGE[0]}..{FK_MAX_ITER_RANGE[1]})')
     fk.set_defaults(handler=cmd_fk)
 
     ws = sub.add_parser(
@@ -542,8 +623,9 @@ def build_parser(argv=None):
         description='For each axis alone, the offsets from home (both directions) that keep '
                     'every leg inside [l_min + margin, l_max - margin], with the leg that ends '
                     'the range.', epilog=_EPILOG)
-    ws.add_argument('--margin', type=_nonnegative_float, default=0.0, metavar='M',
-                    help='margin inside each end of the stroke [m] (default 0)')
+    ws.add_argument('--margin', type=bounded_float(0.0, 10.0, 'm'), default=0.0, metavar='M',
+                    help='margin inside each end of the stroke [m] (default 0; below half the '
+                         'stroke)')
     ws.set_defaults(handler=cmd_workspace)
 
     ex = sub.add_parser('experiment', help='run an experiment of the paper',
@@ -589,24 +671,26 @@ def build_parser(argv=None):
         epilog=_EPILOG)
     run.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
                      help='plant mode (default lockstep: deterministic, as fast as it goes)')
-    run.add_argument('--duration', type=_nonnegative_float, default=0.0, metavar='S',
-                     help='sim seconds to run (default 0: until Ctrl-C)')
-    run.add_argument('--namespace', default='', metavar='NS',
+    run.add_argument('--duration', type=bounded_float(0.0, MAX_DURATION_S, 's'), default=0.0,
+                     metavar='S', help='sim seconds to run (default 0: until Ctrl-C; at most '
+                                       f'{MAX_DURATION_S:g})')
+    run.add_argument('--namespace', default='', type=namespace, metavar='NS',
                      help='namespace of every node; /clock is remapped to NS/clock')
     run.add_argument('--executor', choices=('single', 'events'), default='events',
                      help='executor of every node (default events: the EventsExecutor)')
-    run.add_argument('--amplitude', type=_finite_float, default=0.05, metavar='M',
-                     help='x-sine amplitude [m] (default 0.05)')
-    run.add_argument('--frequency', type=_positive_float, default=1.0, metavar='HZ',
-                     help='x-sine frequency [Hz] (default 1)')
+    run.add_argument('--amplitude', type=bounded_float(-0.5, 0.5, 'm'), default=0.05,
+                     metavar='M', help='x-sine amplitude [m] (default 0.05)')
+    run.add_argument('--frequency', type=bounded_float(1e-3, 100.0, 'Hz'),
+                     default=1.0, metavar='HZ', help='x-sine frequency [Hz] (default 1)')
     run.add_argument('--sync', action='store_true',
                      help='trajectory at the plant rate and sync_setpoints (bit-exact lockstep '
                           'against the offline harness; slower)')
-    run.add_argument('--sync-every', type=_positive_int, default=None, metavar='N',
+    run.add_argument('--sync-every', type=bounded_int(1, 1000), default=None, metavar='N',
                      help='--sync with the trajectory at the plant rate / N (e.g. 10: poses at '
                           '100 Hz, the controller waits on every 10th sample; deterministic '
                           'and faster)')
-    run.add_argument('--trajectory-rate', type=_positive_float, default=100.0, metavar='HZ',
+    run.add_argument('--trajectory-rate', type=bounded_float(0.1, 1e4, 'Hz'),
+                     default=100.0, metavar='HZ',
                      help='pose_command rate without --sync [Hz] (default 100)')
     run.add_argument('--param', action='append', type=_node_param, metavar='NODE:NAME:=VALUE',
                      help='extra parameter of one node (repeatable), e.g. '
@@ -635,13 +719,7 @@ def main(argv=None):
     """
     parser = build_parser(argv)
     args = parser.parse_args(argv)
-    try:
-        return args.handler(args)
-    except (StewartError, ValueError, OSError) as exc:
-        print(f'stewart: error: {one_line(exc)}', file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        return 130
+    return run_guarded('stewart', args.handler, args)
 
 
 if __name__ == '__main__':

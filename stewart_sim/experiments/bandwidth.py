@@ -68,6 +68,8 @@ FREQS_HZ = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 7.5, 8.0, 8.5, 9.0, 9.5, 10.0, 11
 SWEEP_AMPLITUDES_M = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2)
 AXES = {'x': 0, 'z': 2}
 DEFAULTS = {'amplitude_m': 1e-3, 'ramp_s': 0.1, 'settle_s': 0.3, 'measure_s': 0.3}
+#: Largest value of each option (a run must end in minutes) [m, s].
+OPTION_MAX = {'amplitude_m': 0.01, 'ramp_s': 10.0, 'settle_s': 60.0, 'measure_s': 60.0}
 #: Settling-time multiplier of the horizontal cases (the sway modes ring with B alone).
 SETTLE_FACTOR_X = 2.0
 #: Pressure-gain multiplier of the damped PF variant.
@@ -130,8 +132,8 @@ def options_from(args):
     for key, default in DEFAULTS.items():
         value = getattr(args, key, None) if args is not None else None
         value = default if value is None else float(value)
-        if not (math.isfinite(value) and value > 0.0):
-            raise InputError(f'{key} = {value!r} must be finite and > 0')
+        if not (math.isfinite(value) and 0.0 < value <= OPTION_MAX[key]):
+            raise InputError(f'{key} = {value!r} must be in (0, {OPTION_MAX[key]:g}]')
         out[key] = value
     if out['amplitude_m'] > 0.01:
         raise InputError(f'amplitude_m = {out["amplitude_m"]!r} must be <= 0.01 m (small motion)')

@@ -114,13 +114,13 @@ def add_arguments(parser):
                             metavar='V', help=f'{_OPTION_HELP[key]} (default {default:g})')
 
 
-def _checked(name, value, low, low_open):
+def _checked(name, value, low, low_open, high=math.inf):
     value = float(value)
     if not math.isfinite(value):
         raise InputError(f'{name} = {value!r} is not finite')
-    if value < low or (low_open and value == low):
-        bound = '>' if low_open else '>='
-        raise InputError(f'{name} = {value!r} must be {bound} {low:g}')
+    if value < low or (low_open and value == low) or value > high:
+        lo = '(' if low_open else '['
+        raise InputError(f'{name} = {value!r} is out of range; allowed {lo}{low:g}, {high:g}]')
     return value
 
 
@@ -132,13 +132,13 @@ def validate_options(opts):
     :raises InputError: naming a non-finite or out-of-range option.
     """
     out = {
-        'rest_s': _checked('rest_s', opts['rest_s'], 0.0, False),
-        'duration_s': _checked('duration_s', opts['duration_s'], 0.0, True),
+        'rest_s': _checked('rest_s', opts['rest_s'], 0.0, False, 600.0),
+        'duration_s': _checked('duration_s', opts['duration_s'], 0.0, True, 600.0),
         'pitch_amplitude_deg': _checked('pitch_amplitude_deg', opts['pitch_amplitude_deg'],
-                                        -math.inf, False),
+                                        -90.0, False, 90.0),
         'pitch_frequency_hz': _checked('pitch_frequency_hz', opts['pitch_frequency_hz'], 0.0,
-                                       False),
-        'sample_rate_hz': _checked('sample_rate_hz', opts['sample_rate_hz'], 0.0, True),
+                                       False, 1000.0),
+        'sample_rate_hz': _checked('sample_rate_hz', opts['sample_rate_hz'], 0.0, True, 1e6),
     }
     samples = round((out['rest_s'] + out['duration_s']) * out['sample_rate_hz']) + 1
     if samples < 2 or samples > 10_000_000:

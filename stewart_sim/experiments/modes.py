@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from stewart_platform import hydraulics
+from stewart_platform.errors import InputError
 from stewart_sim import linearize as lin
 from stewart_sim import report
 from stewart_sim.plant import Plant
@@ -49,14 +50,13 @@ def add_arguments(parser):
 
 def options_from(args):
     """Options from an argparse namespace or dict; missing or ``None`` take :data:`DEFAULTS`."""
-    from stewart_platform.errors import InputError
     opts = {}
     for key, default in DEFAULTS.items():
         value = (args.get(key) if isinstance(args, dict) else getattr(args, key, None)) \
             if args is not None else None
         opts[key] = float(default if value is None else value)
-    if not (math.isfinite(opts['payload_mass_kg']) and opts['payload_mass_kg'] >= 0.0):
-        raise InputError(f'payload_mass_kg = {opts["payload_mass_kg"]!r} must be >= 0')
+    if not (math.isfinite(opts['payload_mass_kg']) and 0.0 <= opts['payload_mass_kg'] <= 1e4):
+        raise InputError(f'payload_mass_kg = {opts["payload_mass_kg"]!r} must be in [0, 1e4] kg')
     if not (math.isfinite(opts['eps']) and 0.0 < opts['eps'] < 1e-2):
         raise InputError(f'eps = {opts["eps"]!r} must be in (0, 1e-2)')
     return opts
@@ -87,6 +87,12 @@ def run(platform, out_dir, args=None):
     opts = options_from(args)
     out = report.ensure_out_dir(out_dir)
     payload = opts['payload_mass_kg']
+    plant = Plant(platform, legs='exact', payload_mass=payload)
+    try:
+        x0, _ = plant.equilibrium()
+    except InputError:
+        raise InputError(f'payload_mass_kg = {payload:g} kg: the legs cannot hold the platform '
+                         'and the payload at home within the supply pressure') from None
     full = {legs: full_plant_modes(platform, legs, payload, opts['eps']) for legs in LEG_MODELS}
     oil = {legs: [m for m in full[legs] if m.kind == 'oil-spring'] for legs in LEG_MODELS}
     hand = lin.oil_spring_modes(platform, 'parameters', payload_mass=payload)
@@ -94,8 +100,6 @@ def run(platform, out_dir, args=None):
     masses = {legs: lin.heave_modal_mass(platform, legs, payload_mass=payload)
               for legs in LEG_MODELS}
     act, geo = platform.actuator, platform.geometry
-    plant = Plant(platform, legs='exact', payload_mass=payload)
-    x0, _ = plant.equilibrium()
     l_home = float(np.mean(plant.leg_outputs(x0)[0]))
     k_h = hydraulics.oil_stiffness(platform, l_home)
     volume = hydraulics.oil_volume(platform, l_home)

@@ -120,10 +120,10 @@ def options_from(args):
         value = (args.get(key) if isinstance(args, dict) else getattr(args, key, None)) \
             if args is not None else None
         opts[key] = default if value is None else value
-    for key in ('duration_s', 'noise_rms', 'cutoff_hz'):
+    for key, high in (('duration_s', 3600.0), ('noise_rms', 0.5), ('cutoff_hz', 1e5)):
         value = float(opts[key])
-        if not (math.isfinite(value) and value > 0.0):
-            raise InputError(f'{key} = {opts[key]!r} must be finite and positive')
+        if not (math.isfinite(value) and 0.0 < value <= high):
+            raise InputError(f'{key} = {opts[key]!r} must be in (0, {high:g}]')
         opts[key] = value
     if not 0.0 < opts['noise_rms'] <= 0.5:
         raise InputError(f'noise_rms = {opts["noise_rms"]!r} must be in (0, 0.5] of full scale')
@@ -133,6 +133,10 @@ def options_from(args):
     opts['position_gain_per_s'] = gain
     opts['seed'] = int(opts['seed'])
     opts['nperseg'] = int(opts['nperseg'])
+    if not 0 <= opts['seed'] < 2 ** 32:
+        raise InputError(f'seed = {opts["seed"]} must be in [0, 2^32)')
+    if not 16 <= opts['nperseg'] <= 1 << 22:
+        raise InputError(f'nperseg = {opts["nperseg"]} must be in [16, {1 << 22}]')
     opts['mimo'] = bool(opts['mimo'])
     if opts['legs'] not in ('exact', 'paper', 'none'):
         raise InputError(f"legs must be 'exact', 'paper' or 'none', got {opts['legs']!r}")

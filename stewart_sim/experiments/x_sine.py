@@ -83,6 +83,8 @@ _OPTION_HELP = {
     'ff_legs': 'leg model of the feed-forward inverse dynamics',
     'plant_legs': 'leg model of the plant',
 }
+#: Largest --kp-pf / --kp-p [1/m^2]: the range of the preset's gains.
+KP_MAX = 1e6
 _FLOAT_OPTIONS = ('amplitude_m', 'frequency_hz', 'duration_s', 'settle_s', 'smooth_start_s',
                   'kp_pf', 'kp_p')
 
@@ -134,14 +136,15 @@ def add_arguments(parser):
                             help=f'{_OPTION_HELP[key]} (default {DEFAULTS[key]})')
 
 
-def _float(name, value, *, low=None, positive=False):
+def _float(name, value, *, low=None, positive=False, high=math.inf):
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InputError(f'{name} = {value!r} is not a number') from None
-    if not math.isfinite(v) or (positive and v <= 0.0) or (low is not None and v < low):
-        need = '> 0' if positive else f'>= {low:g}'
-        raise InputError(f'{name} = {value!r} must be finite and {need}')
+    if not math.isfinite(v) or (positive and v <= 0.0) or (low is not None and v < low) or \
+            v > high:
+        lo = '(0' if positive else f'[{low:g}'
+        raise InputError(f'{name} = {value!r} is out of range; allowed {lo}, {high:g}]')
     return v
 
 
@@ -156,13 +159,16 @@ def options_from(args):
         value = getattr(args, key, None) if args is not None else None
         opts[key] = default if value is None else value
     out = {
-        'amplitude_m': _float('amplitude_m', opts['amplitude_m'], positive=True),
-        'frequency_hz': _float('frequency_hz', opts['frequency_hz'], positive=True),
-        'duration_s': _float('duration_s', opts['duration_s'], positive=True),
-        'settle_s': _float('settle_s', opts['settle_s'], low=0.0),
-        'smooth_start_s': _float('smooth_start_s', opts['smooth_start_s'], low=0.0),
-        'kp_pf': None if opts['kp_pf'] is None else _float('kp_pf', opts['kp_pf'], low=0.0),
-        'kp_p': None if opts['kp_p'] is None else _float('kp_p', opts['kp_p'], low=0.0),
+        'amplitude_m': _float('amplitude_m', opts['amplitude_m'], positive=True, high=0.3),
+        'frequency_hz': _float('frequency_hz', opts['frequency_hz'], positive=True, high=50.0),
+        'duration_s': _float('duration_s', opts['duration_s'], positive=True, high=600.0),
+        'settle_s': _float('settle_s', opts['settle_s'], low=0.0, high=600.0),
+        'smooth_start_s': _float('smooth_start_s', opts['smooth_start_s'], low=0.0,
+                                 high=600.0),
+        'kp_pf': None if opts['kp_pf'] is None else _float('kp_pf', opts['kp_pf'], low=0.0,
+                                                           high=KP_MAX),
+        'kp_p': None if opts['kp_p'] is None else _float('kp_p', opts['kp_p'], low=0.0,
+                                                         high=KP_MAX),
     }
     for key in ('ff_legs', 'plant_legs'):
         if opts[key] not in LEG_MODELS:

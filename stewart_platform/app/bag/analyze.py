@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stewart_platform.app.argtypes import namespace
 from stewart_platform.app.bag import bagio
 from stewart_platform.conventions import AXES, AXIS_UNITS, LEG_NAMES
 from stewart_platform.kinematics import forward_kinematics, leg_lengths
@@ -698,7 +699,7 @@ def add_bag_out_options(parser, files):
     parser.add_argument('--force', action='store_true',
                         help='write into an existing non-empty --out (files of the same names '
                              'are replaced)')
-    parser.add_argument('--namespace', default='', metavar='NS',
+    parser.add_argument('--namespace', default='', type=namespace, metavar='NS',
                         help='namespace of the topics (default: the root namespace)')
 
 

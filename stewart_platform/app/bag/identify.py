@@ -42,7 +42,7 @@ import time
 
 import numpy as np
 
-from stewart_platform.app.argtypes import positive_float
+from stewart_platform.app.argtypes import bounded_float, bounded_int
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.analyze import (
     add_bag_out_options,
@@ -377,13 +377,17 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
 def configure_parser(parser):
     """Add the options of ``stewart bag identify`` to ``parser``."""
     add_bag_out_options(parser, 'identify.json, report.md and the PNGs')
-    parser.add_argument('--fmin', type=positive_float, default=BAND_HZ[0], metavar='HZ',
+    parser.add_argument('--fmin', type=bounded_float(1e-3, 1e4, 'Hz'),
+                        default=BAND_HZ[0], metavar='HZ',
                         help=f'lower edge of the fitted band (default {BAND_HZ[0]:g} Hz)')
-    parser.add_argument('--fmax', type=positive_float, default=BAND_HZ[1], metavar='HZ',
+    parser.add_argument('--fmax', type=bounded_float(1e-3, 1e4, 'Hz'),
+                        default=BAND_HZ[1], metavar='HZ',
                         help=f'upper edge of the fitted band (default {BAND_HZ[1]:g} Hz)')
-    parser.add_argument('--nperseg', type=int, default=NPERSEG, metavar='N',
+    parser.add_argument('--nperseg', type=bounded_int(16, 1 << 22), default=NPERSEG,
+                        metavar='N',
                         help=f'Welch segment length in samples (default {NPERSEG})')
-    parser.add_argument('--delay-samples', type=int, default=None, metavar='D',
+    parser.add_argument('--delay-samples', type=bounded_int(0, 1000), default=None,
+                        metavar='D',
                         help='samples from a leg_state to the application of the command '
                              "answering it (default: the preset's control.delay_samples)")
 

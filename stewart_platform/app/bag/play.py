@@ -50,7 +50,7 @@ import signal
 import sys
 import time
 
-from stewart_platform.app.argtypes import nonnegative_float, positive_float, standalone_main
+from stewart_platform.app.argtypes import bounded_float, bounded_int, namespace, standalone_main
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.bagio import BagError
 from stewart_platform.ros.dds import use_fastdds_profile
@@ -63,10 +63,11 @@ _PROJECT_RELATIVE = tuple(n for n, _ in PROJECT_TOPICS if not n.startswith('/'))
 def configure_parser(parser):
     """Add the player's arguments to ``parser`` (an argparse (sub)parser)."""
     parser.add_argument('bag', metavar='BAG', help='bag directory, or a .mcap / .db3 file')
-    parser.add_argument('--rate', type=positive_float, default=1.0, metavar='R',
-                        help='play R times as fast as recorded (default 1)')
+    parser.add_argument('--rate', type=bounded_float(1e-3, 1e3), default=1.0, metavar='R',
+                        help='play R times as fast as recorded (default 1; 0.001 to 1000)')
     parser.add_argument('--loop', action='store_true', help='start over at the end')
-    parser.add_argument('--start-offset', type=nonnegative_float, default=0.0, metavar='S',
+    parser.add_argument('--start-offset', type=bounded_float(0.0, 1e7, 's'), default=0.0,
+                        metavar='S',
                         help='start S seconds into the bag (default 0)')
     parser.add_argument('--topics', nargs='+', metavar='T', default=None,
                         help='topics to play (default: all)')
@@ -74,20 +75,24 @@ def configure_parser(parser):
                         type=_remap, help='publish topic A as B')
     parser.add_argument('--no-clock', action='store_true',
                         help='publish no /clock (the recorded /clock is then played if selected)')
-    parser.add_argument('--clock-rate', type=positive_float, default=100.0, metavar='HZ',
+    parser.add_argument('--clock-rate', type=bounded_float(0.1, 1e4, 'Hz'), default=100.0,
+                        metavar='HZ',
                         help='/clock publications per wall second (default 100)')
     parser.add_argument('--follow-clock', action='store_true',
                         help='lockstep: publish on each /clock of a running pipeline the '
                              'messages stamped up to it')
-    parser.add_argument('--namespace', default='', metavar='NS',
+    parser.add_argument('--namespace', default='', type=namespace, metavar='NS',
                         help='namespace to play into (relative topics and /clock)')
-    parser.add_argument('--delay', type=nonnegative_float, default=0.0, metavar='S',
+    parser.add_argument('--delay', type=bounded_float(0.0, 3600.0, 's'), default=0.0,
+                        metavar='S',
                         help='wait S wall seconds after creating the publishers (discovery)')
-    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+    parser.add_argument('--wait-for-subscribers', type=bounded_int(0, 1000), default=0,
+                        metavar='N',
                         help='before playing, wait until the publishers have N matched '
                              'subscriptions in all (default 0: do not wait; discovery of a new '
                              'process takes 0.5-4 s here)')
-    parser.add_argument('--ack-timeout', type=nonnegative_float, default=2.0, metavar='S',
+    parser.add_argument('--ack-timeout', type=bounded_float(0.0, 3600.0, 's'), default=2.0,
+                        metavar='S',
                         help='at the end, wait up to S seconds until every RELIABLE subscriber '
                              'acknowledged every message (default 2)')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',

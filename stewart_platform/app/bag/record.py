@@ -43,7 +43,7 @@ import signal
 import sys
 import time
 
-from stewart_platform.app.argtypes import nonnegative_float, standalone_main
+from stewart_platform.app.argtypes import bounded_float, namespace, standalone_main
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.bagio import BagError
 from stewart_platform.ros.dds import use_fastdds_profile
@@ -62,16 +62,18 @@ def configure_parser(parser):
                              'default: every topic of the project)')
     parser.add_argument('--storage', choices=tuple(bagio.STORAGES), default='mcap',
                         help='storage plugin (default mcap)')
-    parser.add_argument('--namespace', default='', metavar='NS',
+    parser.add_argument('--namespace', default='', type=namespace, metavar='NS',
                         help='namespace of the platform (relative topics and /clock move to it)')
     parser.add_argument('--force', action='store_true', help='replace OUT if it exists')
     parser.add_argument('--use-sim-time', action='store_true',
                         help='log time from the ROS clock (/clock) instead of the system clock')
-    parser.add_argument('--duration', type=nonnegative_float, default=0.0, metavar='S',
-                        help='stop after S seconds of wall time (default 0: until Ctrl-C)')
+    parser.add_argument('--duration', type=bounded_float(0.0, 1e6, 's'), default=0.0,
+                        metavar='S', help='stop after S seconds of wall time (default 0: until '
+                                          'Ctrl-C)')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='executor (default events: the EventsExecutor, spun with timeouts)')
-    parser.add_argument('--discovery-timeout', type=nonnegative_float, default=10.0, metavar='S',
+    parser.add_argument('--discovery-timeout', type=bounded_float(0.0, 3600.0, 's'),
+                        default=10.0, metavar='S',
                         help="wait this long for a publisher of a topic outside the project's "
                              'list, to learn its type (default 10)')
     parser.add_argument('--wait-for', nargs='+', type=_wait_for, default=None,
@@ -80,7 +82,8 @@ def configure_parser(parser):
                              '1) matched publishers, as the reader sees them (a lockstep '
                              'plant that counts its /clock subscribers then starts only once '
                              'the recorder hears every publisher: no sample missed)')
-    parser.add_argument('--drain', type=nonnegative_float, default=1.0, metavar='S',
+    parser.add_argument('--drain', type=bounded_float(0.0, 600.0, 's'), default=1.0,
+                        metavar='S',
                         help='after a stop request, keep writing what the reader already '
                              'received for at most S seconds (default 1)')
     return parser
@@ -89,11 +92,11 @@ def configure_parser(parser):
 def _wait_for(text):
     name, sep, n = text.partition('=')
     try:
-        count = int(n) if sep else 1
+        count = int(n) if sep and len(n) < 10 else (1 if not sep else -1)
     except ValueError:
         count = -1
-    if not name or count < 1:
-        raise argparse.ArgumentTypeError(f'{text!r} is not TOPIC or TOPIC=N with N >= 1')
+    if not name or not 1 <= count <= 1000:
+        raise argparse.ArgumentTypeError(f'{text!r} is not TOPIC or TOPIC=N with N in 1..1000')
     return name, count
 
 
