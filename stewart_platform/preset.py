@@ -374,8 +374,16 @@ def load_yaml_file(path, label=None, error=PresetError, max_bytes=MAX_YAML_BYTES
         text = raw.decode('utf-8')
     except UnicodeDecodeError as exc:
         raise error(f'{label}: not UTF-8 text (byte {exc.start})') from None
+    return load_yaml_text(text, label, error, max_depth, max_scalars)
+
+
+def load_yaml_text(text, label, error=PresetError, max_depth=MAX_YAML_DEPTH,
+                   max_scalars=MAX_YAML_SCALARS):
+    """One YAML document of ``text``, bounded and with ROS's number rules, as
+    :func:`load_yaml_file` reads a file (the caller bounds the length of ``text``).
+    """
     if '\x00' in text:
-        raise error(f'{label}: not a text file (it holds NUL bytes)')
+        raise error(f'{label}: not text (it holds NUL bytes)')
     _check_yaml_events(text, label, max_depth, max_scalars, error)
     try:
         docs = list(yaml.load_all(text, Loader=_RosYamlLoader))
@@ -396,11 +404,7 @@ def ros_value(text):
     """
     if len(text) > 10000:
         raise PresetError(f'value of {len(text)} characters is too long')
-    _check_yaml_events(text, f'value {text!r}', 2, 1000, PresetError)
-    try:
-        return yaml.load(text, Loader=_RosYamlLoader)
-    except (yaml.YAMLError, ValueError) as exc:
-        raise PresetError(_yaml_failure(f'value {text!r}', exc)) from None
+    return load_yaml_text(text, f'value {text!r}', PresetError, 2, 1000)
 
 
 def _flatten(tree, prefix=''):

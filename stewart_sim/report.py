@@ -3,8 +3,9 @@
 """Small helpers shared by the experiments: output directories, JSON, markdown tables, plots.
 
 Nothing here knows about the platform; the experiments put their numbers in, these helpers only
-format and write them. Files are written in place (an existing file of the same name is replaced);
-no helper ever deletes anything else in an output directory.
+format and write them. Output directories (:func:`prepare_out_dir`, used by every tool) carry a
+manifest of the files the tool wrote (:data:`MANIFEST`): only those are ever replaced, nothing
+else in an output directory is touched.
 """
 
 import json
@@ -15,25 +16,160 @@ import numpy as np
 
 from stewart_platform.conventions import LEG_NAMES
 
+#: The manifest a tool writes into each output directory it creates or writes into: the names
+#: of the files it wrote there. Only those files are ever replaced (with ``--force`` where a tool
+#: has it), and a bag directory is removed only if it holds nothing else.
+MANIFEST = '.stewart-output.json'
 
-def ensure_out_dir(path):
-    """Create ``path`` (and its parents) if needed and return it as a :class:`Path`.
 
-    :param path: output directory.
-    :raises OSError: with a one-line message naming the directory when it cannot be created or is
-        not a directory.
+class OutputError(OSError):
+    """An output path that may not be written; the message is one line naming it."""
+
+
+def read_manifest(directory):
+    """The manifest of ``directory`` (a dict), or ``None`` when it has none or it is not ours."""
+    path = Path(directory) / MANIFEST
+    try:
+        if not path.is_file() or path.stat().st_size > 1 << 20:
+            return None
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get('tool') != 'stewart' or \
+            not isinstance(doc.get('files'), list) or \
+            not all(isinstance(f, str) for f in doc['files']):
+        return None
+    return doc
+
+
+def write_manifest(directory, doc):
+    """Write the manifest ``doc`` (``{'tool': 'stewart', 'kind', 'files': [...], ...}``) of
+    ``directory`` atomically.
     """
-    out = Path(path)
+    path = Path(directory) / MANIFEST
+    tmp = path.with_name(MANIFEST + '.tmp')
+    tmp.write_text(json.dumps(doc, indent=1) + '\n')
+    tmp.replace(path)
+
+
+def owned_files(directory):
+    """Names of the files the tool wrote into ``directory`` (from its manifest; empty if none)."""
+    doc = read_manifest(directory)
+    return set(doc['files']) if doc else set()
+
+
+def check_out_path(path, error=OutputError, what='--out'):
+    """Refuse output paths that can only be mistakes: empty, or the filesystem root.
+
+    :returns: ``path`` as a :class:`Path`.
+    """
+    text = str(path)
+    if not text.strip():
+        raise error(f'{what} is empty: give a directory')
+    out = Path(text)
+    try:
+        resolved = out.resolve()
+    except (OSError, RuntimeError):
+        raise error(f'{what} {text!r}: cannot resolve the path (a symbolic-link loop?)') \
+            from None
+    if resolved == Path(resolved.anchor):
+        raise error(f'{what} {text!r} is the filesystem root: give a directory of its own')
+    return out
+
+
+def prepare_out_dir(path, force=False, *, files=(), kind='report', empty_or_force=False,
+                    error=OutputError, what='--out', create=True, protect=()):
+    """The one way every tool (experiments, demo, ``bag analyze``, ``bag identify``) gets its
+    output directory; returns it as a :class:`Path`.
+
+    The rules (``docs/cli.md``): ``path`` must not be empty or the filesystem root, nor an
+    existing non-directory. A directory that does not exist is created, with the manifest
+    :data:`MANIFEST`. In an existing directory the tool writes only files it may write: a file
+    of the same name that it did not write itself (not in the manifest) is never replaced, and
+    with ``empty_or_force`` (the bag tools) a directory that holds anything at all needs
+    ``force``. Nothing but the tool's own files is ever replaced or deleted.
+
+    :param files: names the tool will write (checked now, before any work); every write goes
+        through :func:`claim` as well.
+    :param kind: what the directory holds (``'report'``), recorded in the manifest.
+    :param empty_or_force: a non-empty directory needs ``force``.
+    :param error: exception class raised (a one-line message naming the path).
+    :param create: create the directory (``False``: only check, before a long computation).
+    :param protect: paths that must not be the output (e.g. the input bag).
+    :raises error: the path may not be written.
+    """
+    out = check_out_path(path, error, what)
+    for other in protect:
+        try:
+            if out.exists() and out.resolve() == Path(other).resolve():
+                raise error(f'{what} {path} is the bag itself')
+        except OSError:
+            pass
+    if out.is_symlink() and not out.exists():
+        raise error(f'{what} {path} is a dangling symbolic link')
     if out.exists() and not out.is_dir():
-        raise OSError(f'output path {str(out)!r} exists and is not a directory')
+        raise error(f'{what} {path} exists and is not a directory')
+    ours = owned_files(out) if out.is_dir() else set()
+    if out.is_dir():
+        try:
+            entries = [e.name for e in out.iterdir() if e.name != MANIFEST]
+        except OSError as exc:
+            raise error(f'{what} {path}: cannot list it: {exc.strerror or exc}') from None
+        if entries and empty_or_force and not force:
+            raise error(f'{what} {path} exists and is not empty (use --force to write over the '
+                        'files stewart wrote there)')
+        for name in files:
+            if (out / name).exists() and name not in ours:
+                raise error(f'{what} {path}: {name} exists and was not written by stewart (no '
+                            f'entry in {MANIFEST}); it is never replaced: move it or choose '
+                            'another directory')
+    if not create:
+        return out
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise OSError(f'cannot create output directory {str(out)!r}: {reason}') from None
+        raise error(f'cannot create {what} {path}: {exc.strerror or exc}') from None
     if not out.is_dir():
-        raise OSError(f'output path {str(out)!r} is not a directory')
+        raise error(f'{what} {path} is not a directory')
+    doc = read_manifest(out)
+    if doc is None:
+        doc = {'tool': 'stewart', 'kind': kind, 'files': []}
+        try:
+            write_manifest(out, doc)
+        except OSError as exc:
+            raise error(f'cannot write into {what} {path}: {exc.strerror or exc}') from None
     return out
+
+
+def ensure_out_dir(path):
+    """:func:`prepare_out_dir` with the defaults (create, write only the tool's own files)."""
+    return prepare_out_dir(path)
+
+
+def claim(path, error=OutputError):
+    """Record ``path`` in its directory's manifest before it is written; refuse a file of that
+    name that the tool did not write (or a directory there). Returns ``path`` as a :class:`Path`.
+    """
+    path = Path(path)
+    directory = path.parent
+    doc = read_manifest(directory) or {'tool': 'stewart', 'kind': 'report', 'files': []}
+    name = path.name
+    if name not in doc['files']:
+        if path.exists() or path.is_symlink():
+            raise error(f'{path} exists and was not written by stewart (no entry in '
+                        f'{MANIFEST}); it is never replaced')
+        doc['files'].append(name)
+        write_manifest(directory, doc)
+    elif path.is_dir() and not path.is_symlink():
+        raise error(f'{path} is a directory; a file of that name cannot be written')
+    return path
+
+
+def write_text(path, text):
+    """Write ``text`` to ``path`` (claimed: see :func:`claim`) and return the path."""
+    path = claim(path)
+    path.write_text(text)
+    return path
 
 
 def json_safe(obj):
@@ -65,10 +201,8 @@ def dumps(obj):
 
 
 def write_json(path, obj):
-    """Write ``obj`` as JSON to ``path`` and return the path."""
-    path = Path(path)
-    path.write_text(dumps(obj) + '\n')
-    return path
+    """Write ``obj`` as JSON to ``path`` (claimed: see :func:`claim`) and return the path."""
+    return write_text(path, dumps(obj) + '\n')
 
 
 def fmt(value, spec='.4g'):
@@ -123,8 +257,8 @@ def new_figure(figsize=(10.0, 8.0)):
 
 
 def save_figure(fig, path, dpi=120):
-    """Save ``fig`` as PNG to ``path`` and return the path."""
-    path = Path(path)
+    """Save ``fig`` as PNG to ``path`` (claimed: see :func:`claim`) and return the path."""
+    path = claim(path)
     fig.savefig(path, dpi=dpi, format='png')
     return path
 

@@ -209,10 +209,15 @@ def test_writer_refuses_existing_output_and_unknown_type(tmp_path):
     with pytest.raises(bagio.BagError, match='exists .use --force'):
         bagio.BagWriter(tmp_path / 'b')
     assert (tmp_path / 'b' / 'keep.txt').exists()
-    with bagio.BagWriter(tmp_path / 'b', force=True) as w:
+    # issue 15 item 7: --force replaces only a bag that stewart wrote, never other files
+    with pytest.raises(bagio.BagError, match='not a bag that stewart wrote'):
+        bagio.BagWriter(tmp_path / 'b', force=True)
+    assert (tmp_path / 'b' / 'keep.txt').read_text() == 'x'
+    with bagio.BagWriter(tmp_path / 'ours'):
+        pass
+    with bagio.BagWriter(tmp_path / 'ours', force=True) as w:
         with pytest.raises(bagio.BagError, match='unknown message type my_pkg/msg/Foo'):
             w.add_topic('/foo', 'my_pkg/msg/Foo')
-    assert not (tmp_path / 'b' / 'keep.txt').exists()
 
 
 def test_resolve_relative_names_and_namespaces(tmp_path):

@@ -319,9 +319,12 @@ def cmd_workspace(args):
 
 def cmd_experiment(args):
     """``stewart experiment NAME``."""
-    from stewart_platform.app.demo import run_all
+    from stewart_platform.app.demo import FILES, run_all
     from stewart_sim.experiments.registry import EXPERIMENTS
+    from stewart_sim.report import prepare_out_dir
     platform = _load_platform(args)
+    prepare_out_dir(args.out, files=FILES.values() if args.experiment == 'all' else (),
+                    create=False)
     if args.experiment == 'all':
         summaries = run_all(platform, args.out, args)
         if args.json:
@@ -347,8 +350,10 @@ def cmd_experiment(args):
 
 def cmd_demo(args):
     """``stewart demo``."""
-    from stewart_platform.app.demo import run_demo
+    from stewart_platform.app.demo import FILES, run_demo
+    from stewart_sim.report import prepare_out_dir
     platform = _load_platform(args)
+    prepare_out_dir(args.out, files=FILES.values(), create=False)    # before the long run
     source = f'file {args.config}' if args.config is not None else 'shipped preset'
     pipeline = None
     if not args.no_pipeline:
@@ -491,6 +496,12 @@ def cmd_bag_info(args):
         _print_json(d)
     else:
         print('\n'.join(bagio.format_info(d)))
+    if not d['complete']:
+        print(f'stewart: warning: bag {args.bag} is incomplete ({d["problems"][0]}); what is '
+              f'there is shown; `stewart bag reindex {args.bag}` makes it whole for the other '
+              'tools', file=sys.stderr)
+    for w in d['warnings']:
+        print(f'stewart: warning: {w}', file=sys.stderr)
     return 0
 
 
@@ -510,14 +521,17 @@ def cmd_bag(args):
 
 #: ``stewart bag`` subcommands run by a module of :mod:`stewart_platform.app.bag` (its
 #: ``configure_parser(parser)`` and ``command(args[, platform])``), and their help.
-BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify'}
+BAG_MODULES = {'record': 'record', 'play': 'play', 'analyze': 'analyze', 'identify': 'identify',
+               'reindex': 'reindex'}
 BAG_HELP = {
     'record': "record the project's topics into a rosbag2 bag (mcap or sqlite3) until Ctrl-C",
     'play': "republish a bag's topics with their original timing (and /clock)",
     'analyze': 'tracking, pressures, spool usage and events of a bag: report.md, PNGs, '
                'summary.json',
     'identify': 'identify the hydraulics (valve and cylinder) from valve_command and '
-                'leg_state in a bag'}
+                'leg_state in a bag',
+    'reindex': 'make a bag whose recorder never closed it (killed, disk full) whole: the end of '
+               'its storage file, metadata.yaml from the storage (only bags stewart wrote)'}
 BAG_WITH_PRESET = ('analyze', 'identify')
 
 
@@ -525,7 +539,8 @@ def _add_bag_parser(sub, common, argv=None):
     """Add ``stewart bag``; only the subcommand ``argv`` selects imports its module (the
     recorder and the player import rclpy, which the other subcommands must not pay for).
     """
-    bag = sub.add_parser('bag', help='rosbag2 bags: record, play, info, analyze, identify',
+    bag = sub.add_parser('bag', help='rosbag2 bags: record, play, info, analyze, identify, '
+                         'reindex',
                          description="rosbag2 bags of the platform's topics, compatible with "
                                      '"ros2 bag" (written and read with the rosbags library).')
     bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True,

@@ -15,7 +15,9 @@ Writes into ``DIR``:
 
 ``stewart experiment all --out DIR`` writes the same report.
 
-Files of the same names are replaced; nothing else in ``DIR`` is touched.
+Files of the same names that an earlier run wrote are replaced (the manifest
+:data:`stewart_sim.report.MANIFEST` lists them); a file of such a name that stewart did not write
+is never replaced (the run is refused before it starts), and nothing else in ``DIR`` is touched.
 """
 
 import math
@@ -108,7 +110,7 @@ def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
         holds the model only.
     :raises OSError: if the directory cannot be created or written.
     """
-    out = report.ensure_out_dir(out_dir)
+    out = report.prepare_out_dir(out_dir, files=FILES.values())
     geo = platform.geometry
     home = ik_summary(geo, geo.home_pose)
     static = {m: static_leg_forces(platform, legs=m) for m in ('none', 'paper', 'exact')}
@@ -153,7 +155,7 @@ def run_demo(platform, out_dir, args=None, *, source=None, pipeline=None):
         'pipeline': None if pipeline is None else pipeline[0],
         'files': dict(FILES, **{name: EXPERIMENTS[name].dir_name + '/' for name in names}),
     }
-    (Path(out) / FILES['report']).write_text('\n'.join(lines).rstrip() + '\n')
+    report.write_text(Path(out) / FILES['report'], '\n'.join(lines).rstrip() + '\n')
     report.write_json(Path(out) / FILES['summary'], summary)
     return report.json_safe(summary)
 

@@ -14,7 +14,6 @@ log).
 """
 
 import math
-from pathlib import Path
 
 from stewart_platform.preset import config_dir
 
@@ -39,8 +38,8 @@ def run_pipeline(platform, out_dir, preset_file=None, duration_s=DURATION_S):
     """
     from stewart_platform.app import bringup
     from stewart_platform.app.bag.analyze import analyze
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from stewart_sim.report import prepare_out_dir
+    out = prepare_out_dir(out_dir)
     if preset_file is None:
         preset_file = config_dir() / f'{platform.name}.yaml'
     bag = out / BAG_DIR

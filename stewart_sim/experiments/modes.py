@@ -182,7 +182,7 @@ def run(platform, out_dir, args=None):
         'explanation': explanation,
         'files': dict(FILES),
     }
-    (out / FILES['table']).write_text(markdown(summary))
+    report.write_text(out / FILES['table'], markdown(summary))
     report.write_json(out / FILES['data'], summary)
     return report.json_safe(summary)
 

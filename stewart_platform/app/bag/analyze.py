@@ -38,7 +38,6 @@ import math
 import re
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 
@@ -67,30 +66,17 @@ MAX_EVENTS = 500
 
 
 # -- output directory --------------------------------------------------------------------------
-def prepare_out_dir(out_dir, force=False, bag_path=None, create=True):
-    """Create ``out_dir``; refuse an existing non-empty one unless ``force``.
+def prepare_out_dir(out_dir, force=False, bag_path=None, create=True, files=()):
+    """The bag tools' output directory: :func:`stewart_sim.report.prepare_out_dir` with their
+    rule that an existing non-empty directory needs ``force``; errors are ``BagError`` s.
 
-    With ``force`` the files of the same names are replaced; nothing else is deleted.
-
-    :param create: create it (``False``: only check, before a long computation).
-    :raises BagError: one line naming the directory.
+    With ``force`` the tool's own files of the same names are replaced; nothing else is
+    replaced or deleted.
     """
-    out = Path(out_dir)
-    if bag_path is not None and out.exists() and \
-            out.resolve() == Path(bag_path).resolve():
-        raise bagio.BagError(f'--out {out_dir} is the bag itself')
-    if out.exists() and not out.is_dir():
-        raise bagio.BagError(f'--out {out_dir} exists and is not a directory')
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise bagio.BagError(f'--out {out_dir} exists and is not empty (use --force to write '
-                             'over its files)')
-    if not create:
-        return out
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise bagio.BagError(f'cannot create --out {out_dir}: {exc.strerror or exc}') from None
-    return out
+    from stewart_sim import report
+    return report.prepare_out_dir(out_dir, force, files=files, empty_or_force=True,
+                                  error=bagio.BagError, create=create,
+                                  protect=() if bag_path is None else (bag_path,))
 
 
 # -- reading -----------------------------------------------------------------------------------
@@ -568,6 +554,8 @@ def report_markdown(summary):
                              for rel, name in s['topics'].items()]), '']
     if s['missing']:
         lines += ['Missing (optional): ' + ', '.join(f'`{m}`' for m in s['missing']) + '.', '']
+    for w in s.get('bag_warnings', []):
+        lines += [f'**Warning**: {w}', '']
     for note in s['notes']:
         lines.append(f'- {note}')
     if s['notes']:
@@ -662,26 +650,29 @@ def analyze(bag_path, out_dir, platform, namespace='', force=False, plots=True):
     :raises BagError: an unreadable bag, no ``leg_state``, an existing output without ``force``.
     """
     from stewart_sim import report
-    prepare_out_dir(out_dir, force, bag_path, create=False)
+    prepare_out_dir(out_dir, force, bag_path, create=False, files=FILES.values())
     t_start = time.perf_counter()
     with bagio.open_bag(bag_path) as bag:
+        bag.require_complete('bag analyze')
         run = read_run(bag, namespace)
+        run['bag_warnings'] = list(bag.warnings)
     t_read = time.perf_counter()
     result = compute(run, platform)
     t_compute = time.perf_counter()
-    out = prepare_out_dir(out_dir, force, bag_path)
+    out = prepare_out_dir(out_dir, force, bag_path, files=FILES.values())
     files = {'report': FILES['report'], 'data': FILES['data']}
     if plots:
         files.update(write_plots(out, result))
     t_plots = time.perf_counter()
     summary = {'bag': str(bag_path), 'namespace': namespace, 'preset': platform.name,
-               'topics': run['topics'], 'counts': run['counts'], 'missing': run['missing']}
+               'topics': run['topics'], 'counts': run['counts'], 'missing': run['missing'],
+               'bag_warnings': run.get('bag_warnings', [])}
     summary.update({k: v for k, v in result.items() if not k.startswith('_')})
     summary['files'] = files
     summary['timing_s'] = {'read': t_read - t_start, 'compute': t_compute - t_read,
                            'plots': t_plots - t_compute}
     summary = report.json_safe(summary)
-    (out / FILES['report']).write_text(report_markdown(summary))
+    report.write_text(out / FILES['report'], report_markdown(summary))
     report.write_json(out / FILES['data'], summary)
     return summary
 
@@ -697,8 +688,8 @@ def add_bag_out_options(parser, files):
                         help=f'output directory for {files} (must not exist or be empty, '
                              'unless --force)')
     parser.add_argument('--force', action='store_true',
-                        help='write into an existing non-empty --out (files of the same names '
-                             'are replaced)')
+                        help='write into an existing non-empty --out (the files of the same '
+                             'names that stewart wrote there are replaced; no other file)')
     parser.add_argument('--namespace', default='', type=namespace, metavar='NS',
                         help='namespace of the topics (default: the root namespace)')
 
@@ -745,7 +736,15 @@ def command(args, platform):
     """
     summary = analyze(args.bag, args.out, platform, namespace=args.namespace or '',
                       force=bool(args.force), plots=getattr(args, 'plots', True))
+    warn_bag(summary.get('bag_warnings', []))
     return print_summary(summary, args, text_summary)
+
+
+def warn_bag(warnings_):
+    """Print a bag's warnings on stderr, one line each (``stewart: warning: ...``)."""
+    import sys
+    for w in warnings_:
+        print(f'stewart: warning: {w}', file=sys.stderr)
 
 
 def print_summary(summary, args, text):

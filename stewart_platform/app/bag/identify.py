@@ -342,9 +342,10 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
         output without ``force``.
     """
     from stewart_sim import report
-    prepare_out_dir(out_dir, force, bag_path, create=False)
+    prepare_out_dir(out_dir, force, bag_path, create=False, files=FILES.values())
     t0 = time.perf_counter()
     with bagio.open_bag(bag_path) as bag:
+        bag.require_complete('bag identify')
         bag.require(['leg_state', 'valve_command'], namespace)
         run = read_run(bag, namespace, topics=('valve_command',))
     if 'valve_command' not in run:
@@ -355,7 +356,7 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
                           delay=delay_samples, fmin=fmin, fmax=fmax, nperseg=nperseg,
                           per_leg=per_leg, legs=legs)
     t_fit = time.perf_counter()
-    out = prepare_out_dir(out_dir, force, bag_path)
+    out = prepare_out_dir(out_dir, force, bag_path, files=FILES.values())
     files = {'data': FILES['data']}
     if plots:
         files.update(write_plots(out, result))
@@ -369,7 +370,7 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
     summary = report.json_safe(summary)
     report.write_json(out / FILES['data'], summary)
     if plots:
-        (out / FILES['report']).write_text(report_markdown(summary))
+        report.write_text(out / FILES['report'], report_markdown(summary))
     return summary
 
 

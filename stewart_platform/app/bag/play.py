@@ -214,6 +214,7 @@ class Player:
                  executor='events'):
         self.bag = bagio.open_bag(bag_path)
         try:
+            self.bag.require_complete('bag play')
             self.out, self.warnings = plan(self.bag, topics, remaps, namespace, clock,
                                            follow_clock)
         except BaseException:

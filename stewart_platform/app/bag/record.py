@@ -50,6 +50,8 @@ from stewart_platform.ros.dds import use_fastdds_profile
 from stewart_platform.ros.topics import PROJECT_TOPICS, message_class, project_types, resolve_topic
 
 PROG = 'stewart bag record'
+#: Exit status when recording stopped early (a full disk): the bag keeps what came before.
+EXIT_FAILED = 1
 #: Idle time that ends the drain after a stop request [s].
 DRAIN_IDLE_S = 0.1
 
@@ -101,13 +103,11 @@ def _wait_for(text):
 
 
 def _check_output(out, force):
-    """:class:`BagError` if ``out`` exists (without ``force``) or its directory does not."""
-    from pathlib import Path
-    p = Path(out)
-    if (p.exists() or p.is_symlink()) and not force:
-        raise BagError(f'{out} exists (use --force to replace it)')
-    if not p.parent.exists():
-        raise BagError(f'{out}: its directory {p.parent} does not exist')
+    """:class:`BagError` if a bag may not be written at ``out``: it exists (without
+    ``force``), it is not a bag that stewart wrote (``force`` or not), or its directory does not
+    exist (the rules of :func:`.bagio.prepare_output`; nothing is touched).
+    """
+    bagio.prepare_output(out, force, create=False)
 
 
 def _check_type(topic, msgtype):
@@ -190,6 +190,8 @@ class Recorder:
             self.writer = bagio.BagWriter(out, storage, force=force)
             self.counts = dict.fromkeys(self.topics, 0)
             self.received = 0
+            self.dropped = 0
+            self.failed = None
             self._system = not use_sim_time
             self._clock = self.node.get_clock()
             self._deep = qos.DEEP_READER
@@ -261,10 +263,18 @@ class Recorder:
         msgtype = self.types[topic]
 
         def on_message(data):
+            if self.failed is not None:
+                self.dropped += 1
+                return
             t_ns = time.time_ns() if self._system else self._clock.now().nanoseconds
-            if counts[topic] == 0:
-                writer.add_topic(topic, msgtype, qos=self._offered_qos(topic))
-            writer.write(topic, t_ns, data)
+            try:
+                if counts[topic] == 0:
+                    writer.add_topic(topic, msgtype, qos=self._offered_qos(topic))
+                writer.write(topic, t_ns, data)
+            except OSError as exc:      # disk full (or another write error): stop recording
+                self.failed = exc
+                self.dropped += 1
+                return
             counts[topic] += 1
             self.received += 1
         return on_message
@@ -273,18 +283,41 @@ class Recorder:
         """Record until ``until()``; then drain (see the module docstring) for ``drain_s``."""
         if self.wait_for:
             self.wait_ready(until)
-        while self.context.ok() and not until():
+        while self.context.ok() and not until() and self.failed is None:
             self.executor.spin_once(timeout_sec=0.05)
+            self._poll()
+        if self.failed is not None:
+            return
         end = time.monotonic() + drain_s
         last, idle_since = self.received, time.monotonic()
         while self.context.ok() and time.monotonic() < end and \
                 not (drain_until is not None and drain_until()):
             self.executor.spin_once(timeout_sec=0.02)
+            if self.failed is not None:
+                return
             now = time.monotonic()
             if self.received != last:
                 last, idle_since = self.received, now
             elif now - idle_since >= DRAIN_IDLE_S:
                 break
+
+    def _poll(self):
+        """Flush the bag's open chunk (or commit) when it is old enough: a killed recorder
+        loses at most about a second.
+        """
+        try:
+            self.writer.poll()
+        except OSError as exc:
+            self.failed = exc
+
+    def failure(self):
+        """One line on why recording stopped early (``None`` when it did not)."""
+        if self.failed is None:
+            return None
+        from stewart_platform.app.argtypes import describe_error
+        return (f'recording stopped: {describe_error(self.failed)}; {sum(self.counts.values())} '
+                f'messages before it are kept in {self.out}, {self.dropped} received after it '
+                'were dropped')
 
     def summary(self):
         """One line: the bag and the count of each topic."""
@@ -306,11 +339,18 @@ class Recorder:
         self._rclpy.try_shutdown(context=self.context)
 
     def close(self):
-        """Close the bag (``metadata.yaml``) and the node."""
+        """Close the bag (``metadata.yaml``) and the node; a bag that cannot be finished (the
+        disk is full) keeps what was written (:meth:`failure` says so).
+        """
         try:
             if self.writer is not None:
                 writer, self.writer = self.writer, None
-                writer.close()
+                try:
+                    writer.close()
+                except OSError as exc:
+                    self.failed = self.failed or exc
+                if writer.failed is not None and self.failed is None:
+                    self.failed = writer.failed
         finally:
             self._teardown()
 
@@ -349,6 +389,10 @@ def record(args, stop=None):
         finally:
             rec.close()
         print(rec.summary(), flush=True)
+        failure = rec.failure()
+        if failure is not None:
+            print(f'{PROG}: error: {failure}', file=sys.stderr, flush=True)
+            return EXIT_FAILED
         return 0
     finally:
         for sig, old in previous.items():
