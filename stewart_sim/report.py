@@ -118,11 +118,19 @@ def prepare_out_dir(path, force=False, *, files=(), kind='report', empty_or_forc
         if entries and empty_or_force and not force:
             raise error(f'{what} {path} exists and is not empty (use --force to write over the '
                         'files stewart wrote there)')
+        sums = (read_manifest(out) or {}).get('sha256') or {}
         for name in files:
-            if (out / name).exists() and name not in ours:
+            target = out / name
+            if not (target.exists() or target.is_symlink()):
+                continue
+            if name not in ours:
                 raise error(f'{what} {path}: {name} exists and was not written by stewart (no '
                             f'entry in {MANIFEST}); it is never replaced: move it or choose '
                             'another directory')
+            if target.is_symlink() or target.is_dir() or \
+                    (name in sums and _digest(target) != sums[name]):
+                raise error(f'{what} {path}: {name} was changed since stewart wrote it; it is '
+                            'never replaced: move it or choose another directory')
     if not create:
         return out
     try:
@@ -146,29 +154,55 @@ def ensure_out_dir(path):
     return prepare_out_dir(path)
 
 
+def _digest(path):
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, 'rb') as fh:
+        for block in iter(lambda: fh.read(1 << 20), b''):
+            h.update(block)
+    return h.hexdigest()
+
+
 def claim(path, error=OutputError):
     """Record ``path`` in its directory's manifest before it is written; refuse a file of that
-    name that the tool did not write (or a directory there). Returns ``path`` as a :class:`Path`.
+    name that the tool did not write, one that was changed since it wrote it (its SHA-256 is
+    in the manifest), or a directory there. Returns ``path`` as a :class:`Path`.
     """
     path = Path(path)
     directory = path.parent
     doc = read_manifest(directory) or {'tool': 'stewart', 'kind': 'report', 'files': []}
     name = path.name
+    if path.is_dir() and not path.is_symlink():
+        raise error(f'{path} is a directory; a file of that name cannot be written')
     if name not in doc['files']:
         if path.exists() or path.is_symlink():
             raise error(f'{path} exists and was not written by stewart (no entry in '
                         f'{MANIFEST}); it is never replaced')
         doc['files'].append(name)
         write_manifest(directory, doc)
-    elif path.is_dir() and not path.is_symlink():
-        raise error(f'{path} is a directory; a file of that name cannot be written')
+    elif path.exists() or path.is_symlink():
+        known = (doc.get('sha256') or {}).get(name)
+        if path.is_symlink() or (known is not None and _digest(path) != known):
+            raise error(f'{path} was changed since stewart wrote it; it is never replaced: '
+                        'move it or choose another directory')
     return path
+
+
+def _written(path):
+    """Record the SHA-256 of a file just written (see :func:`claim`)."""
+    path = Path(path)
+    doc = read_manifest(path.parent)
+    if doc is None:
+        return
+    doc.setdefault('sha256', {})[path.name] = _digest(path)
+    write_manifest(path.parent, doc)
 
 
 def write_text(path, text):
     """Write ``text`` to ``path`` (claimed: see :func:`claim`) and return the path."""
     path = claim(path)
     path.write_text(text)
+    _written(path)
     return path
 
 
@@ -260,6 +294,7 @@ def save_figure(fig, path, dpi=120):
     """Save ``fig`` as PNG to ``path`` (claimed: see :func:`claim`) and return the path."""
     path = claim(path)
     fig.savefig(path, dpi=dpi, format='png')
+    _written(path)
     return path
 
 

@@ -315,7 +315,7 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
         sent = 0
         end = time.monotonic() + 1.5
         while time.monotonic() < end:
-            msg.data[0] = float(sent)
+            msg.data[2] = float(sent)       # leg A's pressure [Pa]: a physical leg_state
             pub.publish(msg)
             sent += 1
             time.sleep(0.002)
@@ -335,7 +335,7 @@ def test_a_signal_mid_run_leaves_a_readable_bag(node, tmp_path, sig):
     print(f'{signal.Signals(sig).name}: sent {sent}, recorded {n}')
     assert len(datas) == n and 0.9 * sent <= n <= sent
     values, _ = bagio.float64_arrays(datas, (18,))
-    assert np.all(np.diff(values[:, 0]) == 1.0)          # none lost in between
+    assert np.all(np.diff(values[:, 2]) == 1.0)          # none lost in between
     # and the tools read it: info, and analyze (leg_state alone is enough)
     for args in (['info', bag, '--json'], ['analyze', bag, '--out', tmp_path / 'an',
                                            '--namespace', ns, '--no-plots']):

@@ -458,6 +458,9 @@ def cmd_run(args):
         record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay)
     if args.record is None and (args.storage is not None or args.force):
         raise CommandError('--storage and --force go with --record BAG')
+    if args.record is not None:
+        from stewart_platform.app.bag.bagio import prepare_output
+        prepare_output(args.record, args.force, create=False)    # before anything starts
     if not args.json:
         until = f'{args.duration:g} s of sim time' if args.duration > 0 else 'Ctrl-C'
         print(f'stewart run: preset {platform.name}, mode {args.mode}, executor '

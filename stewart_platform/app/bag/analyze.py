@@ -140,7 +140,57 @@ def read_run(bag, namespace='', topics=OPTIONAL):
     for key in list(run['counts']):
         if run['counts'][key] == 0 and key != 'leg_state' and key not in run['missing']:
             run['missing'].append(f'{key} (no messages)')
+    check_ranges(run, bag.path)
     return run
+
+
+#: Physical ranges of the recorded values: a finite value outside them can only come from a
+#: corrupt bag (or a foreign publisher breaking the topic's contract, ``msg_docs/``).
+RANGES = {'length': (0.0, 100.0, 'm'), 'velocity': (-100.0, 100.0, 'm/s'),
+          'pressure': (-1e6, 1e9, 'Pa'), 'command': (-1.0 - 1e-9, 1.0 + 1e-9, '-'),
+          'setpoint': (0.0, 100.0, 'm'), 'position': (-100.0, 100.0, 'm'),
+          'quaternion norm': (0.5, 1.5, '-')}
+
+
+def _out_of_range(values, what, topic, bag_path, t_ns, legs=True):
+    """:class:`BagError` naming the first finite value of ``values`` (N, ...) outside
+    :data:`RANGES` ``[what]``.
+    """
+    lo, hi, unit = RANGES[what]
+    v = np.asarray(values, dtype=np.float64)
+    bad = np.isfinite(v) & ((v < lo) | (v > hi))
+    if not np.any(bad):
+        return
+    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    leg = f' of leg {LEG_NAMES[idx[1]]}' if legs and len(idx) > 1 else ''
+    t = (int(t_ns[idx[0]]) - int(t_ns[0])) * 1e-9 if len(t_ns) else 0.0
+    raise bagio.BagError(f'bag {bag_path}: {topic} message {idx[0]} (t = {t:.4f} s): {what}'
+                         f'{leg} = {v[idx]:.6g} {unit} is outside the physical range '
+                         f'[{lo:g}, {hi:g}] {unit} (a corrupt bag, or a publisher breaking the '
+                         "topic's contract)")
+
+
+def check_ranges(run, bag_path):
+    """Refuse decoded values that no platform can have (see :data:`RANGES`).
+
+    :raises BagError: naming the topic, the message, the quantity and the value.
+    """
+    names = run['topics']
+    ls, t = run['leg_state'], run['log_ns']
+    for j, what in enumerate(('length', 'velocity', 'pressure')):
+        _out_of_range(ls[:, :, j], what, names['leg_state'], bag_path, t)
+    if 'setpoint' in run:
+        _out_of_range(run['setpoint'][1], 'setpoint', names['leg_length_setpoint'], bag_path,
+                      run['setpoint'][0])
+    if 'valve_command' in run:
+        _out_of_range(run['valve_command'][1], 'command', names['valve_command'], bag_path,
+                      run['valve_command'][0])
+    for key in ('pose_command', 'platform_pose'):
+        if key in run:
+            _, pose7, log = run[key]
+            _out_of_range(pose7[:, :3], 'position', names[key], bag_path, log, legs=False)
+            _out_of_range(np.linalg.norm(pose7[:, 3:7], axis=1), 'quaternion norm', names[key],
+                          bag_path, log, legs=False)
 
 
 # -- arithmetic --------------------------------------------------------------------------------

@@ -743,8 +743,8 @@ def _bag_files(manifest, entries):
 def prepare_output(path, force=False, create=True):
     """Check (and with ``create`` prepare) ``path`` for a new bag; returns it as a Path.
 
-    A new bag goes into a directory that does not exist yet (its parent must), or into an empty
-    one. ``force`` replaces a bag that stewart wrote: a directory whose manifest
+    A new bag goes into a directory that does not exist yet (its parent must). ``force`` also
+    takes an empty directory, and replaces a bag that stewart wrote: a directory whose manifest
     (:data:`stewart_sim.report.MANIFEST`) lists every file in it; its files are removed, nothing
     else. Anything else is never replaced: a regular file, a symbolic link, a directory with
     other files (``ros2 bag record``'s bags included).
@@ -759,11 +759,10 @@ def prepare_output(path, force=False, create=True):
         if not p.is_dir():
             raise BagError(f'{path} exists and is not a directory (a bag is a directory): it '
                            'is never replaced, --force or not')
+        if not force:
+            raise BagError(f'{path} exists (use --force to replace a bag that stewart wrote)')
         entries = list(p.iterdir())
         if entries:
-            if not force:
-                raise BagError(f'{path} exists (use --force to replace a bag that stewart '
-                               'wrote)')
             manifest = read_manifest(p)
             if manifest is None or manifest.get('kind') != 'bag':
                 raise BagError(f'{path} exists and is not a bag that stewart wrote (no bag '

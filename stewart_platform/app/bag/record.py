@@ -400,7 +400,10 @@ def record(args, stop=None):
 
 
 def command(args):
-    """``stewart bag record``: returns the exit status; :class:`BagError` for bad input."""
+    """``stewart bag record``: returns the exit status; :class:`BagError` for bad input (the
+    output is checked before any ROS set-up).
+    """
+    _check_output(args.out, args.force)
     return record(args)
 
 
