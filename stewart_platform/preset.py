@@ -244,7 +244,11 @@ _FLOAT_RE = (r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
              r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$')
 
 
-class _RosYamlLoader(yaml.SafeLoader):
+#: libyaml's parser when PyYAML was built with it (about ten times faster), else PyYAML's own.
+_BASE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+class _RosYamlLoader(_BASE_LOADER):
     """SafeLoader with ROS's number rules (see above); no aliases reach it (see
     :func:`load_yaml_file`).
     """
@@ -300,7 +304,7 @@ def _check_yaml_events(text, label, max_depth, max_scalars, error):
     # per open collection: [is_mapping, expecting a key, keys seen]
     stack = []
     try:
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=_BASE_LOADER):
             line = f' (line {event.start_mark.line + 1})'
             if isinstance(event, yaml.AliasEvent) or getattr(event, 'anchor', None):
                 raise error(f'{label}: YAML anchors and aliases (&name, *name) are not '

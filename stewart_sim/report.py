@@ -298,6 +298,68 @@ def save_figure(fig, path, dpi=120):
     return path
 
 
+#: Most points drawn per curve; longer series are drawn through their per-block min and max.
+PLOT_POINTS = 6000
+
+
+def decimate(t, y, max_points=PLOT_POINTS):
+    """``(t, y, blocks)`` to draw for a long series: itself when it has at most ``max_points``
+    samples (``blocks`` 1); else for each block of ``blocks`` samples its minimum and maximum,
+    in the order they occur, so that one line through them covers every value of the series
+    (the look of the full line, with ``max_points`` points). NaN blocks stay NaN (gaps).
+
+    :param t: times (N,).
+    :param y: values (N,).
+    """
+    t, y = np.asarray(t, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    n = y.shape[0]
+    if n <= max_points:
+        return t, y, 1
+    k = int(math.ceil(n / (max_points // 2)))
+    m = n // k * k
+    yb = y[:m].reshape(-1, k)
+    tb = t[:m].reshape(-1, k)
+    ok = np.isfinite(yb)
+    lo_i = np.argmin(np.where(ok, yb, np.inf), axis=1)
+    hi_i = np.argmax(np.where(ok, yb, -np.inf), axis=1)
+    rows = np.arange(yb.shape[0])
+    first = np.minimum(lo_i, hi_i)
+    second = np.maximum(lo_i, hi_i)
+    ys = np.column_stack([yb[rows, first], yb[rows, second]])
+    ts = np.column_stack([tb[rows, first], tb[rows, second]])
+    ys[~ok.any(axis=1)] = np.nan
+    return ts.ravel(), ys.ravel(), k
+
+
+def plot_series(ax, t, y, color, label=None, lw=1.0, ls='-', max_points=PLOT_POINTS):
+    """Draw one series as a line (decimated with :func:`decimate`); returns the block size."""
+    tt, yy, k = decimate(t, y, max_points)
+    ax.plot(tt, yy, color=color, lw=lw, ls=ls, label=label)
+    return k
+
+
+def mark_if_zero(ax, values, floor, unit):
+    """A panel whose values are all within ``floor`` of zero (e.g. 1e-13 of rounding) shows
+    them on a ``+/- floor`` axis with a note, instead of blowing the noise up as data.
+
+    :returns: whether it did.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        ax.text(0.5, 0.5, 'no data', transform=ax.transAxes, ha='center', va='center',
+                fontsize=8, color='0.3')
+        return True
+    if np.max(np.abs(v)) >= floor:
+        return False
+    ax.set_ylim(-floor, floor)
+    ax.text(0.5, 0.85, f'|values| < {floor:g} {unit}: zero to rounding '
+            f'(max {np.max(np.abs(v)):.1g})', transform=ax.transAxes, ha='center',
+            va='center', fontsize=7.5, color='0.25',
+            bbox=dict(boxstyle='round', fc='white', ec='0.7', lw=0.5))
+    return True
+
+
 def style_leg_axis(ax, leg, ylabel):
     """Title, grid and labels of one panel of a 3 x 2 grid of legs A..F (left column: y label;
     bottom row: time label).

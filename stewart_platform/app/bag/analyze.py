@@ -27,17 +27,20 @@ What is computed (``msg_docs/`` for every topic):
   ``late commands``, ``rejected ...``, ``holds``, ``missed deadlines`` ...).
 
 Files: ``report.md`` (with the plots), ``summary.json`` (every number, also returned),
-``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``. Long runs
-are decimated for plotting only (min / max envelopes); every number uses every sample.
+``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``: lines
+(a long run is drawn through the minimum and maximum of each block of samples, so that every
+value shows: :func:`stewart_sim.report.decimate`); a panel whose values are zero to rounding
+says so on a fixed scale instead of drawing the noise. Every number uses every sample.
+
+Every decoded value is checked against a physical range (:data:`RANGES`): a finite value no
+platform can have (a pressure of 1e45 Pa) is a corrupt bag, refused with one line.
 
 A bag without ``leg_state`` is a :class:`~stewart_platform.app.bag.BagError`; missing optional
 topics are listed in the report, not errors.
 """
 
-import math
 import re
 import time
-import warnings
 
 import numpy as np
 
@@ -50,8 +53,6 @@ from stewart_sim.metrics import error_stats
 
 #: ``|u|`` at or above this counts as saturated.
 SATURATION = 0.999
-#: Most points per plotted curve (longer series are shown as min / max envelopes).
-PLOT_POINTS = 2000
 FILES = {'report': 'report.md', 'data': 'summary.json', 'legs_plot': 'legs.png',
          'errors_plot': 'leg_errors.png', 'cartesian_plot': 'cartesian.png',
          'pressure_plot': 'pressures.png', 'spool_plot': 'spool.png'}
@@ -431,7 +432,8 @@ def compute(run, platform):
 
     out['pressures'] = pressure_stats(ls[:, :, 2], act.supply_pressure, act.tank_pressure)
     if 'valve_command' in run:
-        _, u = run['valve_command']
+        u_log, u = run['valve_command']
+        plot['u_t'] = (np.asarray(u_log) - int(run['log_ns'][0])) * 1e-9
         out['spool'] = spool_usage(u)
         plot['u'] = u
     else:
@@ -446,119 +448,142 @@ def compute(run, platform):
 
 
 # -- plots -------------------------------------------------------------------------------------
-def envelope(t, y, max_points=PLOT_POINTS):
-    """``(t, lo, hi)``: min / max of ``y`` (N,) over blocks, at most ``max_points`` blocks."""
-    t, y = np.asarray(t), np.asarray(y)
-    n = y.shape[0]
-    if n <= max_points:
-        return t, y, y
-    k = int(math.ceil(n / max_points))
-    m = n // k * k
-    yb = y[:m].reshape(-1, k)
-    with warnings.catch_warnings():          # an all-NaN block (no data yet) stays NaN
-        warnings.simplefilter('ignore', RuntimeWarning)
-        lo, hi = np.nanmin(yb, axis=1), np.nanmax(yb, axis=1)
-    return t[:m:k], lo, hi
-
-
-def _plot_series(ax, t, y, color, label=None, lw=0.8):
-    tt, lo, hi = envelope(t, y)
-    if lo is hi:
-        ax.plot(tt, y if len(y) == len(tt) else lo, color=color, lw=lw, label=label)
-    else:
-        ax.fill_between(tt, lo, hi, color=color, lw=0.0, alpha=0.6, label=label)
-
-
+#: Below these |values| a panel is zero to rounding (marked, not drawn as data): errors in mm
+#: and mrad, lengths in m, pressures in MPa.
+ZERO_FLOOR = {'mm': 1e-6, 'mrad': 1e-6, 'm': 1e-9, 'MPa': 1e-9}
 #: Fixed margins of the 3 x 2 grids (``tight_layout`` costs more than the drawing).
-_GRID = dict(left=0.08, right=0.98, bottom=0.07, top=0.92, wspace=0.22, hspace=0.3)
+_GRID = dict(left=0.09, right=0.98, bottom=0.07, top=0.9, wspace=0.24, hspace=0.32)
+#: Line width and style of each role in the leg grids.
+_STYLE = {'measured': (1.3, '-'), 'reference': (1.0, '--'), 'other': (1.0, ':')}
 
 
-def _leg_grid(path, t, series, ylabel, title, hlines=()):
+def _decimation_note(n, k, t):
+    if k <= 1:
+        return ''
+    block = (t[-1] - t[0]) * k / max(n - 1, 1)
+    return (f'\n{n} samples, drawn through the minimum and maximum of each block of {k} '
+            f'({block:.3g} s)')
+
+
+def _leg_grid(path, t, series, ylabel, unit, title, hlines=()):
+    """A 3 x 2 grid of legs A..F: ``series`` ``[(label, values (N, 6) or None, colour, role),
+    ...]``; a panel whose series are all zero to rounding says so.
+    """
     from stewart_sim import report
     fig = report.new_figure((10.0, 8.0))
     axes = fig.subplots(3, 2, sharex=True)
+    k = 1
     for i in range(6):
         ax = axes[i // 2, i % 2]
-        for label, y, color in series:
+        drawn = []
+        for label, y, color, role in series:
             if y is not None:
-                _plot_series(ax, t, y[:, i], color, label)
+                lw, ls = _STYLE[role]
+                k = report.plot_series(ax, t, y[:, i], color, label, lw=lw, ls=ls)
+                drawn.append(y[:, i])
+        if drawn and unit in ZERO_FLOOR and not hlines:
+            report.mark_if_zero(ax, np.concatenate(drawn), ZERO_FLOOR[unit], unit)
         for value, style in hlines:
-            ax.axhline(value, color='0.3', ls=style, lw=0.7)
+            ax.axhline(value, color='0.3', ls=style, lw=0.8)
         report.style_leg_axis(ax, i, ylabel)
     axes[0, 0].legend(fontsize=7, loc='best')
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(title + _decimation_note(len(t), k, t), fontsize=10)
     fig.subplots_adjust(**_GRID)
+    report.save_figure(fig, path)
+
+
+def _cartesian(path, t, p):
+    """FK of the measured lengths against ``pose_command`` (left) and against
+    ``platform_pose`` (right), one row per axis, each on its own scale.
+    """
+    from stewart_sim import report
+    cols = [(key, what, color) for key, what, color in
+            (('cart_error_cmd', 'FK - pose_command', 'C0'),
+             ('cart_error_truth', 'FK - platform_pose (ground truth)', 'C3')) if key in p]
+    fig = report.new_figure((10.0 if len(cols) == 2 else 6.0, 10.0))
+    axes = np.asarray(fig.subplots(6, len(cols), sharex=True)).reshape(6, len(cols))
+    k = 1
+    for c, (key, what, color) in enumerate(cols):
+        for j in range(6):
+            ax = axes[j, c]
+            unit = 'mm' if j < 3 else 'mrad'
+            y = 1e3 * p[key][:, j]
+            k = report.plot_series(ax, t, y, color, lw=1.0)
+            report.mark_if_zero(ax, y, ZERO_FLOOR[unit], unit)
+            ax.set_ylabel(f'{AXES[j]} [{unit}]', fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(True, alpha=0.3)
+        axes[0, c].set_title(what, fontsize=9)
+        axes[-1, c].set_xlabel('time [s]')
+    fig.suptitle('Cartesian errors of the forward kinematics of the measured lengths' +
+                 _decimation_note(len(t), k, t), fontsize=10)
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.06, top=0.92, wspace=0.3, hspace=0.25)
+    report.save_figure(fig, path)
+
+
+def _spool(path, t, u, sp):
+    """``u`` of each leg over time (full scale dashed), and the saturated fraction per leg."""
+    from stewart_sim import report
+    fig = report.new_figure((10.0, 4.8))
+    ax, axs = fig.subplots(1, 2, gridspec_kw={'width_ratios': [3, 1]})
+    n = min(len(t), u.shape[0])
+    k = 1
+    for i in range(6):
+        k = report.plot_series(ax, t[:n], u[:n, i], f'C{i}', f'leg {LEG_NAMES[i]}', lw=0.9)
+    peak = float(np.nanmax(np.abs(u))) if u.size else 0.0
+    top = max(0.05, 1.15 * peak)
+    if top > 0.8:
+        top = 1.1
+        for s in (1.0, -1.0):
+            ax.axhline(s * SATURATION, color='r', lw=0.8, ls='--')
+    ax.set_ylim(-top, top)
+    ax.set_xlabel('time [s]')
+    ax.set_ylabel('valve command u [-] (full scale: 1)')
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=3, loc='upper right')
+    ax.set_title(f'max |u| = {peak:.3g}' + ('' if k <= 1 else
+                                          f' (min/max of {k}-sample blocks)'), fontsize=9)
+    frac = 100.0 * np.asarray(sp['saturated_fraction'])
+    axs.bar(list(LEG_NAMES), frac, color='C3')
+    axs.set_ylim(0.0, max(1.0, 1.15 * float(frac.max())))
+    axs.set_ylabel(f'saturated (|u| >= {SATURATION}) [%]')
+    if not np.any(frac > 0):
+        axs.text(0.5, 0.5, 'no sample saturated', transform=axs.transAxes, ha='center',
+                 va='center', fontsize=9, color='0.3')
+    fig.suptitle('Spool command usage (valve_command)', fontsize=10)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.86, wspace=0.3)
     report.save_figure(fig, path)
 
 
 def write_plots(out, result):
     """The PNGs of :data:`FILES` into ``out`` (those the bag has data for); their names."""
-    from stewart_sim import report
     p = result['_plot']
     t = p['t']
     written = {}
     _leg_grid(out / FILES['legs_plot'], t,
-              [('measured', p['length'], 'C0'), ('setpoint (as seen)', p.get('setpoint'), 'C1'),
-               ('IK of pose_command', p.get('desired'), 'C2')],
-              'length [m]', 'Leg lengths: measured, setpoint, IK of pose_command')
+              [('measured', p['length'], 'C0', 'measured'),
+               ('setpoint (as seen)', p.get('setpoint'), 'C1', 'reference'),
+               ('IK of pose_command', p.get('desired'), 'C2', 'other')],
+              'length [m]', 'm', 'Leg lengths: measured, setpoint, IK of pose_command')
     written['legs_plot'] = FILES['legs_plot']
     if 'setpoint_error' in p or 'desired_error' in p:
         _leg_grid(out / FILES['errors_plot'], t,
                   [('setpoint - measured', None if 'setpoint_error' not in p
-                    else 1e3 * p['setpoint_error'], 'C1'),
+                    else 1e3 * p['setpoint_error'], 'C1', 'measured'),
                    ('IK(pose_command) - measured', None if 'desired_error' not in p
-                    else 1e3 * p['desired_error'], 'C2')],
-                  'error [mm]', 'Leg tracking errors')
+                    else 1e3 * p['desired_error'], 'C2', 'reference')],
+                  'error [mm]', 'mm', 'Leg tracking errors')
         written['errors_plot'] = FILES['errors_plot']
     if 'cart_error_cmd' in p or 'cart_error_truth' in p:
-        fig = report.new_figure((10.0, 8.0))
-        axes = fig.subplots(3, 2, sharex=True)
-        for j in range(6):
-            ax = axes[j % 3, j // 3]
-            scale, unit = (1e3, 'mm') if j < 3 else (1e3, 'mrad')
-            if 'cart_error_cmd' in p:
-                _plot_series(ax, t, scale * p['cart_error_cmd'][:, j], 'C0',
-                             'FK - pose_command')
-            if 'cart_error_truth' in p:
-                _plot_series(ax, t, scale * p['cart_error_truth'][:, j], 'C3',
-                             'FK - platform_pose')
-            ax.set_ylabel(f'{AXES[j]} [{unit}]')
-            ax.grid(True, alpha=0.3)
-            if j % 3 == 2:
-                ax.set_xlabel('time [s]')
-        axes[0, 0].legend(fontsize=7)
-        fig.suptitle('Cartesian errors of the forward kinematics of the measured lengths',
-                     fontsize=10)
-        fig.subplots_adjust(**_GRID)
-        report.save_figure(fig, out / FILES['cartesian_plot'])
+        _cartesian(out / FILES['cartesian_plot'], t, p)
         written['cartesian_plot'] = FILES['cartesian_plot']
     pr = result['pressures']
-    _leg_grid(out / FILES['pressure_plot'], t, [('P_c', 1e-6 * p['pressure'], 'C0')],
-              'P_c [MPa]', 'Blind-end pressures (dashed: supply, dotted: tank)',
+    _leg_grid(out / FILES['pressure_plot'], t, [('P_c', 1e-6 * p['pressure'], 'C0', 'measured')],
+              'P_c [MPa]', 'MPa', 'Blind-end pressures (dashed: supply, dotted: tank)',
               hlines=((1e-6 * pr['supply_pa'], '--'), (1e-6 * pr['tank_pa'], ':')))
     written['pressure_plot'] = FILES['pressure_plot']
     if 'u' in p:
-        sp = result['spool']
-        fig = report.new_figure((10.0, 4.5))
-        ax, axs = fig.subplots(1, 2, gridspec_kw={'width_ratios': [3, 1]})
-        edges = np.asarray(sp['histogram']['edges'])
-        centres = 0.5 * (edges[1:] + edges[:-1])
-        for i in range(6):
-            counts = np.asarray(sp['histogram']['counts'][i], dtype=float)
-            ax.semilogy(centres, np.maximum(counts / max(1, sp['samples']), 1e-9), '.-',
-                        lw=0.8, label=f'leg {LEG_NAMES[i]}')
-        ax.axvline(SATURATION, color='r', lw=0.6, ls=':')
-        ax.set_xlabel('|u|')
-        ax.set_ylabel('fraction of samples')
-        ax.set_ylim(bottom=max(1e-7, 0.5 / max(1, sp['samples'])))
-        ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-        axs.bar(list(LEG_NAMES), 100.0 * np.asarray(sp['saturated_fraction']), color='C3')
-        axs.set_ylim(0.0, max(1.0, 110.0 * max(sp['saturated_fraction'])))
-        axs.set_ylabel(f'saturated (|u| >= {SATURATION}) [%]')
-        fig.suptitle('Spool command usage (valve_command)', fontsize=10)
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.9, wspace=0.3)
-        report.save_figure(fig, out / FILES['spool_plot'])
+        _spool(out / FILES['spool_plot'], p.get('u_t', t), p['u'], result['spool'])
         written['spool_plot'] = FILES['spool_plot']
     return written
 

@@ -31,6 +31,7 @@ replaces only a bag that stewart wrote (its manifest, :data:`stewart_sim.report.
 lists every file in it), never a regular file or a directory with anything else in it.
 """
 
+import functools
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -136,6 +137,17 @@ def parse_qos(value):
     """Offered QoS profiles as rosbag2 stores them (a YAML text or a list; policies as numbers,
     versions up to 8, or names, version 9) as rosbags ``Qos``; ``None`` when they do not parse.
     """
+    if isinstance(value, str):
+        return _parse_qos_text(value)
+    return _parse_qos(value)
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_qos_text(value):
+    return _parse_qos(value)
+
+
+def _parse_qos(value):
     import rosbags.interfaces as ri
 
     from stewart_platform.preset import load_yaml_text

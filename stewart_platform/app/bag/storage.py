@@ -300,6 +300,9 @@ def _map(pairs):
     return _u32(len(body)) + body
 
 
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')       # opcode, length, channel, sequence, log, publish
+
+
 def _record(opcode, body):
     return bytes([opcode]) + _u64(len(body)) + body
 
@@ -384,21 +387,32 @@ class McapWriter:
         if self.failed is not None:
             raise OSError(f'{self.path}: an earlier write failed')
         log_ns = int(log_ns)
+        now = time.monotonic()
+        chunk = self._chunk
         if self._chunk_t0 is None:
-            self._chunk_t0 = time.monotonic()
-        offset = len(self._chunk)
-        self._chunk += _record(0x05, _u16(channel_id) + _u32(0) + _u64(log_ns) +
-                               _u64(log_ns if publish_ns is None else int(publish_ns)) +
-                               bytes(data))
-        self._chunk_index.setdefault(channel_id, []).extend((log_ns, offset))
-        lo, hi = self._chunk_range or (log_ns, log_ns)
-        self._chunk_range = (min(lo, log_ns), max(hi, log_ns))
+            self._chunk_t0 = now
+            self._chunk_range = (log_ns, log_ns)
+        else:
+            lo, hi = self._chunk_range
+            if log_ns < lo or log_ns > hi:
+                self._chunk_range = (min(lo, log_ns), max(hi, log_ns))
+        offset = len(chunk)
+        chunk += _MESSAGE_HEAD.pack(0x05, 22 + len(data), channel_id, 0, log_ns,
+                                    log_ns if publish_ns is None else int(publish_ns))
+        chunk += data
+        index = self._chunk_index.get(channel_id)
+        if index is None:
+            index = self._chunk_index[channel_id] = []
+        index += (log_ns, offset)
         self.counts[channel_id] += 1
         self.message_count += 1
-        self.start_ns = log_ns if self.start_ns is None else min(self.start_ns, log_ns)
-        self.end_ns = log_ns if self.end_ns is None else max(self.end_ns, log_ns)
-        if len(self._chunk) >= self.chunk_bytes or \
-                time.monotonic() - self._chunk_t0 >= self.chunk_seconds:
+        if self.start_ns is None:
+            self.start_ns = self.end_ns = log_ns
+        elif log_ns < self.start_ns:
+            self.start_ns = log_ns
+        elif log_ns > self.end_ns:
+            self.end_ns = log_ns
+        if len(chunk) >= self.chunk_bytes or now - self._chunk_t0 >= self.chunk_seconds:
             self.flush_chunk()
 
     def poll(self):
@@ -420,7 +434,7 @@ class McapWriter:
         indexes, offsets = [], {}
         pos = start + len(chunk)
         for cid, flat in sorted(self._chunk_index.items()):
-            entries = b''.join(_u64(flat[i]) + _u64(flat[i + 1]) for i in range(0, len(flat), 2))
+            entries = struct.pack(f'<{len(flat)}Q', *flat)
             rec = _record(0x07, _u16(cid) + _u32(len(entries)) + entries)
             offsets[cid] = pos
             pos += len(rec)
