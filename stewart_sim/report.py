@@ -298,43 +298,45 @@ def save_figure(fig, path, dpi=120):
     return path
 
 
-#: Most points drawn per curve; longer series are drawn through their per-block min and max.
+#: A series of more samples is drawn as its envelope (:func:`envelope`).
 PLOT_POINTS = 6000
+#: Blocks of an envelope.
+ENVELOPE_BLOCKS = 300
 
 
-def decimate(t, y, max_points=PLOT_POINTS):
-    """``(t, y, blocks)`` to draw for a long series: itself when it has at most ``max_points``
-    samples (``blocks`` 1); else for each block of ``blocks`` samples its minimum and maximum,
-    in the order they occur, so that one line through them covers every value of the series
-    (the look of the full line, with ``max_points`` points). NaN blocks stay NaN (gaps).
+def envelope(t, y, blocks=ENVELOPE_BLOCKS):
+    """``(t_mid, lo, hi, k)``: the minimum and maximum of ``y`` over ``blocks`` blocks of ``k``
+    consecutive samples each, at the blocks' middle times. All-NaN blocks stay NaN (gaps).
 
     :param t: times (N,).
     :param y: values (N,).
     """
     t, y = np.asarray(t, dtype=np.float64), np.asarray(y, dtype=np.float64)
-    n = y.shape[0]
-    if n <= max_points:
-        return t, y, 1
-    k = int(math.ceil(n / (max_points // 2)))
-    m = n // k * k
+    k = max(1, int(math.ceil(y.shape[0] / blocks)))
+    m = y.shape[0] // k * k
     yb = y[:m].reshape(-1, k)
-    tb = t[:m].reshape(-1, k)
     ok = np.isfinite(yb)
-    lo_i = np.argmin(np.where(ok, yb, np.inf), axis=1)
-    hi_i = np.argmax(np.where(ok, yb, -np.inf), axis=1)
-    rows = np.arange(yb.shape[0])
-    first = np.minimum(lo_i, hi_i)
-    second = np.maximum(lo_i, hi_i)
-    ys = np.column_stack([yb[rows, first], yb[rows, second]])
-    ts = np.column_stack([tb[rows, first], tb[rows, second]])
-    ys[~ok.any(axis=1)] = np.nan
-    return ts.ravel(), ys.ravel(), k
+    lo = np.where(ok, yb, np.inf).min(axis=1)
+    hi = np.where(ok, yb, -np.inf).max(axis=1)
+    none = ~ok.any(axis=1)
+    lo[none] = hi[none] = np.nan
+    return t[:m].reshape(-1, k).mean(axis=1), lo, hi, k
 
 
 def plot_series(ax, t, y, color, label=None, lw=1.0, ls='-', max_points=PLOT_POINTS):
-    """Draw one series as a line (decimated with :func:`decimate`); returns the block size."""
-    tt, yy, k = decimate(t, y, max_points)
-    ax.plot(tt, yy, color=color, lw=lw, ls=ls, label=label)
+    """Draw one series: a line when it has at most ``max_points`` samples; else its envelope
+    (:func:`envelope`: the block minimum and maximum as two lines of its colour, lightly filled
+    between), so that a 10-minute run is a legible band and not 600 periods drawn on top of
+    each other. Returns the block size (1: drawn as it is).
+    """
+    t, y = np.asarray(t), np.asarray(y)
+    if y.shape[0] <= max_points:
+        ax.plot(t, y, color=color, lw=lw, ls=ls, label=label)
+        return 1
+    tm, lo, hi, k = envelope(t, y)
+    ax.fill_between(tm, lo, hi, color=color, alpha=0.15, lw=0.0)
+    ax.plot(tm, hi, color=color, lw=lw, ls=ls, label=label)
+    ax.plot(tm, lo, color=color, lw=lw, ls=ls)
     return k
 
 

@@ -27,10 +27,10 @@ What is computed (``msg_docs/`` for every topic):
   ``late commands``, ``rejected ...``, ``holds``, ``missed deadlines`` ...).
 
 Files: ``report.md`` (with the plots), ``summary.json`` (every number, also returned),
-``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``: lines
-(a long run is drawn through the minimum and maximum of each block of samples, so that every
-value shows: :func:`stewart_sim.report.decimate`); a panel whose values are zero to rounding
-says so on a fixed scale instead of drawing the noise. Every number uses every sample.
+``legs.png``, ``leg_errors.png``, ``cartesian.png``, ``pressures.png``, ``spool.png``: lines, or
+for a long run the band between each block's minimum and maximum
+(:func:`stewart_sim.report.plot_series`); a panel whose values are zero to rounding says so on a
+fixed scale instead of drawing the noise. Every number uses every sample.
 
 Every decoded value is checked against a physical range (:data:`RANGES`): a finite value no
 platform can have (a pressure of 1e45 Pa) is a corrupt bag, refused with one line.
@@ -461,8 +461,8 @@ def _decimation_note(n, k, t):
     if k <= 1:
         return ''
     block = (t[-1] - t[0]) * k / max(n - 1, 1)
-    return (f'\n{n} samples, drawn through the minimum and maximum of each block of {k} '
-            f'({block:.3g} s)')
+    return (f'\n{n} samples: the band between the minimum and the maximum of each '
+            f'{block:.3g} s ({k} samples)')
 
 
 def _leg_grid(path, t, series, ylabel, unit, title, hlines=()):
@@ -542,7 +542,8 @@ def _spool(path, t, u, sp):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, ncol=3, loc='upper right')
     ax.set_title(f'max |u| = {peak:.3g}' + ('' if k <= 1 else
-                                          f' (min/max of {k}-sample blocks)'), fontsize=9)
+                                          f' (band: min and max of {k}-sample blocks)'),
+                 fontsize=9)
     frac = 100.0 * np.asarray(sp['saturated_fraction'])
     axs.bar(list(LEG_NAMES), frac, color='C3')
     axs.set_ylim(0.0, max(1.0, 1.15 * float(frac.max())))
