@@ -461,6 +461,25 @@ def cmd_run(args):
     if args.record is not None:
         from stewart_platform.app.bag.bagio import prepare_output
         prepare_output(args.record, args.force, create=False)    # before anything starts
+    if args.log_dir is not None:
+        # the node logs are files this tool writes: the rules of every output directory
+        from stewart_platform.app.bringup.commands import NODE_NAMES, RECORDER
+        from stewart_sim.report import claim, prepare_out_dir
+        names = [f'{n}.log' for n in NODE_NAMES + (RECORDER,)]
+        logs = prepare_out_dir(args.log_dir, files=names, kind='logs', what='--log-dir')
+        for name in names:
+            claim(logs / name)
+    if cfg.sync:
+        # the trajectory node runs at the plant rate / N: refuse here, in the user's terms,
+        # what the node would refuse as its own rate_hz
+        from stewart_control.trajectory_node import PARAMS as TRAJECTORY_PARAMS
+        rate = 1.0 / (platform.control.sample_period * cfg.sync_every)
+        limit = next(p for p in TRAJECTORY_PARAMS if p.name == 'rate_hz').high
+        if rate > limit:
+            raise CommandError(f'--sync with the control period of {platform.name} '
+                               f'({platform.control.sample_period:g} s) puts the trajectory at '
+                               f'{rate:g} Hz, above the {limit:g} Hz it can run: give '
+                               f'--sync-every {math.ceil(rate / limit)} or more')
     if not args.json:
         until = f'{args.duration:g} s of sim time' if args.duration > 0 else 'Ctrl-C'
         print(f'stewart run: preset {platform.name}, mode {args.mode}, executor '
