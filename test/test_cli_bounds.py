@@ -112,6 +112,24 @@ def test_valid_param_and_namespace_get_as_far_as_starting(tmp_path):
     assert [r['status'] for r in got] == ['would start', 'would start'], got
 
 
+def test_run_outputs_and_rates_in_the_users_terms(tmp_path):
+    """``--log-dir`` never replaces a file stewart did not write; ``--sync`` with a preset whose
+    period would put the trajectory node above its rate limit is refused naming --sync-every.
+    """
+    logs = tmp_path / 'logs'
+    logs.mkdir()
+    (logs / 'plant_node.log').write_text('my notes')
+    fast = tmp_path / 'fast.yaml'
+    text = (REPO / 'config' / 'ubc_1997.yaml').read_text()
+    fast.write_text(text.replace('sample_period_s: 0.001', 'sample_period_s: 0.000002'))
+    got = run_driver([['run', '--log-dir', logs], ['run', '--sync', '--config', fast],
+                      ['run', '--log-dir', tmp_path / 'fresh']], tmp_path)
+    assert got[0]['status'] == 2 and 'plant_node.log' in got[0]['stderr'], got[0]
+    assert (logs / 'plant_node.log').read_text() == 'my notes'
+    assert got[1]['status'] == 2 and '--sync-every' in got[1]['stderr'], got[1]
+    assert got[2]['status'] == 'would start', got[2]
+
+
 def test_closed_stdout_is_not_an_error():
     """``stewart ... | head`` whose reader is gone: exit 0, nothing on stderr."""
     env = dict(os.environ, PYTHONPATH=str(REPO))

@@ -18,14 +18,17 @@ Subcommands::
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
     stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
     stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
+    stewart bag reindex BAG                  make a bag whose recorder was killed whole again
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
 radians). Poses are absolute in the base frame {b}; legs are A..F.
 
 Exit status: 0 success; 1 a valid question with a negative answer (``ik``: a leg outside the
-stroke; ``fk``: no convergence); 2 bad input (a bad number, a wrong count, a bad preset, an output
-directory that cannot be created): one line ``stewart: error: ...`` on stderr, no traceback.
+stroke; ``fk``: no convergence); 2 bad input (a bad number, a number out of its bounds, a wrong
+count, a bad preset, an output that may not be written): one line ``stewart: error: ...`` on
+stderr, no traceback; 3 an internal error (a bug), one line too. A closed standard output
+(``stewart ... | head``) ends a command quietly with status 0.
 """
 
 import argparse

@@ -28,6 +28,16 @@ received by the reader are written first (until none arrived for 0.1 s, at most 
 seconds; a second signal skips that), then the bag is closed (``metadata.yaml`` written: always
 readable after), and one line of per-topic counts is printed.
 
+A recorder that is killed loses at most about a second: the bag's writer flushes its mcap chunk
+(or commits sqlite3) at most a second after the first message in it, also while no message
+arrives, and refreshes ``metadata.yaml`` (:class:`.bagio.BagWriter`); ``stewart bag reindex``
+makes such a bag whole. A full disk (any write error) stops the recording: the bag keeps what
+was written before it, the recorder prints its counts and one line ``stewart bag record: error:
+recording stopped: ...``, exit status 1 (:data:`EXIT_FAILED`).
+
+The output follows the bag rules of :func:`.bagio.prepare_output` (checked before any ROS
+set-up): ``--force`` replaces only a bag that stewart wrote.
+
 No sample missed: a reader that matches a writer late misses its first samples for good (the
 project's writers keep 10), and a reader whose process is not scheduled for a while overflows the
 shared-memory queues. ``--wait-for TOPIC=N`` holds back the recorded ``/clock`` subscription until
