@@ -293,7 +293,9 @@ _RosYamlLoader.add_constructor('tag:yaml.org,2002:float', _construct_float)
 def _yaml_failure(label, exc):
     mark = getattr(exc, 'problem_mark', None) or getattr(exc, 'context_mark', None)
     where = f' at line {mark.line + 1}' if mark is not None else ''
-    return f'{label}: not valid YAML{where}'
+    problem = getattr(exc, 'problem', None)
+    why = f' ({" ".join(str(problem).split())[:100]})' if problem else ''
+    return f'{label}: not valid YAML{where}{why}'
 
 
 def _check_yaml_events(text, label, max_depth, max_scalars, error):

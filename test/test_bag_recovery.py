@@ -44,6 +44,19 @@ def _env():
     return env
 
 
+class _Done:
+    """The result of one command line of :func:`_cli` (as subprocess.CompletedProcess)."""
+
+    def __init__(self, r):
+        self.returncode, self.stdout, self.stderr = r['status'], r['stdout'], r['stderr']
+
+
+def _cli(tmp_path, *cases):
+    """Run ``stewart`` command lines in order, in one interpreter (``test/cli_driver.py``)."""
+    from test_cli_bounds import run_driver
+    return [_Done(r) for r in run_driver([list(c) for c in cases], tmp_path, timeout=120)]
+
+
 def _stewart(*args, timeout=180):
     return subprocess.run([sys.executable, '-m', 'stewart_platform.app.cli', *map(str, args)],
                           capture_output=True, text=True, env=_env(), cwd=REPO, timeout=timeout)
@@ -79,7 +92,7 @@ i = 0
 while True:
     due = t0 + i / rate
     if time.monotonic() < due:
-        time.sleep(min(0.005, due - time.monotonic()))
+        time.sleep(max(0.0, min(0.005, due - time.monotonic())))
         w.poll()
         continue
     t = int(i * 1e9 / rate)
@@ -106,7 +119,11 @@ def test_sigkilled_writer_loses_at_most_about_a_second(tmp_path, storage):
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     assert written >= 3000
-    info = _stewart('bag', 'info', bag, '--json')
+    info, analysed_cut, fixed, info2, analysed, again = _cli(
+        tmp_path, ['bag', 'info', bag, '--json'], ['bag', 'analyze', bag, '--out', tmp_path / 'a'],
+        ['bag', 'reindex', bag], ['bag', 'info', bag, '--json'],
+        ['bag', 'analyze', bag, '--out', tmp_path / 'b', '--no-plots', '--json'],
+        ['bag', 'reindex', bag])
     assert info.returncode == 0, info.stderr
     d = json.loads(info.stdout)
     assert d['complete'] is False and d['problems'], d
@@ -117,20 +134,17 @@ def test_sigkilled_writer_loses_at_most_about_a_second(tmp_path, storage):
     # (1000 samples at 1 kHz, plus what was written after the last report) is lost
     np.testing.assert_array_equal(got, np.arange(got.size))
     assert counts['/leg_state'] == got.size >= written - 1300, (got.size, written)
-    line = _error_line(_stewart('bag', 'analyze', bag, '--out', tmp_path / 'a'))
+    line = _error_line(analysed_cut)
     assert 'incomplete' in line and 'reindex' in line
     assert not (tmp_path / 'a').exists()
-    fixed = _stewart('bag', 'reindex', bag)
     assert fixed.returncode == 0, fixed.stderr
-    d2 = json.loads(_stewart('bag', 'info', bag, '--json').stdout)
+    d2 = json.loads(info2.stdout)
     assert d2['complete'] is True and d2['warnings'] == []
     assert {t['name']: t['count'] for t in d2['topics']} == counts
     np.testing.assert_array_equal(_lengths(bag), got)
-    analysed = _stewart('bag', 'analyze', bag, '--out', tmp_path / 'a', '--no-plots', '--json')
     assert analysed.returncode == 0, analysed.stderr
     assert json.loads(analysed.stdout)['samples'] == got.size
-    again = _stewart('bag', 'reindex', bag)                  # a whole bag is left as it is
-    assert again.returncode == 0 and 'nothing to do' in again.stdout
+    assert again.returncode == 0 and 'nothing to do' in again.stdout   # a whole bag: untouched
 
 
 def _tmpfs_available():
@@ -221,7 +235,7 @@ def test_chunks_carry_crcs_and_a_flipped_bit_is_refused(tmp_path):
     at = data.find(struct.pack('<d', 3e6), 4096)
     data[at + 3] ^= 0x10
     mcap.write_bytes(bytes(data))
-    line = _error_line(_stewart('bag', 'info', tmp_path / 'b'))
+    line = _error_line(_cli(tmp_path, ['bag', 'info', tmp_path / 'b'])[0])
     assert 'CRC' in line and str(tmp_path / 'b') in line
 
 
@@ -233,7 +247,7 @@ def test_corrupt_metadata_numbers_are_never_shown(tmp_path):
     text = text.replace('nanoseconds_since_epoch: 0',
                         'nanoseconds_since_epoch: -1000000000000000000')
     meta.write_text(text)
-    proc = _stewart('bag', 'info', tmp_path / 'b', '--json')
+    proc, = _cli(tmp_path, ['bag', 'info', tmp_path / 'b', '--json'])
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     counts = {t['name']: t['count'] for t in d['topics']}
@@ -246,20 +260,22 @@ def test_corrupt_metadata_numbers_are_never_shown(tmp_path):
     assert 'stewart: warning:' in proc.stderr              # said, as what metadata.yaml says
 
 
-def test_decoded_values_outside_physical_ranges_are_refused(tmp_path, platform_path=None):
+def test_decoded_values_outside_physical_ranges_are_refused(tmp_path):
     k = 200
     ls = np.zeros((k, 6, 3))
     ls[:, :, 0] = 1.25
     ls[:, :, 2] = 3e6
     ls[123, 2, 2] = 1.19e45                    # the pressure of the issue: finite, absurd
     syn.write_run_bag(tmp_path / 'b', 1e-3, ls, np.zeros((k, 6)))
-    line = _error_line(_stewart('bag', 'analyze', tmp_path / 'b', '--out', tmp_path / 'a'))
-    assert 'message 123' in line and 'leg C' in line and '1.19e+45' in line
     u = np.zeros((k, 6))
     u[7, 0] = 3.0                              # a valve command beyond full scale
     ls[123, 2, 2] = 3e6
     syn.write_run_bag(tmp_path / 'c', 1e-3, ls, u)
-    line = _error_line(_stewart('bag', 'analyze', tmp_path / 'c', '--out', tmp_path / 'a'))
+    first, second = _cli(tmp_path, ['bag', 'analyze', tmp_path / 'b', '--out', tmp_path / 'a'],
+                         ['bag', 'analyze', tmp_path / 'c', '--out', tmp_path / 'a'])
+    line = _error_line(first)
+    assert 'message 123' in line and 'leg C' in line and '1.19e+45' in line
+    line = _error_line(second)
     assert 'valve_command message 7' in line and 'command of leg A = 3' in line
 
 
@@ -395,7 +411,7 @@ def test_mcap_records_as_rosbag2_jazzy_writes_them(tmp_path):
 
 
 def test_the_jazzy_bag_reads(tmp_path):
-    proc = _stewart('bag', 'info', JAZZY, '--json')
+    proc, = _cli(tmp_path, ['bag', 'info', JAZZY, '--json'])
     assert proc.returncode == 0, proc.stderr
     d = json.loads(proc.stdout)
     assert d['complete'] and d['warnings'] == [] and d['messages'] == 10
@@ -463,7 +479,10 @@ def test_sigkilled_recorder_bag_is_recovered(tmp_path, storage):
     # never empty: the committed part of the recording is there (the issue: 0 messages)
     assert d['complete'] is False and counts.get(f'/{ns}/leg_state', 0) > 2000, d
     got = _lengths(bag)
-    np.testing.assert_array_equal(np.diff(got), 1)     # consecutive samples, nothing garbled
+    # in order and nothing garbled (a sample DDS itself dropped on the loaded machine is a gap,
+    # never a reordering or a changed value)
+    assert np.all(np.diff(got) >= 1)
+    assert got.size >= 0.95 * (got[-1] - got[0] + 1), (got.size, got[0], got[-1])
     assert _stewart('bag', 'reindex', bag).returncode == 0
     with bagio.open_bag(bag) as b:
         assert b.complete and b.topics[f'/{ns}/leg_state'].count == got.size

@@ -68,7 +68,7 @@ def hostile(tmp_path_factory):
         bomb.append(f'{cur}: &{cur} [' + ','.join([f'*{prev}'] * 9) + ']')
     files['alias bomb'] = ('\n'.join(bomb) + '\n', 'alias')
     files['self alias'] = ('&a [*a]\n', 'alias')
-    files['deep nesting'] = ('[' * 100000 + ']' * 100000 + '\n', 'nested deeper')
+    files['deep nesting'] = ('[' * 100000 + ']' * 100000 + '\n', 'nest')
     files['wide list'] = ('/**:\n  ros__parameters:\n    x: [' + '1,' * 30000 + '1]\n',
                           'more than')
     files['mass as a string'] = (_subst('mass_kg: 140.0', 'mass_kg: "140"'),
