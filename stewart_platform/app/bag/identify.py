@@ -42,7 +42,7 @@ import time
 
 import numpy as np
 
-from stewart_platform.app.argtypes import positive_float
+from stewart_platform.app.argtypes import bounded_float, bounded_int
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.analyze import (
     add_bag_out_options,
@@ -342,9 +342,10 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
         output without ``force``.
     """
     from stewart_sim import report
-    prepare_out_dir(out_dir, force, bag_path, create=False)
+    prepare_out_dir(out_dir, force, bag_path, create=False, files=FILES.values())
     t0 = time.perf_counter()
     with bagio.open_bag(bag_path) as bag:
+        bag.require_complete('bag identify')
         bag.require(['leg_state', 'valve_command'], namespace)
         run = read_run(bag, namespace, topics=('valve_command',))
     if 'valve_command' not in run:
@@ -355,7 +356,7 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
                           delay=delay_samples, fmin=fmin, fmax=fmax, nperseg=nperseg,
                           per_leg=per_leg, legs=legs)
     t_fit = time.perf_counter()
-    out = prepare_out_dir(out_dir, force, bag_path)
+    out = prepare_out_dir(out_dir, force, bag_path, files=FILES.values())
     files = {'data': FILES['data']}
     if plots:
         files.update(write_plots(out, result))
@@ -369,7 +370,7 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
     summary = report.json_safe(summary)
     report.write_json(out / FILES['data'], summary)
     if plots:
-        (out / FILES['report']).write_text(report_markdown(summary))
+        report.write_text(out / FILES['report'], report_markdown(summary))
     return summary
 
 
@@ -377,13 +378,17 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
 def configure_parser(parser):
     """Add the options of ``stewart bag identify`` to ``parser``."""
     add_bag_out_options(parser, 'identify.json, report.md and the PNGs')
-    parser.add_argument('--fmin', type=positive_float, default=BAND_HZ[0], metavar='HZ',
+    parser.add_argument('--fmin', type=bounded_float(1e-3, 1e4, 'Hz'),
+                        default=BAND_HZ[0], metavar='HZ',
                         help=f'lower edge of the fitted band (default {BAND_HZ[0]:g} Hz)')
-    parser.add_argument('--fmax', type=positive_float, default=BAND_HZ[1], metavar='HZ',
+    parser.add_argument('--fmax', type=bounded_float(1e-3, 1e4, 'Hz'),
+                        default=BAND_HZ[1], metavar='HZ',
                         help=f'upper edge of the fitted band (default {BAND_HZ[1]:g} Hz)')
-    parser.add_argument('--nperseg', type=int, default=NPERSEG, metavar='N',
+    parser.add_argument('--nperseg', type=bounded_int(16, 1 << 22), default=NPERSEG,
+                        metavar='N',
                         help=f'Welch segment length in samples (default {NPERSEG})')
-    parser.add_argument('--delay-samples', type=int, default=None, metavar='D',
+    parser.add_argument('--delay-samples', type=bounded_int(0, 1000), default=None,
+                        metavar='D',
                         help='samples from a leg_state to the application of the command '
                              "answering it (default: the preset's control.delay_samples)")
 

@@ -28,6 +28,16 @@ received by the reader are written first (until none arrived for 0.1 s, at most 
 seconds; a second signal skips that), then the bag is closed (``metadata.yaml`` written: always
 readable after), and one line of per-topic counts is printed.
 
+A recorder that is killed loses at most about a second: the bag's writer flushes its mcap chunk
+(or commits sqlite3) at most a second after the first message in it, also while no message
+arrives, and refreshes ``metadata.yaml`` (:class:`.bagio.BagWriter`); ``stewart bag reindex``
+makes such a bag whole. A full disk (any write error) stops the recording: the bag keeps what
+was written before it, the recorder prints its counts and one line ``stewart bag record: error:
+recording stopped: ...``, exit status 1 (:data:`EXIT_FAILED`).
+
+The output follows the bag rules of :func:`.bagio.prepare_output` (checked before any ROS
+set-up): ``--force`` replaces only a bag that stewart wrote.
+
 No sample missed: a reader that matches a writer late misses its first samples for good (the
 project's writers keep 10), and a reader whose process is not scheduled for a while overflows the
 shared-memory queues. ``--wait-for TOPIC=N`` holds back the recorded ``/clock`` subscription until
@@ -43,13 +53,15 @@ import signal
 import sys
 import time
 
-from stewart_platform.app.argtypes import nonnegative_float, standalone_main
+from stewart_platform.app.argtypes import bounded_float, namespace, standalone_main
 from stewart_platform.app.bag import bagio
 from stewart_platform.app.bag.bagio import BagError
 from stewart_platform.ros.dds import use_fastdds_profile
 from stewart_platform.ros.topics import PROJECT_TOPICS, message_class, project_types, resolve_topic
 
 PROG = 'stewart bag record'
+#: Exit status when recording stopped early (a full disk): the bag keeps what came before.
+EXIT_FAILED = 1
 #: Idle time that ends the drain after a stop request [s].
 DRAIN_IDLE_S = 0.1
 
@@ -62,16 +74,18 @@ def configure_parser(parser):
                              'default: every topic of the project)')
     parser.add_argument('--storage', choices=tuple(bagio.STORAGES), default='mcap',
                         help='storage plugin (default mcap)')
-    parser.add_argument('--namespace', default='', metavar='NS',
+    parser.add_argument('--namespace', default='', type=namespace, metavar='NS',
                         help='namespace of the platform (relative topics and /clock move to it)')
     parser.add_argument('--force', action='store_true', help='replace OUT if it exists')
     parser.add_argument('--use-sim-time', action='store_true',
                         help='log time from the ROS clock (/clock) instead of the system clock')
-    parser.add_argument('--duration', type=nonnegative_float, default=0.0, metavar='S',
-                        help='stop after S seconds of wall time (default 0: until Ctrl-C)')
+    parser.add_argument('--duration', type=bounded_float(0.0, 1e6, 's'), default=0.0,
+                        metavar='S', help='stop after S seconds of wall time (default 0: until '
+                                          'Ctrl-C)')
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='executor (default events: the EventsExecutor, spun with timeouts)')
-    parser.add_argument('--discovery-timeout', type=nonnegative_float, default=10.0, metavar='S',
+    parser.add_argument('--discovery-timeout', type=bounded_float(0.0, 3600.0, 's'),
+                        default=10.0, metavar='S',
                         help="wait this long for a publisher of a topic outside the project's "
                              'list, to learn its type (default 10)')
     parser.add_argument('--wait-for', nargs='+', type=_wait_for, default=None,
@@ -80,7 +94,8 @@ def configure_parser(parser):
                              '1) matched publishers, as the reader sees them (a lockstep '
                              'plant that counts its /clock subscribers then starts only once '
                              'the recorder hears every publisher: no sample missed)')
-    parser.add_argument('--drain', type=nonnegative_float, default=1.0, metavar='S',
+    parser.add_argument('--drain', type=bounded_float(0.0, 600.0, 's'), default=1.0,
+                        metavar='S',
                         help='after a stop request, keep writing what the reader already '
                              'received for at most S seconds (default 1)')
     return parser
@@ -89,22 +104,20 @@ def configure_parser(parser):
 def _wait_for(text):
     name, sep, n = text.partition('=')
     try:
-        count = int(n) if sep else 1
+        count = int(n) if sep and len(n) < 10 else (1 if not sep else -1)
     except ValueError:
         count = -1
-    if not name or count < 1:
-        raise argparse.ArgumentTypeError(f'{text!r} is not TOPIC or TOPIC=N with N >= 1')
+    if not name or not 1 <= count <= 1000:
+        raise argparse.ArgumentTypeError(f'{text!r} is not TOPIC or TOPIC=N with N in 1..1000')
     return name, count
 
 
 def _check_output(out, force):
-    """:class:`BagError` if ``out`` exists (without ``force``) or its directory does not."""
-    from pathlib import Path
-    p = Path(out)
-    if (p.exists() or p.is_symlink()) and not force:
-        raise BagError(f'{out} exists (use --force to replace it)')
-    if not p.parent.exists():
-        raise BagError(f'{out}: its directory {p.parent} does not exist')
+    """:class:`BagError` if a bag may not be written at ``out``: it exists (without
+    ``force``), it is not a bag that stewart wrote (``force`` or not), or its directory does not
+    exist (the rules of :func:`.bagio.prepare_output`; nothing is touched).
+    """
+    bagio.prepare_output(out, force, create=False)
 
 
 def _check_type(topic, msgtype):
@@ -187,6 +200,8 @@ class Recorder:
             self.writer = bagio.BagWriter(out, storage, force=force)
             self.counts = dict.fromkeys(self.topics, 0)
             self.received = 0
+            self.dropped = 0
+            self.failed = None
             self._system = not use_sim_time
             self._clock = self.node.get_clock()
             self._deep = qos.DEEP_READER
@@ -258,10 +273,18 @@ class Recorder:
         msgtype = self.types[topic]
 
         def on_message(data):
+            if self.failed is not None:
+                self.dropped += 1
+                return
             t_ns = time.time_ns() if self._system else self._clock.now().nanoseconds
-            if counts[topic] == 0:
-                writer.add_topic(topic, msgtype, qos=self._offered_qos(topic))
-            writer.write(topic, t_ns, data)
+            try:
+                if counts[topic] == 0:
+                    writer.add_topic(topic, msgtype, qos=self._offered_qos(topic))
+                writer.write(topic, t_ns, data)
+            except OSError as exc:      # disk full (or another write error): stop recording
+                self.failed = exc
+                self.dropped += 1
+                return
             counts[topic] += 1
             self.received += 1
         return on_message
@@ -270,18 +293,41 @@ class Recorder:
         """Record until ``until()``; then drain (see the module docstring) for ``drain_s``."""
         if self.wait_for:
             self.wait_ready(until)
-        while self.context.ok() and not until():
+        while self.context.ok() and not until() and self.failed is None:
             self.executor.spin_once(timeout_sec=0.05)
+            self._poll()
+        if self.failed is not None:
+            return
         end = time.monotonic() + drain_s
         last, idle_since = self.received, time.monotonic()
         while self.context.ok() and time.monotonic() < end and \
                 not (drain_until is not None and drain_until()):
             self.executor.spin_once(timeout_sec=0.02)
+            if self.failed is not None:
+                return
             now = time.monotonic()
             if self.received != last:
                 last, idle_since = self.received, now
             elif now - idle_since >= DRAIN_IDLE_S:
                 break
+
+    def _poll(self):
+        """Flush the bag's open chunk (or commit) when it is old enough: a killed recorder
+        loses at most about a second.
+        """
+        try:
+            self.writer.poll()
+        except OSError as exc:
+            self.failed = exc
+
+    def failure(self):
+        """One line on why recording stopped early (``None`` when it did not)."""
+        if self.failed is None:
+            return None
+        from stewart_platform.app.argtypes import describe_error
+        return (f'recording stopped: {describe_error(self.failed)}; {sum(self.counts.values())} '
+                f'messages before it are kept in {self.out}, {self.dropped} received after it '
+                'were dropped')
 
     def summary(self):
         """One line: the bag and the count of each topic."""
@@ -303,11 +349,18 @@ class Recorder:
         self._rclpy.try_shutdown(context=self.context)
 
     def close(self):
-        """Close the bag (``metadata.yaml``) and the node."""
+        """Close the bag (``metadata.yaml``) and the node; a bag that cannot be finished (the
+        disk is full) keeps what was written (:meth:`failure` says so).
+        """
         try:
             if self.writer is not None:
                 writer, self.writer = self.writer, None
-                writer.close()
+                try:
+                    writer.close()
+                except OSError as exc:
+                    self.failed = self.failed or exc
+                if writer.failed is not None and self.failed is None:
+                    self.failed = writer.failed
         finally:
             self._teardown()
 
@@ -346,6 +399,10 @@ def record(args, stop=None):
         finally:
             rec.close()
         print(rec.summary(), flush=True)
+        failure = rec.failure()
+        if failure is not None:
+            print(f'{PROG}: error: {failure}', file=sys.stderr, flush=True)
+            return EXIT_FAILED
         return 0
     finally:
         for sig, old in previous.items():
@@ -353,7 +410,10 @@ def record(args, stop=None):
 
 
 def command(args):
-    """``stewart bag record``: returns the exit status; :class:`BagError` for bad input."""
+    """``stewart bag record``: returns the exit status; :class:`BagError` for bad input (the
+    output is checked before any ROS set-up).
+    """
+    _check_output(args.out, args.force)
     return record(args)
 
 
