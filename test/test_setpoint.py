@@ -172,7 +172,8 @@ def test_a_lone_far_stamp_is_rejected_and_never_locks_the_input_out():
 
 def test_a_stream_on_another_clock_is_restamped_on_arrival():
     """Wall-clock stamps (1.8e9 s) while the node runs on sim time (50 s): the first
-    foreign_after - 1 are rejected, then every pose is accepted at its arrival time."""
+    foreign_after - 1 are rejected, then every pose is accepted at its arrival time.
+    """
     sp = StampPolicy(tolerance_s=0.5, foreign_after=3)
     wall, sim = 1_797_492_946 * S, 49 * S
     kinds = []
@@ -209,7 +210,8 @@ def _stream(rate_hz, duration_s, phase_ns=0, f_hz=1.0, amp=0.05):
 
 def _play(method, t_knots, q_knots, ticks_ns, check=True):
     """Feed knots as a sim-time publisher would (each seen at the first tick at or after its
-    stamp) and evaluate at every tick; returns (K, 6) poses and the playout."""
+    stamp) and evaluate at every tick; returns (K, 6) poses and the playout.
+    """
     pl = PosePlayout(method, 1e-3)
     out, j = [], 0
     for t in ticks_ns:
@@ -345,7 +347,8 @@ def test_guard_clips_into_the_margin():
 
 def _run_gate(gate, targets, measured, every=1, t0_ns=0):
     """A sample per row of ``targets`` (a new setpoint every ``every`` samples, sent before
-    the sample, as lockstep does); returns the law's setpoints (K, 6)."""
+    the sample, as lockstep does); returns the law's setpoints (K, 6).
+    """
     out = []
     for k, sp in enumerate(targets):
         if k % every == 0:
@@ -396,7 +399,8 @@ def test_guard_fades_in_from_the_held_lengths():
     out = _run_gate(gate, np.array([home] * 400), sagged, t0_ns=MS)
     assert g.counts['engages'] == 1
     n = int(0.2 / 1e-3)
-    assert np.all(np.abs(out[:n - 1] - home) > 0) and np.array_equal(out[n:], np.tile(home, (400 - n, 1)))
+    assert np.all(np.abs(out[:n - 1] - home) > 0)
+    assert np.array_equal(out[n:], np.tile(home, (400 - n, 1)))
     vel = np.diff(np.vstack([sagged, out]), axis=0) / 1e-3
     assert np.max(np.abs(vel)) <= 1.5 * 0.03 / 0.2 * 1.01    # the smoothstep's peak slope
     assert np.all(np.diff(out[:n, 0]) >= 0)                  # monotone, no overshoot
