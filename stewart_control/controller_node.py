@@ -16,6 +16,23 @@ defaults to the preset's gain for the law (``control.kp_p_only_per_m2`` or
 ``control.kp_pressure_feedback_per_m2``); ``kq_m2ps`` to the valve's flow gain just outside the
 lap at the static pressure at home (as the x-sine experiment uses).
 
+Stable gains only: ``kp_per_m2`` above the law's stable limit by the linear analysis
+(:func:`stewart_control.gain_limits.stable_kp_max`: every oil-spring mode of the platform, the
+sampled loop with the valve and the delay, inside the valve's lap) is refused at start (exit
+status 2, one line) and at run time. When the preset's gain for the law is above the limit (plain
+P on this platform), the default is half the limit, and the node says so at start.
+
+The setpoint guard (:class:`stewart_control.setpoint.SetpointGuard`), whoever publishes the
+setpoint: a ``leg_length_setpoint`` with a leg outside the stroke ``[l_min, l_max]`` is refused
+(``stroke``, counted on diagnostics; the previous setpoint stays); a leg within
+``stroke_margin_m`` of an end is clipped to the margin; a setpoint that changes faster than
+``max_setpoint_velocity_mps`` or ``max_setpoint_acceleration_mps2`` (over the samples since the
+previous one) is followed through a rate limiter until caught up. When the law goes from
+holding to tracking, or the loop resumes (the node's time jumped back, or advanced more than
+``resume_gap_s`` between two samples: a stopped and continued controller, a restarted plant),
+and the setpoint is more than ``engage_threshold_m`` away, the law's setpoint fades from where
+it is (the held, or the measured, lengths) to the setpoint over ``engage_time_s``.
+
 Every ``leg_state`` sample is answered by exactly one ``valve_command`` (also when a leg faults:
 the law puts a leg with a non-finite measurement at null, ``u = 0``). A ``leg_state`` of the
 wrong length or layout is rejected and not answered.
@@ -56,15 +73,17 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from stewart_control.feedforward import friction
+from stewart_control.gain_limits import default_kp, stable_kp_max
 from stewart_control.laws import LAW_NAMES, make_law
-from stewart_control.setpoint import SetpointGate
+from stewart_control.setpoint import SetpointGate, SetpointGuard
 from stewart_platform.conventions import LEG_NAMES
-from stewart_platform.errors import InputError, ParameterError
+from stewart_platform.errors import InputError, ParameterError, StewartError
 from stewart_platform.hydraulics import home_pressure, operating_point, static_pressures
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.ros import qos, runtime
@@ -98,14 +117,40 @@ PARAMS = (
     Param('sync_timeout_s', 'float', 0.5, 's', 0.0, 60.0, low_open=True,
               description='wall-clock wait for a new setpoint with sync_setpoints before the '
                           'latest one is used (keep it below command_timeout_s of the plant)'),
+    # -- the setpoint guard (stewart_control.setpoint.SetpointGuard) --
+    Param('stroke_margin_m', 'float', 0.005, 'm', 0.0, 0.1,
+              description='setpoints are clipped to the stroke less this margin at each end; '
+                          'outside the stroke they are refused'),
+    Param('max_setpoint_velocity_mps', 'float', 1.0, 'm/s', 0.0, 100.0,
+              description='largest leg velocity of the tracked setpoint; faster changes are '
+                          'rate limited (0: no limit)'),
+    Param('max_setpoint_acceleration_mps2', 'float', 200.0, 'm/s^2', 0.0, 1e5,
+              description='largest leg acceleration of the tracked setpoint; faster changes '
+                          'are rate limited (0: no limit)'),
+    Param('engage_time_s', 'float', 1.0, 's', 0.0, 60.0,
+              description='fade-in from the held or measured lengths to the setpoint when the '
+                          'loop engages or resumes (0: none)'),
+    Param('engage_threshold_m', 'float', 0.001, 'm', 0.0, 1.0,
+              description='largest jump of the setpoint on engaging or resuming without a '
+                          'fade-in'),
+    Param('resume_gap_s', 'float', 0.1, 's', 0.0, 60.0, low_open=True,
+              description='ROS-time gap between two leg_state samples that counts as a '
+                          'resumed loop (a stopped process, a restarted plant)'),
 )
+#: The guard's run-time parameters, in SetpointGuard.set_limits order.
+GUARD_PARAMS = ('stroke_margin_m', 'max_setpoint_velocity_mps', 'max_setpoint_acceleration_mps2',
+                'engage_time_s', 'engage_threshold_m', 'resume_gap_s')
+
+
+def _preset_kp(platform, law):
+    ctl = platform.control
+    return float(ctl.kp_p_only if law == 'p' else ctl.kp_pressure_feedback)
 
 
 def _defaults(platform, values, name):
     if name == 'kp_per_m2':
-        ctl = platform.control
-        return {name: float(ctl.kp_p_only if values['law'] == 'p'
-                            else ctl.kp_pressure_feedback)}
+        kp, _ = default_kp(platform, values['law'], _preset_kp(platform, values['law']))
+        return {name: kp}
     if name == 'kq_m2ps':
         p_c0 = home_pressure(platform, legs='exact')
         return {name: float(operating_point(platform, p_c0).k_q_outside_lap)}
@@ -125,6 +170,8 @@ class ControllerNode(Node):
         prm = self.params
         self.platform = prm.platform
         self.executor_kind = prm['executor']
+        self.kp_limit = stable_kp_max(self.platform, prm['law'])
+        self._check_kp(prm['kp_per_m2'], ParameterError)
         options = {}
         if prm['law'] == 'model_based':
             options = {'kq': prm['kq_m2ps'], 'kff': prm['kff']}
@@ -134,8 +181,12 @@ class ControllerNode(Node):
             raise ParameterError(f'parameter law: {exc}', name='law') from None
         self.model_based = prm['law'] == 'model_based'
         self.sync = prm['sync_setpoints']
+        geo = self.platform.geometry
+        self.guard = SetpointGuard(geo.l_min, geo.l_max,
+                                   period_s=self.platform.control.sample_period)
+        self.guard.set_limits(*(prm[n] for n in GUARD_PARAMS))
         self.gate = SetpointGate(prm['setpoint_timeout_s'], self.sync, prm['sync_every_n'],
-                                 prm['sync_timeout_s'], self.model_based)
+                                 prm['sync_timeout_s'], self.model_based, guard=self.guard)
         self.command = np.zeros(6)
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
@@ -153,11 +204,38 @@ class ControllerNode(Node):
             self.create_timer(min(0.01, prm['sync_timeout_s'] / 4.0), self._on_sync_timer,
                               clock=steady)
         self.create_timer(prm['diagnostics_period_s'], self._publish_diag, clock=steady)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False), post_callback=self._on_time_jump)
+        limit = 'not analysed' if self.kp_limit is None else f'stable below {self.kp_limit:.4g}'
         self.get_logger().info(f'controller_node: law {self.law.name}, kp = {self.law.kp:g} '
-                               f'1/m^2, sync_setpoints {self.sync}')
+                               f'1/m^2 ({limit}), sync_setpoints {self.sync}')
+        preset = _preset_kp(self.platform, prm['law'])
+        if 'kp_per_m2' not in self._parameter_overrides and self.law.kp != preset:
+            self.get_logger().warning(
+                f"controller_node: the preset's gain {preset:g} 1/m^2 for law {self.law.name} "
+                f'is above its stable limit {self.kp_limit:.4g} 1/m^2 on this platform; using '
+                f'{self.law.kp:.4g}')
 
     # -- parameters ---------------------------------------------------------------------------
+    def _check_kp(self, kp, error):
+        """Refuse a gain above the stable limit (``error``: the exception class to raise)."""
+        if self.kp_limit is not None and kp > self.kp_limit:
+            raise error(f'parameter kp_per_m2 = {kp:g} 1/m^2 is above the stable limit '
+                        f'{self.kp_limit:.4g} 1/m^2 of law {self.params["law"]} on this platform '
+                        '(linear analysis of every oil-spring mode inside the valve lap, '
+                        f'stewart_control.gain_limits); allowed [0, {self.kp_limit:.4g}] 1/m^2',
+                        **({'name': 'kp_per_m2', 'value': kp,
+                            'allowed': f'[0, {self.kp_limit:.4g}] 1/m^2'}
+                           if error is ParameterError else {}))
+
     def _on_gains(self, changed):
+        if 'kp_per_m2' in changed:
+            self._check_kp(changed['kp_per_m2'], ValueError)
+        limits = [k for k in GUARD_PARAMS if k in changed]
+        if limits:
+            values = {k: changed.get(k, self.params[k]) for k in GUARD_PARAMS}
+            self.guard.set_limits(*(values[k] for k in GUARD_PARAMS))
         gains = {GAIN_PARAMS[k]: v for k, v in changed.items() if k in GAIN_PARAMS}
         unknown = [k for k in gains if k not in self.law.gain_names]
         if unknown:
@@ -171,10 +249,16 @@ class ControllerNode(Node):
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
 
+    def _on_time_jump(self, jump):
+        self.counts['time jumps'] += 1
+        self.get_logger().warning('controller_node: the clock jumped back; the loop resumes '
+                                  '(fade-in from the measured lengths)',
+                                  throttle_duration_sec=1.0)
+
     def _on_setpoint(self, msg):
         try:
-            sp = ros_io.read_leg_vector(msg)
-        except ros_io.MessageError as exc:
+            sp = self.guard.check(ros_io.read_leg_vector(msg))
+        except (ros_io.MessageError, StewartError) as exc:
             self.rejects.reject('leg_length_setpoint', exc)
             return
         self.counts['setpoints'] += 1
@@ -251,6 +335,10 @@ class ControllerNode(Node):
             values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
         if self.gate.latched is not None:
             values['held lengths [m]'] = self.gate.latched
+        if self.kp_limit is not None:
+            values['stable kp limit [1/m^2]'] = self.kp_limit
+        values['engaging'] = self.guard.engaging
+        values.update({f'setpoint {k}': v for k, v in self.guard.counts.items() if v})
         values.update(dict(self.counts))
         values.update({k: v for k, v in self.gate.counts.items() if v})
         values.update(self.rejects.values())

@@ -41,6 +41,28 @@ def leg_velocities(platform, poses, twists):
     return np.einsum('nij,nj->ni', jac.reshape(-1, 6, 6), np.reshape(twists, (-1, 6)))
 
 
+def pose_rates_of_twist(pose, twist):
+    """Pose-coordinate rates (6,) [m/s, rad/s] of a twist (v, omega) (6,) in {b} at ``pose``.
+
+    The inverse of :func:`stewart_platform.dynamics.euler_rates_to_twist`'s map:
+    ``omega = phi_dot x'' + theta_dot y' + psi_dot z`` (``R = Rz(psi) Ry(theta) Rx(phi)``),
+    solved for the roll, pitch and yaw rates (singular at pitch +/-90 deg).
+
+    :raises InputError: on a bad shape or a singular attitude.
+    """
+    q = np.asarray(pose, dtype=np.float64).reshape(6)
+    nu = np.asarray(twist, dtype=np.float64).reshape(6)
+    theta, psi = q[4], q[5]
+    cth, sth, cps, sps = np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    e = np.column_stack([[cps * cth, sps * cth, -sth], [-sps, cps, 0.0], [0.0, 0.0, 1.0]])
+    if abs(cth) < 1e-9:
+        raise InputError(f'pitch {theta!r} rad: the Euler rates are singular')
+    out = np.empty(6)
+    out[:3] = nu[:3]
+    out[3:] = np.linalg.solve(e, nu[3:])
+    return out
+
+
 def friction(platform, leg_rates):
     """Friction force the leg must overcome at ``leg_rates`` (N, 6) [N] (eq. 21's friction term).
 

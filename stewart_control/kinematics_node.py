@@ -4,64 +4,96 @@
 
 Topics (relative names; ``msg_docs/`` has the details):
 
-* subscribes ``pose_command`` (PoseStamped in ``frame_id``, default ``stewart_base``) and
-  ``leg_state`` (Float64MultiArray (6, 3));
+* subscribes ``pose_command`` (PoseStamped in ``frame_id``, default ``stewart_base``), with
+  either reliability (:class:`stewart_platform.ros.inputs.AnyQos`), optionally
+  ``pose_command_velocity`` (TwistStamped) and ``pose_command_acceleration`` (AccelStamped),
+  ``leg_state`` (Float64MultiArray (6, 3)) and, under ``use_sim_time``, ``/clock``;
 * publishes ``leg_length_setpoint`` (Float64MultiArray (6,)), optionally
   ``leg_force_feedforward`` (Float64MultiArray (6, 2), ``publish_feedforward``),
   ``platform_pose_estimate`` (PoseStamped) and ``diagnostics``.
 
-Inverse kinematics, per accepted ``pose_command``:
+The contract for cueing nodes (rates, QoS, stamps, the lockstep recipe) is ``docs/cueing.md``.
+
+Each ``pose_command``:
 
 1. The pose is checked (:func:`stewart_platform.ros.messages.read_pose`: frame, finite values,
-   quaternion within 1e-3 of unit norm, then normalised) and its stamp must be newer than the
-   last accepted one (a zero stamp means "now": the node's ROS time is used).
-2. Leg lengths by eq. 1 (:func:`stewart_platform.kinematics.leg_lengths`); every leg must be
-   inside ``[l_min + workspace_margin_m, l_max - workspace_margin_m]``.
-3. Rate limits on the leg-length setpoint, between successive accepted commands ``dt`` apart
-   (their stamps; ``dt`` capped at :data:`LIMITER_MAX_DT_S`): the step is taken along the straight
-   line in leg space towards the target, at a speed (largest leg) no more than
-   ``max_leg_velocity_mps``, no more than the braking speed (about ``sqrt(2 a_max e)``, see
-   :class:`stewart_control.setpoint.RateLimiter`) for the remaining largest error ``e`` once a
-   limit acts, and with the change of the leg-velocity vector no more than
-   ``max_leg_acceleration_mps2 dt`` (largest leg). 0 disables a limit. When no limit acts, the
-   setpoint is exactly the IK of the pose; when one acts, the setpoint lags the command (counted
-   and reported on diagnostics) and may overshoot a stopped target by about ``a_max dt^2``.
+   quaternion within 1e-3 of unit norm, then normalised).
+2. Its stamp goes through the rules of :class:`stewart_control.setpoint.StampPolicy` against
+   this node's clock (sim or wall): 0 means now; within ``stamp_tolerance_s`` it is used as it
+   is; a lone stamp farther away is rejected (``stale`` / ``future``); ``foreign_clock_after``
+   in a row with one offset are a stream on another clock, restamped with their arrival time;
+   an own stamp not newer than the last accepted is rejected (``order``). A jump of this node's
+   clock backwards (a restarted simulation; rclpy's time-jump callback) resets the rules.
+3. Every leg of its inverse kinematics (eq. 1) must be inside
+   ``[l_min + workspace_margin_m, l_max - workspace_margin_m]`` (else rejected,
+   ``workspace``).
 
-A rejected pose (malformed, wrong frame, out of order, unreachable) does not change the setpoint:
-the node republishes the last valid setpoint (and feed-forward), so the controller keeps holding
-it (design choice: hold the last valid setpoint rather than go stale), and reports the reason
-on diagnostics. Before the first valid pose nothing is published (the controller then holds the
-measured lengths).
+``interpolation`` (read-only) decides what the setpoints are:
 
-Feed-forward (``publish_feedforward``, for the ``model_based`` law): the pose rates and
-accelerations are backward differences of successive accepted command poses
-(``q_dot_k = (q_k - q_{k-1}) / dt``, angle differences wrapped to (-pi, pi];
-``q_ddot_k = (q_dot_k - q_dot_{k-1}) / dt``; zero for the first command and after a gap longer
-than ``LIMITER_MAX_DT_S``), so the velocity lags by half a command interval and the acceleration
-by one. The leg forces are the inverse dynamics (eq. 13/14, leg model ``feedforward_legs``) of
-that motion, and the desired leg velocities ``J(q) nu``; published before the setpoint.
+* ``'cubic'`` (default), ``'linear'`` or ``'hold'``: the accepted poses are knots of a
+  :class:`stewart_control.setpoint.PosePlayout`, played out at every control tick: each
+  ``/clock`` message under ``use_sim_time`` (one per plant sample), each ``leg_state`` on the
+  wall clock. Per tick: the pose at the playout time (one input interval behind, none for a
+  stream at the control rate: then the setpoint of tick ``k`` is exactly the IK of the pose
+  stamped ``t_k``), its IK clipped to the stroke less the margin, the rate limits (below) with
+  ``dt`` = the tick interval, one ``leg_length_setpoint``. Before the first pose nothing is
+  published (the controller holds the measured lengths). A tick whose pose has not arrived yet
+  (the stream is on time but behind this node) waits for it, at most ``pose_wait_s`` of wall
+  time, while the stream is live: in lockstep with the controller's ``sync_setpoints`` that
+  makes a stream stamped on the sim-time grid deterministic at its own rate. A new tick
+  answers a waiting one first. No pose for ``pose_timeout_s`` (wall): the stream stopped, the
+  playout settles on the last pose and holds it.
+* ``'none'``: one setpoint per accepted pose (rate limited between poses, ``dt`` their
+  stamps' difference); a rejected pose republishes the last valid setpoint (and feed-forward).
 
-Forward kinematics, per ``leg_state``: Newton-Raphson warm-started from the previous converged
-estimate (:func:`stewart_platform.kinematics.forward_kinematics`); a converged estimate is
-published, stamped with the node's ROS time (under ``use_sim_time``: the plant's sample time);
-iterations, residual, convergence and the Jacobian's condition number are on diagnostics.
+Rate limits on the setpoint (``max_leg_velocity_mps``, ``max_leg_acceleration_mps2``; 0
+disables): the step is taken along the straight line in leg space towards the target, at a
+speed (largest leg) no more than ``max_leg_velocity_mps``, no more than the braking speed for
+the remaining error once a limit acts, and with the change of the leg-velocity vector no more
+than ``max_leg_acceleration_mps2 dt`` (:class:`stewart_control.setpoint.RateLimiter`; ``dt``
+capped at :data:`LIMITER_MAX_DT_S`). When no limit acts, the setpoint is exactly the IK of the
+pose; when one acts, the setpoint lags (counted and reported).
+
+Feed-forward (``publish_feedforward``, for the ``model_based`` law): the leg forces of the
+commanded motion by inverse dynamics (eq. 13/14, leg model ``feedforward_legs``) and the
+desired leg velocities ``J(q) nu``, published before each setpoint. The motion's rates: per tick
+the playout's derivatives; with ``'none'`` backward differences of successive accepted poses
+(zero for the first and after a gap longer than ``LIMITER_MAX_DT_S``). A
+``pose_command_velocity`` (twist of {p} in {b}, stamped like its pose) gives the playout its
+tangent at that pose; a ``pose_command_acceleration`` replaces the playout's acceleration in
+the feed-forward between the previous pose and that one.
+
+Forward kinematics, per ``leg_state`` (``estimate_pose``): Newton-Raphson warm-started from the
+previous converged estimate (:func:`stewart_platform.kinematics.forward_kinematics`); a
+converged estimate is published, stamped with the node's ROS time; iterations, residual,
+convergence and the Jacobian's condition number are on diagnostics.
 
 Start::
 
-    python -m stewart_control.kinematics_node --ros-args -p publish_feedforward:=true
+    python -m stewart_control.kinematics_node --ros-args -p use_sim_time:=true
 """
 
 import collections
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
-from rclpy.clock import Clock, ClockType
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from rclpy.clock import Clock, ClockChange, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64MultiArray
 
-from stewart_control.setpoint import LIMITER_MAX_DT_S, RateLimiter
+from stewart_control.feedforward import pose_rates_of_twist
+from stewart_control.setpoint import (
+    LIMITER_MAX_DT_S,
+    PLAYOUT_METHODS,
+    PosePlayout,
+    RateLimiter,
+    StampPolicy,
+)
 from stewart_platform.dynamics import euler_rates_to_twist, inverse_dynamics, pack_params
 from stewart_platform.errors import StewartError, WorkspaceError
 from stewart_platform.kinematics import (
@@ -73,11 +105,14 @@ from stewart_platform.kinematics import (
     jacobian,
     leg_lengths,
 )
+from stewart_platform.ros import inputs, qos, runtime
 from stewart_platform.ros import messages as ros_io
-from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.rotations import wrap_angle
 from stewart_platform.schema import Param
+
+#: Values of ``interpolation``: ``'none'`` (a setpoint per pose) and the playout methods.
+INTERPOLATIONS = ('none',) + PLAYOUT_METHODS
 
 PARAMS = (
     Param('workspace_margin_m', 'float', 0.0, 'm', 0.0, 1.0,
@@ -100,6 +135,32 @@ PARAMS = (
               description='forward kinematics tolerance on the leg-length residual'),
     Param('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
               description='forward kinematics Newton iteration cap'),
+    # -- the pose input (docs/cueing.md) --
+    Param('interpolation', 'string', 'cubic', read_only=True, choices=INTERPOLATIONS,
+              description="setpoints at every control tick from the poses played out 'cubic' "
+                          "(Hermite), 'linear' or 'hold', or 'none': one setpoint per pose"),
+    Param('max_interpolation_delay_s', 'float', 0.1, 's', 0.0, 1.0, read_only=True,
+              description='largest playout delay (one input interval; 50 ms at 20 Hz)'),
+    Param('stamp_tolerance_s', 'float', 0.5, 's', 0.0, 3600.0, low_open=True, read_only=True,
+              description="largest |stamp - now| of a pose stamp on this node's clock; "
+                          'farther: rejected (stale / future), or restamped on arrival once '
+                          'the stream is on another clock'),
+    Param('foreign_clock_after', 'int', 3, 'poses', 1, 1000, read_only=True,
+              description='consecutive far stamps with one offset that make a stream on '
+                          'another clock'),
+    Param('pose_wait_s', 'float', 0.25, 's', 0.0, 10.0,
+              description="wall-clock wait of a control tick for its pose while the stream "
+                          "is live (keep it below the controller's sync_timeout_s; 0: never "
+                          'wait)'),
+    Param('pose_timeout_s', 'float', 0.5, 's', 0.0, 3600.0, low_open=True,
+              description='wall-clock time without a pose after which the stream counts as '
+                          'stopped (the last pose is held)'),
+    Param('pose_command_reliability', 'string', 'auto', read_only=True, choices=inputs.MODES,
+              description="QoS reliability of the pose_command subscription: 'auto' takes "
+                          'RELIABLE and BEST_EFFORT publishers'),
+    Param('feedforward_topics', 'bool', True, read_only=True,
+              description='subscribe pose_command_velocity (TwistStamped) and '
+                          'pose_command_acceleration (AccelStamped)'),
 )
 
 
@@ -118,11 +179,29 @@ class KinematicsNode(Node):
         self.geometry = self.platform.geometry
         self.frame_id = prm['frame_id']
         self.executor_kind = prm['executor']
+        self.period_s = float(self.platform.control.sample_period)
+        self.period_ns = int(round(self.period_s * 1e9))
         self.home = np.array(self.geometry.home_pose, dtype=np.float64)
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.interpolation = prm['interpolation']
+        self.per_tick = self.interpolation != 'none'
         self.limiter = RateLimiter()
+        self.stamps = StampPolicy(prm['stamp_tolerance_s'], prm['foreign_clock_after'])
+        self.playout = PosePlayout('cubic' if not self.per_tick else self.interpolation,
+                                   self.period_s, prm['max_interpolation_delay_s'])
         self.setpoint = None
         self.force_ff = None            # (6, 2) last feed-forward: force [N], l_dot_d [m/s]
-        self.last_stamp_ns = None
+        self.last_stamp_ns = None       # 'none': time of the last accepted pose
+        self.measured = None            # (6,) last measured leg lengths [m]
+        self.last_tick_ns = None
+        self.pending = None             # (t_ns, wall) a tick waiting for its pose
+        self.last_pose_wall = None
+        self.stream = 'none'            # 'none', 'live', 'stopped'
+        self._warmup_timed_out = False
+        self._just_reset = False
+        self._rates = {}                # raw stamp -> twist (6,) of pose_command_velocity
+        self._accels = {}               # raw stamp -> twist_dot (6,)
+        self._knot_stamps = collections.OrderedDict()   # knot time -> the stamp it came with
         self._prev_pose = None
         self._prev_rate = np.zeros(6)
         self.fk = None                  # last FKResult
@@ -144,12 +223,31 @@ class KinematicsNode(Node):
         self.pub_estimate = self.create_publisher(PoseStamped, 'platform_pose_estimate',
                                                   qos.POSE)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
-        self.create_subscription(PoseStamped, 'pose_command', self._on_pose, qos.POSE_COMMAND)
-        if prm['estimate_pose']:
+        self.sub_pose = inputs.AnyQos(self, PoseStamped, 'pose_command', self._on_pose,
+                                      prm['pose_command_reliability'], key=inputs.pose_key)
+        if prm['feedforward_topics']:
+            self.sub_velocity = inputs.AnyQos(self, TwistStamped, 'pose_command_velocity',
+                                              self._on_velocity,
+                                              prm['pose_command_reliability'])
+            self.sub_acceleration = inputs.AnyQos(self, AccelStamped,
+                                                  'pose_command_acceleration',
+                                                  self._on_acceleration,
+                                                  prm['pose_command_reliability'])
+        self.tick_source = None
+        if self.per_tick:
+            self.tick_source = '/clock' if self.sim_time else 'leg_state'
+        if prm['estimate_pose'] or self.tick_source == 'leg_state':
             self.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state,
                                      qos.LOOP)
+        if self.tick_source == '/clock':
+            self.create_subscription(ClockMsg, '/clock', self._on_clock, qos.CLOCK)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wait_timer = self.create_timer(0.002, self._on_wait_timer, clock=steady,
+                                             autostart=False)
         self.create_timer(prm['diagnostics_period_s'], self._publish_diag, clock=steady)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=True), post_callback=self._on_time_jump)
 
     def _warm_up(self):
         """Compile / load every kernel now, not on the first message."""
@@ -157,7 +255,46 @@ class KinematicsNode(Node):
         forward_kinematics(self.geometry, lengths, guess=self.home.copy())
         jacobian(self.geometry, self.home)
         self._feedforward(self.home, 0.0)
+        self._feedforward_of(self.home, np.zeros(6), np.zeros(6))
+        pose_rates_of_twist(self.home, np.zeros(6))
         self._prev_pose, self._prev_rate = None, np.zeros(6)
+
+    def _now_ns(self):
+        return self.get_clock().now().nanoseconds
+
+    # -- time ----------------------------------------------------------------------------------
+    def _on_time_jump(self, jump):
+        if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED,
+                                 ClockChange.ROS_TIME_DEACTIVATED) or \
+                jump.delta.nanoseconds < 0:
+            self._time_reset('the clock jumped back' if jump.delta.nanoseconds < 0 else
+                             'the clock changed')
+
+    def _time_reset(self, why):
+        """A jump of this node's time: forget the stamps and the playout (not the setpoint:
+        the rate limiter goes on from it, or from the measured lengths when known).
+
+        The jump callback and the ``/clock`` ticks may both see one jump: a second reset before
+        any pose or tick is processed does nothing.
+        """
+        if self._just_reset:
+            return
+        self._just_reset = True
+        self.counts['time jumps'] += 1
+        self.stamps.reset()
+        self.playout.reset()
+        self.last_stamp_ns = None
+        self.last_tick_ns = None
+        self.pending = None
+        self._warmup_timed_out = False
+        self._rates.clear()
+        self._accels.clear()
+        self._prev_pose, self._prev_rate = None, np.zeros(6)
+        if self.measured is not None:
+            self.limiter.reset()
+            self.limiter.prev = self.measured.copy()
+        self.get_logger().warning(f'kinematics_node: {why}; the pose stamps and the playout '
+                                  'start again', throttle_duration_sec=1.0)
 
     # -- inverse kinematics -------------------------------------------------------------------
     def _feedforward(self, pose, dt):
@@ -171,32 +308,41 @@ class KinematicsNode(Node):
             rate = diff / dt
             accel = (rate - self._prev_rate) / dt
         self._prev_pose, self._prev_rate = pose.copy(), rate
-        twist, twist_dot = euler_rates_to_twist(pose, rate, accel)
-        force = inverse_dynamics(self.platform, pose, twist, twist_dot,
+        return self._feedforward_of(pose, rate, accel)
+
+    def _feedforward_of(self, pose, rate, accel, twist_dot=None):
+        """Leg forces and velocities (6, 2) of a pose with its rates and accelerations."""
+        twist, tdot = euler_rates_to_twist(pose, rate, accel)
+        if twist_dot is not None:
+            tdot = twist_dot
+        force = inverse_dynamics(self.platform, pose, twist, tdot,
                                  legs=self.params['feedforward_legs'], params=self._ff_params)
         ldot = jacobian(self.geometry, pose) @ twist
         return np.column_stack([force, ldot])
 
-    def _hold(self):
-        """Republish the last valid setpoint (and feed-forward) after a rejected pose."""
-        if self.setpoint is None:
-            return
-        self.counts['held'] += 1
+    def _publish_setpoint(self, setpoint):
         if self.pub_ff is not None and self.force_ff is not None:
             self.pub_ff.publish(ros_io.feedforward_msg(self.force_ff[:, 0], self.force_ff[:, 1],
                                                        self._ff_msg))
-        self.pub_setpoint.publish(ros_io.leg_vector_msg(self.setpoint, self._sp_msg))
+        self.setpoint = setpoint
+        self.pub_setpoint.publish(ros_io.leg_vector_msg(setpoint, self._sp_msg))
+
+    def _hold(self):
+        """'none': republish the last valid setpoint (and feed-forward) after a rejected pose."""
+        if self.setpoint is None:
+            return
+        self.counts['held'] += 1
+        self._publish_setpoint(self.setpoint)
+
+    def _reject(self, topic, exc):
+        self.rejects.reject(topic, exc)
+        if not self.per_tick:
+            self._hold()
 
     def _on_pose(self, msg):
         prm = self.params
         try:
             pose, stamp_ns = ros_io.read_pose(msg, self.frame_id)
-            if stamp_ns == 0:
-                stamp_ns = self.get_clock().now().nanoseconds
-            if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
-                raise ros_io.MessageError(
-                    f'stamp {stamp_ns * 1e-9:.9f} s is not newer than the last accepted '
-                    f'{self.last_stamp_ns * 1e-9:.9f} s', 'order')
             target = leg_lengths(self.geometry, pose)
             margin = prm['workspace_margin_m']
             try:
@@ -204,22 +350,162 @@ class KinematicsNode(Node):
             except WorkspaceError as exc:
                 raise ros_io.MessageError(f'unreachable pose {np.round(pose, 6).tolist()}: '
                                           f'{exc}', 'workspace') from None
+            t_ns, _, replace = self.stamps.apply(stamp_ns, self._now_ns())
         except (ros_io.MessageError, StewartError) as exc:
-            self.rejects.reject('pose_command', exc)
-            self._hold()
+            self._reject('pose_command', exc)
             return
-        dt = 0.0 if self.last_stamp_ns is None else (stamp_ns - self.last_stamp_ns) * 1e-9
-        self.last_stamp_ns = stamp_ns
+        self.counts['poses'] += 1
+        self._just_reset = False
+        self.last_pose_wall = time.monotonic()
+        if self.stream != 'live':
+            if self.stream == 'stopped':
+                self.get_logger().info('kinematics_node: pose_command resumed')
+            self.stream = 'live'
+        if self.per_tick:
+            rate = self._rates.pop(stamp_ns, None) if stamp_ns else None
+            if rate is not None:
+                rate = pose_rates_of_twist(pose, rate)
+            self.playout.add(t_ns, pose, rate=rate, replace=replace)
+            self._knot_stamps[t_ns] = stamp_ns
+            while len(self._knot_stamps) > 64:
+                self._knot_stamps.popitem(last=False)
+            if self.pending is not None and self.playout.covered(self.pending[0]):
+                self._release()
+            return
+        self._on_pose_none(pose, target, t_ns)
+
+    def _on_pose_none(self, pose, target, t_ns):
+        """'none': one rate-limited setpoint per accepted pose."""
+        prm = self.params
+        margin = prm['workspace_margin_m']
+        dt = 0.0 if self.last_stamp_ns is None else (t_ns - self.last_stamp_ns) * 1e-9
+        if self.last_stamp_ns is not None:
+            dt = max(dt, self.period_s)       # a replaced pose: no faster than one period
+        self.last_stamp_ns = t_ns
         setpoint = self.limiter(target, dt, prm['max_leg_velocity_mps'],
                                 prm['max_leg_acceleration_mps2'],
                                 self.geometry.l_min + margin, self.geometry.l_max - margin)
         if self.pub_ff is not None:
             self.force_ff = self._feedforward(pose, dt)
-            self.pub_ff.publish(ros_io.feedforward_msg(self.force_ff[:, 0], self.force_ff[:, 1],
-                                                       self._ff_msg))
-        self.setpoint = setpoint
         self.counts['setpoints'] += 1
-        self.pub_setpoint.publish(ros_io.leg_vector_msg(setpoint, self._sp_msg))
+        self._publish_setpoint(setpoint)
+
+    def _on_velocity(self, msg):
+        try:
+            twist, stamp_ns = ros_io.read_twist(msg, self.frame_id)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('pose_command_velocity', exc)
+            return
+        self.counts['velocities'] += 1
+        if not stamp_ns:
+            return
+        # the pose may be there already (a knot not yet played) or still to come
+        for t_ns, raw in self._knot_stamps.items():
+            if raw == stamp_ns:
+                knot = next((k for k in self.playout.knots if k.t == t_ns), None)
+                if knot is not None and self.playout.set_rate(
+                        t_ns, pose_rates_of_twist(knot.q, twist)):
+                    return
+                self.counts['late velocities'] += 1
+                return
+        self._rates[stamp_ns] = twist
+        while len(self._rates) > 64:
+            self._rates.pop(next(iter(self._rates)))
+
+    def _on_acceleration(self, msg):
+        try:
+            accel, stamp_ns = ros_io.read_accel(msg, self.frame_id)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('pose_command_acceleration', exc)
+            return
+        self.counts['accelerations'] += 1
+        if stamp_ns:
+            self._accels[stamp_ns] = accel
+            while len(self._accels) > 64:
+                self._accels.pop(next(iter(self._accels)))
+
+    # -- the control ticks ---------------------------------------------------------------------
+    def _on_clock(self, msg):
+        self._tick(ros_io.stamp_to_ns(msg.clock))
+
+    def _tick(self, t_ns):
+        if self.last_tick_ns is not None:
+            if t_ns == self.last_tick_ns:
+                return
+            if t_ns < self.last_tick_ns:
+                self._time_reset('/clock jumped back')
+        if self.pending is not None:
+            # a new tick while one waits: the waiting one goes now with what there is
+            self.counts['late ticks'] += 1
+            self._release()
+        self._update_stream()
+        if self._should_wait(t_ns):
+            self.pending = (t_ns, time.monotonic())
+            self._wait_timer.reset()
+            return
+        self._emit(t_ns)
+
+    def _update_stream(self):
+        if self.stream == 'live' and \
+                time.monotonic() - self.last_pose_wall > self.params['pose_timeout_s']:
+            self.stream = 'stopped'
+            self.counts['stream stops'] += 1
+            self.playout.settle()
+            self.get_logger().warning(
+                f'kinematics_node: no pose_command for {self.params["pose_timeout_s"]:g} s: '
+                'holding the last pose')
+
+    def _should_wait(self, t_ns):
+        if self.params['pose_wait_s'] <= 0.0 or self.playout.covered(t_ns):
+            return False
+        if self.stream == 'stopped':
+            return False
+        if self.stream == 'none':
+            # before the first pose: wait only while a publisher is there
+            return self.sub_pose.get_publisher_count() > 0 and not self._warmup_timed_out
+        return not (len(self.playout.intervals) == 0 and self._warmup_timed_out)
+
+    def _on_wait_timer(self):
+        if self.pending is None:
+            self._wait_timer.cancel()
+            return
+        if time.monotonic() - self.pending[1] > self.params['pose_wait_s']:
+            self.counts['late ticks'] += 1
+            if len(self.playout.intervals) == 0:
+                self._warmup_timed_out = True
+            self._release()
+
+    def _release(self):
+        t_ns, _ = self.pending
+        self.pending = None
+        self._wait_timer.cancel()
+        self._emit(t_ns)
+
+    def _emit(self, t_ns):
+        """The setpoint of the tick at ``t_ns`` from the playout."""
+        dt_ns = self.period_ns if self.last_tick_ns is None else t_ns - self.last_tick_ns
+        self.last_tick_ns = t_ns
+        self._just_reset = False
+        res = self.playout.evaluate(t_ns)
+        if res is None:
+            return
+        pose, rate, accel = res
+        prm = self.params
+        margin = prm['workspace_margin_m']
+        low, high = self.geometry.l_min + margin, self.geometry.l_max - margin
+        target = leg_lengths(self.geometry, pose)
+        clipped = np.clip(target, low, high)
+        if not np.array_equal(clipped, target):
+            self.counts['clipped'] += 1
+        dt = dt_ns * 1e-9 if 0 < dt_ns else self.period_s
+        setpoint = self.limiter(clipped, dt, prm['max_leg_velocity_mps'],
+                                prm['max_leg_acceleration_mps2'], low, high)
+        if self.pub_ff is not None:
+            raw = self._knot_stamps.get(self.playout.segment_end_ns)
+            tdot = self._accels.get(raw) if raw else None
+            self.force_ff = self._feedforward_of(pose, rate, accel, tdot)
+        self.counts['setpoints'] += 1
+        self._publish_setpoint(setpoint)
 
     # -- forward kinematics -------------------------------------------------------------------
     def _on_leg_state(self, msg):
@@ -231,6 +517,11 @@ class KinematicsNode(Node):
                                           'positive', 'nonfinite')
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_state', exc)
+            return
+        self.measured = lengths
+        if self.tick_source == 'leg_state':
+            self._tick(self._now_ns())
+        if not self.params['estimate_pose']:
             return
         guess = self.home if self.estimate is None else self.estimate
         prm = self.params
@@ -247,14 +538,43 @@ class KinematicsNode(Node):
             return
         self.estimate = np.array(fk.pose)
         self.pub_estimate.publish(ros_io.pose_msg(
-            self.estimate, self.get_clock().now().nanoseconds, self.frame_id, self._est_msg))
+            self.estimate, self._now_ns(), self.frame_id, self._est_msg))
 
     # -- diagnostics --------------------------------------------------------------------------
+    def _input_values(self):
+        """Diagnostics of the pose input: rules applied, stream state, playout."""
+        st = self.stamps.counts
+        values = {'interpolation': self.interpolation, 'stream': self.stream,
+                  'stamps on this clock': st['clock'], 'stamps now': st['now'],
+                  'stamps restamped': st['restamped'], 'poses replaced': st['replaced'],
+                  'duplicates dropped': self.sub_pose.duplicates}
+        if self.stamps.offset_ns is not None:
+            values['foreign clock offset [s]'] = self.stamps.offset_ns * 1e-9
+        if self.per_tick:
+            pl = self.playout
+            values['playout delay [s]'] = pl.delay_ns * 1e-9
+            if pl.intervals:
+                values['pose rate [Hz]'] = 1e9 / float(np.median(pl.intervals))
+            values['starved'] = pl.counts['starved']
+            values['tick source'] = self.tick_source
+        for key in ('late ticks', 'clipped', 'stream stops', 'time jumps', 'velocities',
+                    'accelerations', 'late velocities'):
+            if self.counts[key]:
+                values[key] = self.counts[key]
+        return values
+
     def _publish_diag(self):
+        self._update_stream()
         name = self.get_name()
         level, text = ros_io.OK, 'tracking pose_command'
         if self.setpoint is None:
             level, text = ros_io.WARN, 'no valid pose_command yet'
+        elif self.stream == 'stopped':
+            level, text = ros_io.WARN, 'pose_command stopped: holding the last pose'
+        elif self.stamps.offset_ns is not None:
+            level, text = ros_io.WARN, (f'pose_command stamps are on another clock '
+                                        f'({self.stamps.offset_ns * 1e-9:.6g} s off): '
+                                        'restamped on arrival')
         elif self.rejects.total:
             level, text = ros_io.WARN, (f'{self.rejects.total} rejected message(s); last '
                                         'valid setpoint held')
@@ -264,6 +584,7 @@ class KinematicsNode(Node):
                   'max_leg_acceleration_mps2': self.params['max_leg_acceleration_mps2']}
         if self.setpoint is not None:
             values['setpoint [m]'] = self.setpoint
+        values.update(self._input_values())
         values.update(self.rejects.values())
         ik = ros_io.diagnostic_status(f'{name}: inverse kinematics', level, text, values)
         statuses = [ik]
@@ -282,8 +603,7 @@ class KinematicsNode(Node):
                      'solves': self.counts['fk solves'],
                      'failures': self.counts['fk failures']})
             statuses.append(st)
-        self.pub_diag.publish(ros_io.diagnostic_array(statuses,
-                                                      self.get_clock().now().nanoseconds))
+        self.pub_diag.publish(ros_io.diagnostic_array(statuses, self._now_ns()))
 
 
 def main(args=None):

@@ -321,7 +321,7 @@ class SetpointGuard:
     * **stroke**: a setpoint with a leg outside the stroke ``[l_min, l_max]`` (or non-finite)
       is refused (:class:`RejectError`, reason ``'stroke'``); a leg inside the stroke but
       within ``margin_m`` of an end is clipped to ``[l_min + margin_m, l_max - margin_m]``
-      (counted ``clipped``);
+      when the law gets it (counted ``clipped``, per sample);
     * **rate**: the change from the previous setpoint over the samples between the two
       (at least one) must keep every leg's velocity within ``v_max`` and its change within
       ``a_max`` times that time; a setpoint that breaks either is a step beyond the rate limits:
@@ -388,8 +388,8 @@ class SetpointGuard:
         return self.l_max - self.margin
 
     def check(self, setpoint):
-        """The setpoint (6,) the law may track: refused outside the stroke, clipped inside the
-        margin.
+        """Return the setpoint (6,) if every leg is inside the stroke (it is clipped to the
+        margin when the law gets it, :meth:`shape`).
 
         :raises RejectError: reason ``'stroke'``.
         """
@@ -398,11 +398,9 @@ class SetpointGuard:
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
             raise RejectError(f'leg {"ABCDEF"[i] if i < 6 else i} setpoint {sp[i]:.6g} m is '
-                             f'outside the stroke [{self.l_min:g}, {self.l_max:g}] m', 'stroke')
-        out = np.clip(sp, self.low, self.high)
-        if not np.array_equal(out, sp):
-            self.counts['clipped'] += 1
-        return out
+                              f'outside the stroke [{self.l_min:g}, {self.l_max:g}] m',
+                              'stroke')
+        return sp
 
     def on_target(self, target, sample):
         """A new (checked) setpoint arrived before sample number ``sample``: the rate check."""
@@ -446,7 +444,9 @@ class SetpointGuard:
                         self.engage_s > 0.0:
                     self.engaging, self._start, self._n = True, start.copy(), 0
                     self.counts['engages'] += 1
-            base = l_d
+            base = np.clip(l_d, self.low, self.high)
+            if not np.array_equal(base, l_d):
+                self.counts['clipped'] += 1
             if self.engaging:
                 self._n += 1
                 w = self._n * self.period_s / self.engage_s
@@ -640,6 +640,11 @@ class PosePlayout:
         self._ident = 0
 
     # -- knots ---------------------------------------------------------------------------------
+    @property
+    def segment_end_ns(self):
+        """Time of the knot the current segment runs to [ns] (``None`` between segments)."""
+        return None if self._seg is None else self._seg[3].t
+
     @property
     def newest_ns(self):
         """Time of the newest knot [ns] (``None`` without one)."""

@@ -118,9 +118,26 @@ def _random_pose_msg(rng):
 
 # == kinematics_node ========================================================================
 
+#: Time origin [ns] of the poses the kinematics tests send (the node's clock at the start,
+#: less a second), set by _kinematics: stamps are honoured against the node's clock.
+T0 = 0
+
+
+def _pose_msg(pose, stamp_ns, **kwargs):
+    """A pose_command stamped ``stamp_ns`` after T0 (0 stays 0: "now")."""
+    return ros_io.pose_msg(pose, T0 + stamp_ns if stamp_ns else 0, **kwargs)
+
+
 def _kinematics(rig, **params):
+    """A kinematics node with one setpoint per pose (interpolation 'none', the per-pose
+    contract these tests check) and a probe publisher.
+    """
+    global T0
     params.setdefault('diagnostics_period_s', 0.1)
+    params.setdefault('interpolation', 'none')
+    params.setdefault('stamp_tolerance_s', 3600.0)
     node = rig.add(KinematicsNode, **params)
+    T0 = node.get_clock().now().nanoseconds - 10 ** 9
     pub = rig.publisher(PoseStamped, 'pose_command', qos.POSE_COMMAND)
     sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP, ros_io.read_leg_vector)
     diags = rig.record(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
@@ -138,37 +155,37 @@ def test_kinematics_setpoint_is_the_ik_of_the_pose(rig):
     _, pub, sps, _ = _kinematics(rig)
     poses = [pose_at(dx=0.01), pose_at(dz=0.02, droll=0.03), pose_at(dy=-0.01, dyaw=0.05)]
     for k, pose in enumerate(poses):
-        assert _send(rig, pub, ros_io.pose_msg(pose, (k + 1) * 1000 * MS), sps)
+        assert _send(rig, pub, _pose_msg(pose, (k + 1) * 1000 * MS), sps)
         assert np.array_equal(sps[-1], ik(pose))
 
 
 def test_kinematics_rejects_bad_poses_and_holds_the_last_setpoint(rig):
     node, pub, sps, diags = _kinematics(rig)
     good = pose_at(dz=0.01)
-    assert _send(rig, pub, ros_io.pose_msg(good, 1000 * MS), sps)
+    assert _send(rig, pub, _pose_msg(good, 1000 * MS), sps)
     held = sps[-1].copy()
     bad = []
-    bad.append(ros_io.pose_msg(good, 1001 * MS, frame_id='world'))            # frame
-    m = ros_io.pose_msg(good, 1002 * MS)
+    bad.append(_pose_msg(good, 1001 * MS, frame_id='world'))            # frame
+    m = _pose_msg(good, 1002 * MS)
     m.pose.position.x = math.nan                                              # nonfinite
     bad.append(m)
-    m = ros_io.pose_msg(good, 1003 * MS)
+    m = _pose_msg(good, 1003 * MS)
     m.pose.orientation.w = math.inf
     bad.append(m)
-    m = ros_io.pose_msg(good, 1004 * MS)
+    m = _pose_msg(good, 1004 * MS)
     o = m.pose.orientation
     o.x, o.y, o.z, o.w = o.x * 1.01, o.y * 1.01, o.z * 1.01, o.w * 1.01       # quaternion
     bad.append(m)
-    bad.append(ros_io.pose_msg(pose_at(dz=0.02), 999 * MS))                   # order
-    bad.append(ros_io.pose_msg(pose_at(dz=0.02), 1000 * MS))                  # same stamp
-    bad.append(ros_io.pose_msg(pose_at(dz=0.6), 1005 * MS))                   # workspace
+    bad.append(_pose_msg(pose_at(dz=0.02), 999 * MS))                   # order
+    bad.append(_pose_msg(pose_at(dz=0.02), 1000 * MS))                  # same stamp
+    bad.append(_pose_msg(pose_at(dz=0.6), 1005 * MS))                   # workspace
     for msg in bad:
         assert _send(rig, pub, msg, sps)
         assert np.array_equal(sps[-1], held)                                   # held
     counts = {r: n for (t, r), n in node.rejects.counts.items()}
     assert counts == {'frame': 1, 'nonfinite': 2, 'quaternion': 1, 'order': 2, 'workspace': 1}
     # a slightly-off quaternion is normalised and accepted
-    m = ros_io.pose_msg(pose_at(dx=0.01), 2000 * MS)
+    m = _pose_msg(pose_at(dx=0.01), 2000 * MS)
     o = m.pose.orientation
     o.x, o.y, o.z, o.w = o.x * 1.0005, o.y * 1.0005, o.z * 1.0005, o.w * 1.0005
     assert _send(rig, pub, m, sps)
@@ -183,7 +200,7 @@ def test_kinematics_rejects_bad_poses_and_holds_the_last_setpoint(rig):
 def test_kinematics_zero_stamp_means_now(rig):
     _, pub, sps, _ = _kinematics(rig, max_leg_velocity_mps=0.0, max_leg_acceleration_mps2=0.0)
     for dz in (0.01, 0.02):
-        assert _send(rig, pub, ros_io.pose_msg(pose_at(dz=dz), 0), sps)
+        assert _send(rig, pub, _pose_msg(pose_at(dz=dz), 0), sps)
         assert np.array_equal(sps[-1], ik(pose_at(dz=dz)))
 
 
@@ -191,11 +208,11 @@ def test_kinematics_limits_leg_velocity_and_acceleration(rig):
     v_max, a_max = 0.1, 20.0
     node, pub, sps, _ = _kinematics(rig, max_leg_velocity_mps=v_max,
                                     max_leg_acceleration_mps2=a_max)
-    assert _send(rig, pub, ros_io.pose_msg(HOME, 1000 * MS), sps)
+    assert _send(rig, pub, _pose_msg(HOME, 1000 * MS), sps)
     target_pose = pose_at(dz=0.02)
     target = ik(target_pose)
     for k in range(1, 400):
-        assert _send(rig, pub, ros_io.pose_msg(target_pose, (1000 + k) * MS), sps)
+        assert _send(rig, pub, _pose_msg(target_pose, (1000 + k) * MS), sps)
         if np.array_equal(sps[-1], target) and k > 10:
             break
     s = np.array(sps)
@@ -216,7 +233,7 @@ def test_kinematics_feedforward(rig):
     ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
                      ros_io.read_feedforward)
     rig.spin_until(lambda: rig.nodes[0].pub_ff.get_subscription_count() > 0)
-    assert _send(rig, pub, ros_io.pose_msg(HOME, 1000 * MS), sps)
+    assert _send(rig, pub, _pose_msg(HOME, 1000 * MS), sps)
     rig.spin_until(lambda: len(ffs) == 1)
     static = inverse_dynamics(PLATFORM, ros_io.roundtrip_pose(HOME), np.zeros(6), np.zeros(6),
                               legs='exact')
@@ -225,7 +242,7 @@ def test_kinematics_feedforward(rig):
     t = np.arange(1, 60) * 1e-3
     traj = sine(t, 'z', 0.01, 2.0, HOME)
     for k, pose in enumerate(traj.poses):
-        assert _send(rig, pub, ros_io.pose_msg(pose, (1000 + k + 1) * MS), sps)
+        assert _send(rig, pub, _pose_msg(pose, (1000 + k + 1) * MS), sps)
     rig.spin_until(lambda: len(ffs) == len(sps))
     ff = np.array(ffs)
     ldot_fd = np.diff(np.array(sps), axis=0) / 1e-3
@@ -275,7 +292,7 @@ def test_kinematics_survives_random_malformed_messages(rig):
             assert rig.spin_until(lambda: handled() > before, timeout=1.0)
     assert node.rejects.total > 1500
     # alive, and still right
-    assert _send(rig, pub, ros_io.pose_msg(pose_at(dx=0.01), 10 ** 12), sps)
+    assert _send(rig, pub, _pose_msg(pose_at(dx=0.01), 10 ** 12), sps)
     assert np.array_equal(sps[-1], ik(pose_at(dx=0.01)))
     s = np.array(sps)
     assert np.all(np.isfinite(s)) and np.all((s >= GEO.l_min) & (s <= GEO.l_max))
@@ -287,8 +304,12 @@ def test_kinematics_survives_random_malformed_messages(rig):
 # == controller_node ========================================================================
 
 def _controller(rig, **params):
+    """A controller under test with no fade-in on engaging (``engage_time_s`` 0: these tests
+    check the law and the gate; test_controller_guard* check the fade-in).
+    """
     params.setdefault('use_sim_time', True)
     params.setdefault('diagnostics_period_s', 0.1)
+    params.setdefault('engage_time_s', 0.0)
     node = rig.add(ControllerNode, **params)
     pubs = {t: rig.publisher(Float64MultiArray, t, qos.LOOP)
             for t in ('leg_state', 'leg_length_setpoint', 'leg_force_feedforward')}
@@ -359,20 +380,21 @@ def test_controller_tracks_a_fresh_setpoint_and_latches_when_it_goes_stale(rig):
 
 def test_controller_gains_change_at_run_time_and_are_validated(rig):
     from rclpy.parameter import Parameter
-    node, pubs, cmds, _ = _controller(rig, law='p', kp_per_m2=12)  # an INTEGER for a float
-    assert node.law.kp == 12.0
-    assert node.set_parameters([Parameter('kp_per_m2', value=30.0)])[0].successful
-    assert node.law.kp == 30.0
+    # (gains inside plain P's stable range on this platform, about 4 1/m^2: issue 15 item 5)
+    node, pubs, cmds, _ = _controller(rig, law='p', kp_per_m2=2)  # an INTEGER for a float
+    assert node.law.kp == 2.0
+    assert node.set_parameters([Parameter('kp_per_m2', value=3.0)])[0].successful
+    assert node.law.kp == 3.0
     for bad in (Parameter('kp_per_m2', value=-1.0), Parameter('kp_per_m2', value=math.inf),
                 Parameter('kq_m2ps', value=2.0), Parameter('law', value='p')):
         res = node.set_parameters([bad])[0]
         assert not res.successful, bad.name
-    assert node.law.kp == 30.0
+    assert node.law.kp == 3.0
     sp = LENGTHS + 1e-3
     _setpoint(rig, node, pubs, sp)
     y = leg_state_of(LENGTHS)
     assert np.array_equal(_sample(rig, pubs, cmds, y),
-                          make_law('p', PLATFORM, kp=30.0).update(sp, y))
+                          make_law('p', PLATFORM, kp=3.0).update(sp, y))
 
 
 def test_controller_model_based_uses_the_force_feedforward(rig):

@@ -337,12 +337,12 @@ def test_guard_refuses_setpoints_outside_the_stroke(value):
 
 
 def test_guard_clips_into_the_margin():
-    g = _guard(margin_m=0.005)
+    g = _guard(margin_m=0.005, engage_s=0.0)
+    gate = SetpointGate(0.05, guard=g)
     sp = np.full(6, GEO.l_max - 0.001)
-    assert np.array_equal(g.check(sp), np.full(6, GEO.l_max - 0.005))
-    assert g.counts['clipped'] == 1
-    inside = leg_lengths(GEO, HOME)
-    assert g.check(inside) is not inside and np.array_equal(g.check(inside), inside)
+    out = _run_gate(gate, np.array([sp] * 3), sp)
+    assert np.array_equal(out, np.full((3, 6), GEO.l_max - 0.005))
+    assert g.counts['clipped'] == 3 and np.array_equal(gate.setpoint, sp)
 
 
 def _run_gate(gate, targets, measured, every=1, t0_ns=0):

@@ -40,7 +40,8 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from stewart_platform.conventions import BASE_FRAME
@@ -244,6 +245,127 @@ def read_pose(msg, frame_id=BASE_FRAME, *, tolerance=QUATERNION_TOLERANCE):
         raise MessageError(f'non-finite pose: position {position.tolist()}, orientation '
                            f'{quat.tolist()}', 'nonfinite')
     return normalised_pose(position, quat, tolerance), stamp_to_ns(msg.header.stamp)
+
+
+# -- twists and accelerations (the pose's feed-forward topics) -----------------------------
+
+def _vector3(v):
+    return np.array([v.x, v.y, v.z], dtype=np.float64)
+
+
+def _set_vector3(v, values):
+    v.x, v.y, v.z = (float(a) for a in values)
+
+
+def _read_pair(msg, frame_id, a, b, what):
+    if msg.header.frame_id != frame_id:
+        raise MessageError(f'frame_id {msg.header.frame_id!r} is not {frame_id!r}', 'frame')
+    out = np.concatenate([_vector3(a), _vector3(b)])
+    if not np.all(np.isfinite(out)):
+        raise MessageError(f'non-finite {what} {out.tolist()}', 'nonfinite')
+    return out, stamp_to_ns(msg.header.stamp)
+
+
+def read_twist(msg, frame_id=BASE_FRAME):
+    """``(twist (6,) = (v [m/s], omega [rad/s]) in {b}, stamp_ns)`` of a ``TwistStamped``.
+
+    :raises MessageError: reason ``'frame'`` or ``'nonfinite'``.
+    """
+    return _read_pair(msg, frame_id, msg.twist.linear, msg.twist.angular, 'twist')
+
+
+def read_accel(msg, frame_id=BASE_FRAME):
+    """``(twist_dot (6,) = (v_dot [m/s^2], omega_dot [rad/s^2]) in {b}, stamp_ns)`` of an
+    ``AccelStamped``.
+
+    :raises MessageError: reason ``'frame'`` or ``'nonfinite'``.
+    """
+    return _read_pair(msg, frame_id, msg.accel.linear, msg.accel.angular, 'acceleration')
+
+
+def twist_msg(twist, stamp_ns, frame_id=BASE_FRAME, msg=None):
+    """``TwistStamped`` of a twist (6,) (v, omega) [m/s, rad/s] at ``stamp_ns``."""
+    msg = TwistStamped() if msg is None else msg
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    _set_vector3(msg.twist.linear, twist[:3])
+    _set_vector3(msg.twist.angular, twist[3:])
+    return msg
+
+
+def accel_msg(twist_dot, stamp_ns, frame_id=BASE_FRAME, msg=None):
+    """``AccelStamped`` of (v_dot, omega_dot) (6,) [m/s^2, rad/s^2] at ``stamp_ns``."""
+    msg = AccelStamped() if msg is None else msg
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    _set_vector3(msg.accel.linear, twist_dot[:3])
+    _set_vector3(msg.accel.angular, twist_dot[3:])
+    return msg
+
+
+# -- vehicle motion (the cueing node's input) ------------------------------------------------
+
+def read_imu(msg, frame_ids):
+    """``(specific force (3,) [m/s^2], angular velocity (3,) [rad/s], stamp_ns)`` of a
+    ``sensor_msgs/Imu`` in one of ``frame_ids`` (the rider's head frame, x forward, y left,
+    z up: at rest the specific force is (0, 0, +g)).
+
+    :raises MessageError: reason ``'frame'`` (an empty or unknown frame), ``'missing'`` (a
+        covariance of -1: the field is not provided) or ``'nonfinite'``.
+    """
+    frame = msg.header.frame_id
+    if not frame or (frame_ids and frame not in frame_ids):
+        raise MessageError(f"frame_id {frame!r} is not one of {sorted(frame_ids)} (the rider's "
+                           'head frame: x forward, y left, z up)', 'frame')
+    if msg.linear_acceleration_covariance[0] == -1.0 or \
+            msg.angular_velocity_covariance[0] == -1.0:
+        raise MessageError('linear_acceleration or angular_velocity not provided '
+                           '(covariance[0] = -1)', 'missing')
+    f = _vector3(msg.linear_acceleration)
+    w = _vector3(msg.angular_velocity)
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
+        raise MessageError(f'non-finite vehicle motion: specific force {f.tolist()}, angular '
+                           f'velocity {w.tolist()}', 'nonfinite')
+    return f, w, stamp_to_ns(msg.header.stamp)
+
+
+def imu_msg(specific_force, angular_velocity, stamp_ns, frame_id, msg=None):
+    """``sensor_msgs/Imu`` of a specific force (3,) [m/s^2] and angular velocity (3,)
+    [rad/s]; orientation not provided (covariance[0] = -1).
+    """
+    msg = Imu() if msg is None else msg
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    _set_vector3(msg.linear_acceleration, specific_force)
+    _set_vector3(msg.angular_velocity, angular_velocity)
+    msg.orientation.w = 1.0
+    msg.orientation_covariance[0] = -1.0
+    return msg
+
+
+def read_odometry(msg, frame_ids):
+    """``(position (3,) [m], quaternion (x, y, z, w) (4,), velocity (3,) [m/s], angular
+    velocity (3,) [rad/s], stamp_ns)`` of a ``nav_msgs/Odometry``: the pose of the vehicle's
+    ``child_frame_id`` in ``header.frame_id``, its twist in ``child_frame_id`` (REP 105), which
+    must be one of ``frame_ids``.
+
+    :raises MessageError: reason ``'frame'``, ``'quaternion'`` or ``'nonfinite'``.
+    """
+    child = msg.child_frame_id
+    if not child or (frame_ids and child not in frame_ids) or not msg.header.frame_id:
+        raise MessageError(f'child_frame_id {child!r} (in {msg.header.frame_id!r}) is not one of '
+                           f'{sorted(frame_ids)}', 'frame')
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    pos = np.array([p.x, p.y, p.z], dtype=np.float64)
+    quat = np.array([o.x, o.y, o.z, o.w], dtype=np.float64)
+    v = _vector3(msg.twist.twist.linear)
+    w = _vector3(msg.twist.twist.angular)
+    if not all(np.all(np.isfinite(a)) for a in (pos, quat, v, w)):
+        raise MessageError('non-finite odometry', 'nonfinite')
+    norm = math.sqrt(float(quat @ quat))
+    if not abs(norm - 1.0) <= 0.01:
+        raise MessageError(f'quaternion norm {norm:.6g} is not within 0.01 of 1', 'quaternion')
+    return pos, quat / norm, v, w, stamp_to_ns(msg.header.stamp)
 
 
 # -- diagnostics ----------------------------------------------------------------------------

@@ -18,9 +18,22 @@ profile            topics                                                       
 
 All are RELIABLE, KEEP_LAST, VOLATILE: a RELIABLE publisher also serves BEST_EFFORT subscribers
 (rclpy's own ``use_sim_time`` clock subscription is BEST_EFFORT depth 1).
+
+Inputs from other people's nodes (``pose_command`` and its feed-forward topics, the vehicle
+motion of the cueing node) are subscribed with :class:`stewart_platform.ros.inputs.AnyQos`:
+BEST_EFFORT (:data:`INPUT_BEST_EFFORT`, which a publisher of either reliability serves) plus a
+RELIABLE one (:data:`INPUT_RELIABLE`) once a RELIABLE publisher is seen, so a sensor-style
+BEST_EFFORT publisher connects and a RELIABLE one loses nothing.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+def best_effort(depth):
+    """A BEST_EFFORT, KEEP_LAST ``depth``, VOLATILE profile."""
+    return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                      history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def reliable(depth):
@@ -42,3 +55,7 @@ CLOCK = reliable(10)
 #: Reader of a monitor or recorder that the loop does not pace (RELIABLE, KEEP_LAST 10000): it
 #: may lag behind a 1 kHz loop for seconds without losing a sample.
 DEEP_READER = reliable(10000)
+#: An input from any publisher, the part that matches every publisher (BEST_EFFORT, depth 100).
+INPUT_BEST_EFFORT = best_effort(100)
+#: An input from any publisher, the part for RELIABLE publishers (RELIABLE, depth 100).
+INPUT_RELIABLE = reliable(100)
