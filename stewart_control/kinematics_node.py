@@ -155,6 +155,9 @@ PARAMS = (
     Param('pose_timeout_s', 'float', 0.5, 's', 0.0, 3600.0, low_open=True,
               description='wall-clock time without a pose after which the stream counts as '
                           'stopped (the last pose is held)'),
+    Param('expected_pose_rate_hz', 'float', 0.0, 'Hz', 0.0, 1e5, read_only=True,
+              description='rate of the pose stream when known (0: learnt from its stamps); '
+                          'with it a lockstep run is deterministic from the first pose on'),
     Param('pose_command_reliability', 'string', 'auto', read_only=True, choices=inputs.MODES,
               description="QoS reliability of the pose_command subscription: 'auto' takes "
                           'RELIABLE and BEST_EFFORT publishers'),
@@ -189,6 +192,8 @@ class KinematicsNode(Node):
         self.stamps = StampPolicy(prm['stamp_tolerance_s'], prm['foreign_clock_after'])
         self.playout = PosePlayout('cubic' if not self.per_tick else self.interpolation,
                                    self.period_s, prm['max_interpolation_delay_s'])
+        if prm['expected_pose_rate_hz'] > 0.0:
+            self.playout.expect(1.0 / prm['expected_pose_rate_hz'])
         self.setpoint = None
         self.force_ff = None            # (6, 2) last feed-forward: force [N], l_dot_d [m/s]
         self.last_stamp_ns = None       # 'none': time of the last accepted pose
@@ -463,7 +468,7 @@ class KinematicsNode(Node):
         if self.stream == 'none':
             # before the first pose: wait only while a publisher is there
             return self.sub_pose.get_publisher_count() > 0 and not self._warmup_timed_out
-        return not (len(self.playout.intervals) == 0 and self._warmup_timed_out)
+        return not (len(self.playout.gaps) == 0 and self._warmup_timed_out)
 
     def _on_wait_timer(self):
         if self.pending is None:
@@ -471,7 +476,7 @@ class KinematicsNode(Node):
             return
         if time.monotonic() - self.pending[1] > self.params['pose_wait_s']:
             self.counts['late ticks'] += 1
-            if len(self.playout.intervals) == 0:
+            if len(self.playout.gaps) == 0:
                 self._warmup_timed_out = True
             self._release()
 

@@ -585,7 +585,7 @@ class PosePlayout:
     most ``max_delay_s``; it grows at once and shrinks by a tenth of the elapsed time. With it a
     stream stamped with its publication time has a knot at or after ``tau`` whenever it is on
     time (:meth:`covered`). Before the second knot the rate is unknown: the playout waits at
-    the first knot.
+    the first knot (unless :meth:`expect` gave it).
 
     ``method``:
 
@@ -621,7 +621,21 @@ class PosePlayout:
         self.max_delay_ns = int(round(float(max_delay_s) * 1e9))
         self.window = int(window)
         self.counts = {'starved': 0, 'replaced': 0}
+        self._expected_ns = 0
         self.reset()
+
+    def expect(self, interval_s):
+        """Seed the delay with the stream's known interval [s] (``expected_pose_rate_hz``):
+        the playout can tell from the first knot on when a tick must wait for the next one
+        (before the second knot the rate is otherwise unknown). Kept over :meth:`reset`.
+        """
+        self._expected_ns = max(0, int(round(float(interval_s) * 1e9)))
+        self._seed()
+
+    def _seed(self):
+        if self._expected_ns and self.method != 'hold':
+            self.gaps.append(self._expected_ns)
+            self.delay_ns = min(self._expected_ns, self.max_delay_ns)
 
     def reset(self):
         """Forget every knot and the playout time (the clock jumped)."""
@@ -638,6 +652,7 @@ class PosePlayout:
         self._starving = False
         self._prev_tau = None
         self._ident = 0
+        self._seed()
 
     # -- knots ---------------------------------------------------------------------------------
     @property
@@ -701,7 +716,7 @@ class PosePlayout:
         tau = t_ns - self.delay_ns
         if self.tau_ns is not None:
             tau = max(tau, self.tau_ns)
-        return self.knots[-1].t >= tau and bool(self.intervals or tau <= self.knots[0].t)
+        return self.knots[-1].t >= tau and bool(self.gaps or tau <= self.knots[0].t)
 
     def _tangent(self, i):
         k = self.knots[i]
@@ -723,7 +738,7 @@ class PosePlayout:
         tau = t_ns - self.delay_ns
         if self.tau_ns is not None:
             tau = max(tau, self.tau_ns)
-        if not self.intervals:
+        if not self.gaps:
             tau = min(tau, self.knots[0].t)     # one knot: no rate known, wait at it
         self._prev_tau = self.tau_ns
         self.tau_ns, self.last_t_ns = tau, t_ns

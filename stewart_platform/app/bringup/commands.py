@@ -133,6 +133,9 @@ def node_command(cfg, name, period_s):
                    ('amplitude', _ros_float(cfg.amplitude)),
                    ('frequency_hz', _ros_float(cfg.frequency_hz)),
                    ('rate_hz', _ros_float(rate)), ('time_origin', 'zero')]
+    elif name == 'kinematics_node' and cfg.sync and cfg.sync_every > 1:
+        # --sync-every N: one setpoint per pose, held by the controller over N samples
+        params.append(('interpolation', 'none'))
     elif name == 'controller_node':
         params.append(('sync_setpoints', 'true' if cfg.sync else 'false'))
         if cfg.sync:      # generous wall-clock waits: a loaded machine must not break sync
