@@ -40,8 +40,9 @@ Each ``pose_command``:
   published (the controller holds the measured lengths). A tick whose pose has not arrived yet
   (the stream is on time but behind this node) waits for it, at most ``pose_wait_s`` of wall
   time, while the stream is live: in lockstep with the controller's ``sync_setpoints`` that
-  makes a stream stamped on the sim-time grid deterministic at its own rate. A new tick
-  answers a waiting one first. No pose for ``pose_timeout_s`` (wall): the stream stopped, the
+  makes a stream stamped on the sim-time grid deterministic at its own rate. A stream stamped
+  "now" or on another clock is never waited for (its poses are as late as they arrive). A new
+  tick answers a waiting one first. No pose for ``pose_timeout_s`` (wall): the stream stopped, the
   playout settles on the last pose and holds it.
 * ``'none'``: one setpoint per accepted pose (rate limited between poses, ``dt`` their
   stamps' difference); a rejected pose republishes the last valid setpoint (and feed-forward).
@@ -204,6 +205,7 @@ class KinematicsNode(Node):
         self.stream = 'none'            # 'none', 'live', 'stopped'
         self._warmup_timed_out = False
         self._just_reset = False
+        self.stamp_kind = None          # the stamp rule of the last accepted pose
         self._rates = {}                # raw stamp -> twist (6,) of pose_command_velocity
         self._accels = {}               # raw stamp -> twist_dot (6,)
         self._knot_stamps = collections.OrderedDict()   # knot time -> the stamp it came with
@@ -355,11 +357,12 @@ class KinematicsNode(Node):
             except WorkspaceError as exc:
                 raise ros_io.MessageError(f'unreachable pose {np.round(pose, 6).tolist()}: '
                                           f'{exc}', 'workspace') from None
-            t_ns, _, replace = self.stamps.apply(stamp_ns, self._now_ns())
+            t_ns, kind, replace = self.stamps.apply(stamp_ns, self._now_ns())
         except (ros_io.MessageError, StewartError) as exc:
             self._reject('pose_command', exc)
             return
         self.counts['poses'] += 1
+        self.stamp_kind = kind
         self._just_reset = False
         self.last_pose_wall = time.monotonic()
         if self.stream != 'live':
@@ -463,7 +466,10 @@ class KinematicsNode(Node):
     def _should_wait(self, t_ns):
         if self.params['pose_wait_s'] <= 0.0 or self.playout.covered(t_ns):
             return False
-        if self.stream == 'stopped':
+        if self.stream == 'stopped' or self.stamp_kind not in (None, 'clock'):
+            # only a stream stamped on this clock can be waited for: one stamped "now" or
+            # restamped on arrival is as late as it arrives (waiting would pace the
+            # simulation one tick per pose)
             return False
         if self.stream == 'none':
             # before the first pose: wait only while a publisher is there

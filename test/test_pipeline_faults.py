@@ -25,6 +25,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from stewart_control.gain_limits import stable_kp_max  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
 from stewart_platform.app import bringup  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
@@ -145,8 +146,9 @@ def test_controller_killed_mid_motion_gives_the_safe_state_and_a_restart_resumes
 
 
 def test_no_valve_command_leaves_the_unit_interval_even_in_saturation():
-    # ten times the preset gain: the valves saturate, the controller clips to [-1, 1]
-    kp = 10.0 * PLATFORM.control.kp_pressure_feedback
+    # a gain near the stable limit (ten times the preset's was above it: refused since issue
+    # 15 item 5) and a fast motion: the valves saturate, the controller clips to [-1, 1]
+    kp = 0.9 * stable_kp_max(PLATFORM, 'pressure_feedback')
     b = bringup.Bringup(_config(duration_s=1.0, amplitude=0.1, frequency_hz=2.0, extra_params={
         'controller_node': [('kp_per_m2', repr(kp))]}), PLATFORM)
     try:
