@@ -42,8 +42,9 @@ Each ``pose_command``:
   time, while the stream is live: in lockstep with the controller's ``sync_setpoints`` that
   makes a stream stamped on the sim-time grid deterministic at its own rate. A stream stamped
   "now" or on another clock is never waited for (its poses are as late as they arrive). A new
-  tick answers a waiting one first. No pose for ``pose_timeout_s`` (wall): the stream stopped, the
-  playout settles on the last pose and holds it.
+  tick answers a waiting one first; after a wait that timed out no tick waits until the next pose.
+  No pose for ``pose_timeout_s`` of this node's time (sim time under ``use_sim_time``): the
+  stream stopped, the playout settles on the last pose and holds it.
 * ``'none'``: one setpoint per accepted pose (rate limited between poses, ``dt`` their
   stamps' difference); a rejected pose republishes the last valid setpoint (and feed-forward).
 
@@ -154,8 +155,8 @@ PARAMS = (
                           "is live (keep it below the controller's sync_timeout_s; 0: never "
                           'wait)'),
     Param('pose_timeout_s', 'float', 0.5, 's', 0.0, 3600.0, low_open=True,
-              description='wall-clock time without a pose after which the stream counts as '
-                          'stopped (the last pose is held)'),
+              description='time (ROS time: sim time under use_sim_time) without a pose after '
+                          'which the stream counts as stopped (the last pose is held)'),
     Param('expected_pose_rate_hz', 'float', 0.0, 'Hz', 0.0, 1e5, read_only=True,
               description='rate of the pose stream when known (0: learnt from its stamps); '
                           'with it a lockstep run is deterministic from the first pose on'),
@@ -201,9 +202,9 @@ class KinematicsNode(Node):
         self.measured = None            # (6,) last measured leg lengths [m]
         self.last_tick_ns = None
         self.pending = None             # (t_ns, wall) a tick waiting for its pose
-        self.last_pose_wall = None
+        self.last_pose_ns = None        # ROS time of the last accepted pose
         self.stream = 'none'            # 'none', 'live', 'stopped'
-        self._warmup_timed_out = False
+        self._gave_up = False           # a wait timed out: no more waits until the next pose
         self._just_reset = False
         self.stamp_kind = None          # the stamp rule of the last accepted pose
         self._rates = {}                # raw stamp -> twist (6,) of pose_command_velocity
@@ -293,7 +294,7 @@ class KinematicsNode(Node):
         self.last_stamp_ns = None
         self.last_tick_ns = None
         self.pending = None
-        self._warmup_timed_out = False
+        self._gave_up = False
         self._rates.clear()
         self._accels.clear()
         self._prev_pose, self._prev_rate = None, np.zeros(6)
@@ -364,7 +365,8 @@ class KinematicsNode(Node):
         self.counts['poses'] += 1
         self.stamp_kind = kind
         self._just_reset = False
-        self.last_pose_wall = time.monotonic()
+        self.last_pose_ns = self._now_ns()
+        self._gave_up = False
         if self.stream != 'live':
             if self.stream == 'stopped':
                 self.get_logger().info('kinematics_node: pose_command resumed')
@@ -446,16 +448,21 @@ class KinematicsNode(Node):
             # a new tick while one waits: the waiting one goes now with what there is
             self.counts['late ticks'] += 1
             self._release()
-        self._update_stream()
+        self._update_stream(t_ns)
         if self._should_wait(t_ns):
             self.pending = (t_ns, time.monotonic())
             self._wait_timer.reset()
             return
         self._emit(t_ns)
 
-    def _update_stream(self):
-        if self.stream == 'live' and \
-                time.monotonic() - self.last_pose_wall > self.params['pose_timeout_s']:
+    def _update_stream(self, now_ns=None):
+        """Mark the stream stopped after ``pose_timeout_s`` of ROS time without a pose."""
+        if self.stream != 'live':
+            return
+        now_ns = self._now_ns() if now_ns is None else now_ns
+        if now_ns < self.last_pose_ns:           # the clock jumped back: counts from now
+            self.last_pose_ns = now_ns
+        if (now_ns - self.last_pose_ns) * 1e-9 > self.params['pose_timeout_s']:
             self.stream = 'stopped'
             self.counts['stream stops'] += 1
             self.playout.settle()
@@ -473,8 +480,8 @@ class KinematicsNode(Node):
             return False
         if self.stream == 'none':
             # before the first pose: wait only while a publisher is there
-            return self.sub_pose.get_publisher_count() > 0 and not self._warmup_timed_out
-        return not (len(self.playout.gaps) == 0 and self._warmup_timed_out)
+            return self.sub_pose.get_publisher_count() > 0 and not self._gave_up
+        return not self._gave_up
 
     def _on_wait_timer(self):
         if self.pending is None:
@@ -482,8 +489,11 @@ class KinematicsNode(Node):
             return
         if time.monotonic() - self.pending[1] > self.params['pose_wait_s']:
             self.counts['late ticks'] += 1
-            if len(self.playout.gaps) == 0:
-                self._warmup_timed_out = True
+            self.get_logger().warning(
+                f'kinematics_node: no pose_command for the tick at {self.pending[0] * 1e-9:.6f} '
+                f's within pose_wait_s = {self.params["pose_wait_s"]:g} s (wall); going on '
+                f'with the poses there are', throttle_duration_sec=1.0)
+            self._gave_up = True
             self._release()
 
     def _release(self):

@@ -478,7 +478,9 @@ class StampPolicy:
 
     A stamp says when the pose is wanted, on the receiving node's clock. Per pose, in order:
 
-    1. ``0`` means "now": the node's time at arrival is used (kind ``'now'``).
+    1. ``0`` means "now": the node's time at arrival is used (kind ``'now'``); while the
+       node's time is 0 itself (sim time before the first sample) it is that time, a stamp of
+       this clock.
     2. A stamp within ``tolerance_s`` of the node's time is used as it is (kind ``'clock'``).
     3. A stamp farther away is not on this clock. A lone one is rejected (``'stale'`` when
        behind, ``'future'`` when ahead): a pose delivered late, or a broken stamp. Once
@@ -521,7 +523,7 @@ class StampPolicy:
         """
         stamp_ns, now_ns = int(stamp_ns), int(now_ns)
         tol = self.tolerance_ns
-        if stamp_ns == 0:
+        if stamp_ns == 0 and now_ns != 0:
             kind, t_ns = 'now', now_ns
         else:
             offset = stamp_ns - now_ns

@@ -256,15 +256,15 @@ def test_a_clock_jump_back_resets_the_stamps(rig, interpolation):
         s.send(_pose(0.001 * k), k * MS)
         if interpolation != 'none':
             s.tick(k * MS)
-    for k in range(4, 30 if interpolation != 'none' else 4):
-        s.tick(k * MS)
+    rig.spin_for(0.1)                                     # every setpoint in
     assert s.node.rejects.total == 0 and len(s.sps) > n
     assert np.allclose(s.sps[-1], leg_lengths(GEO, ros_io.roundtrip_pose(_pose(0.003))),
                        atol=1e-12)
 
 
 def test_a_stopped_stream_holds_the_last_pose(rig):
-    s = SimInput(rig, pose_timeout_s=0.5)
+    """No pose for pose_timeout_s of the node's (sim) time: stopped, settled on the last pose."""
+    s = SimInput(rig, pose_timeout_s=0.05)
     t = 2 * S
     s.tick(t, expect=0)
     for k in range(1, 121):
@@ -272,8 +272,7 @@ def test_a_stopped_stream_holds_the_last_pose(rig):
             s.send(_pose(0.01 * (k // 20)), t + (k - 1) * MS)
         s.tick(t + k * MS)
     assert s.node.stream == 'live'
-    rig.spin_for(0.6)                                     # the publisher went away
-    for k in range(121, 240):
+    for k in range(121, 300):                             # the publisher went away
         s.tick(t + k * MS)
     assert s.node.stream == 'stopped'
     want = leg_lengths(GEO, ros_io.roundtrip_pose(_pose(0.05)))
