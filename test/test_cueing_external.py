@@ -31,15 +31,21 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from stewart_control import controller_node  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
-from stewart_control.setpoint import PosePlayout, RateLimiter  # noqa: E402
+from stewart_control.setpoint import (  # noqa: E402
+    PosePlayout,
+    RateLimiter,
+    SetpointGate,
+    SetpointGuard,
+)
 from stewart_platform.app import bringup  # noqa: E402
 from stewart_platform.app.bag import bagio  # noqa: E402
 from stewart_platform.kinematics import leg_lengths  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
 from stewart_platform.ros import messages as ros_io  # noqa: E402
 from stewart_platform.ros.topics import clock_topic  # noqa: E402
-from stewart_sim.closed_loop import run_closed_loop  # noqa: E402
+from stewart_sim.closed_loop import DelayLine, run_closed_loop  # noqa: E402
 from stewart_sim.plant import Plant  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
@@ -129,6 +135,29 @@ def _reference_setpoints(k_total):
     return np.array(out)
 
 
+def _guarded_closed_loop(setpoints):
+    """:func:`run_closed_loop` with the controller's gate and setpoint guard in the loop (its
+    default parameters): one fresh setpoint per sample, as lockstep with sync_setpoints.
+    """
+    ctl = {p.name: p.default for p in controller_node.PARAMS}
+    guard = SetpointGuard(GEO.l_min, GEO.l_max, period_s=PLATFORM.control.sample_period)
+    guard.set_limits(*(ctl[n] for n in controller_node.GUARD_PARAMS))
+    gate = SetpointGate(ctl['setpoint_timeout_s'], guard=guard)
+    plant = Plant(PLATFORM)
+    law = make_law('pressure_feedback', PLATFORM)
+    x, u0 = plant.equilibrium()
+    delay = DelayLine(PLATFORM.control.delay_samples, u0)
+    out = np.empty((len(setpoints), 6, 3))
+    for k, sp in enumerate(setpoints):
+        y = plant.leg_state(x)
+        out[k] = y
+        gate.on_setpoint(sp, k * 1_000_000)
+        gate.on_sample(y, 0.0)
+        l_d, _ = gate.inputs(y, k * 1_000_000)
+        plant.step_zoh(x, delay.push(law.update(l_d, y)))
+    return out
+
+
 def _smooth(setpoints, bound=2 * 0.03 * 2 * np.pi * 0.7 * 1e-3 * 1.5):
     """No staircase: during the motion every sample's setpoint moves, by no more than
     ``bound`` per sample (default twice the motion's largest step: 0.03 m at 0.7 Hz, about
@@ -147,8 +176,10 @@ def test_a_sim_time_stream_is_deterministic_at_its_own_rate(tmp_path, qos):
     assert res.plant_diag.get('timeouts', '0') == '0'
     ref = _reference_setpoints(k_total)
     assert len(setpoints) == k_total and np.array_equal(setpoints, ref)
-    expected = run_closed_loop(Plant(PLATFORM), make_law('pressure_feedback', PLATFORM), ref)
-    assert np.array_equal(res.leg_state, expected.leg_state)          # bit for bit
+    # the stream starts 12.6 mm off home (y): the controller fades in over engage_time_s
+    assert np.array_equal(res.leg_state, _guarded_closed_loop(ref))   # bit for bit
+    plain = run_closed_loop(Plant(PLATFORM), make_law('pressure_feedback', PLATFORM), ref)
+    assert not np.array_equal(res.leg_state, plain.leg_state)
     _smooth(setpoints)
     # not one sample per pose: 90 poses, 1500 samples, in seconds of wall time
     assert wall_s < 60.0
