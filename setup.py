@@ -19,6 +19,7 @@ EXECUTABLES = {
     'controller_node': 'stewart_control.controller_node:main',
     'plant_node': 'stewart_sim.plant_node:main',
     'trajectory_node': 'stewart_control.trajectory_node:main',
+    'cueing_node': 'stewart_control.cueing_node:main',
 }
 
 setup(
@@ -30,6 +31,7 @@ setup(
         ('share/' + PACKAGE_NAME, ['package.xml']),
         ('share/' + PACKAGE_NAME + '/config',
          sorted(glob('config/*.yaml') + glob('config/*.xml'))),
+        ('share/' + PACKAGE_NAME + '/config/cueing', sorted(glob('config/cueing/*.yaml'))),
         ('share/' + PACKAGE_NAME + '/msg_docs', sorted(glob('msg_docs/*.md'))),
     ],
     install_requires=['setuptools'],

@@ -30,8 +30,8 @@ platform poses at a fixed rate, in stages:
    taken (the previous pose is held, counted).
 
 Parameters: :data:`CUEING_PARAMS` (name, unit, range: :class:`stewart_platform.schema.Param`),
-the file ``config/cueing.yaml`` (``/**: ros__parameters:``, also the cueing node's parameter
-file), :func:`load_params`.
+the file ``config/cueing/default.yaml`` (``/**: ros__parameters:``, also the cueing node's
+parameter file), :func:`load_params`.
 """
 
 import math
@@ -56,7 +56,7 @@ def _p(name, default, unit, low, high, description, kind='float', **kw):
     return Param(name, kind, default, unit, low, high, description=description, **kw)
 
 
-#: The cueing parameters (one YAML, config/cueing.yaml; the cueing node declares them).
+#: The cueing parameters (one YAML, config/cueing/default.yaml; the cueing node declares them).
 CUEING_PARAMS = (
     Param('algorithm', 'string', 'classical', choices=ALGORITHMS,
           description="washout: 'classical' (Reid and Nahon) or 'mpc' (model-predictive)"),
@@ -141,14 +141,14 @@ def check_params(values, source='cueing parameters'):
 
 def load_params(path=None):
     """Parameters from a YAML file (``/**: ros__parameters:`` or a flat mapping), default
-    ``config/cueing.yaml``.
+    ``config/cueing/default.yaml``.
 
     :raises ParameterError: a bad file or value (one line).
     """
     import yaml
 
     from stewart_platform.preset import config_dir
-    path = Path(config_dir() / 'cueing.yaml' if path is None else path)
+    path = Path(config_dir() / 'cueing' / 'default.yaml' if path is None else path)
     try:
         text = path.read_text()
         data = yaml.safe_load(text) or {}

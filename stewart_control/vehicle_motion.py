@@ -350,3 +350,27 @@ class InputGuard:
             self.counts['limited'] += 1
         self.counts['accepted'] += 1
         return fc, wc
+
+
+class OdometryToImu:
+    """Specific force and angular velocity from a stream of odometry samples (stateful).
+
+    ``a = (v_k - v_{k-1}) / dt + omega x v`` in the body frame (``dt`` from the stamps), plus
+    gravity ``R^T (0, 0, g)`` from the orientation. The first sample (and one after a gap of
+    more than ``max_gap_s``) gives no acceleration: ``None``.
+    """
+
+    def __init__(self, max_gap_s=0.5):
+        self.max_gap_s = float(max_gap_s)
+        self.prev = None                   # (t [s], v (3,))
+
+    def update(self, t_s, quaternion, velocity, angular_velocity):
+        """``(f (3,), omega (3,))`` or ``None`` (no acceleration known yet)."""
+        v = np.asarray(velocity, dtype=np.float64)
+        w = np.asarray(angular_velocity, dtype=np.float64)
+        prev, self.prev = self.prev, (float(t_s), v.copy())
+        if prev is None or not 0.0 < t_s - prev[0] <= self.max_gap_s:
+            return None
+        a = (v - prev[1]) / (t_s - prev[0]) + np.cross(w, v)
+        rot = quaternion_to_matrix(np.asarray(quaternion, dtype=np.float64))
+        return a + rot.T @ np.array([0.0, 0.0, GRAVITY]), w
