@@ -38,7 +38,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import signal
 
 from stewart_control.setpoint import RateLimiter
 from stewart_control.vehicle_motion import GRAVITY, InputGuard
@@ -276,15 +276,17 @@ class ClassicalWashout:
 
 # -- the mpc variant ----------------------------------------------------------------------------
 
-def _admm_qp(h, g, a, lo, hi, x0, z0, y0, chol, rho, iters):
-    """ADMM for ``min 1/2 x'Hx + g'x`` s.t. ``lo <= A x <= hi`` (OSQP's splitting, fixed rho,
-    a prefactored ``H + sigma I + rho A'A``); warm-started; returns ``(x, z, y)``.
+def _admm_qp(g, a, lo, hi, x0, z0, y0, kkt_inv, rho, iters, sigma=1e-6):
+    """ADMM for ``min 1/2 x'Hx + g'x`` s.t. ``lo <= A x <= hi`` (OSQP's splitting with a
+    fixed ``rho``; ``kkt_inv`` is ``(H + sigma I + rho A'A)^-1``, computed once); warm started;
+    returns ``(x, z, y)``.
     """
-    sigma = 1e-6
     x, z, y = x0, z0, y0
+    at = a.T
+    mg = kkt_inv @ g
+    mat = kkt_inv @ at
     for _ in range(iters):
-        rhs = sigma * x - g + a.T @ (rho * z - y)
-        x = linalg.cho_solve(chol, rhs)
+        x = sigma * (kkt_inv @ x) - mg + mat @ (rho * z - y)
         ax = a @ x
         z = np.clip(ax + y / rho, lo, hi)
         y = y + rho * (ax - z)
@@ -366,9 +368,12 @@ class _MpcAxis:
                                    np.full(n, -tilt_max)])
         self.hi0 = -self.lo0
         self.rho = 0.1
-        self.chol = linalg.cho_factor(self.H + 1e-6 * np.eye(nu) + self.rho * self.A.T @ self.A)
+        self.kkt_inv = np.linalg.inv(self.H + 1e-6 * np.eye(nu) + self.rho * self.A.T @ self.A)
+        self.kkt_at = self.kkt_inv @ self.A.T
         self.iters = int(prm['mpc_iterations'])
         self.tilt_rate, self.a_max = tilt_rate, a_max
+        # re-plan once per horizon step (its first input covers that long), hold in between
+        self.every = max(1, int(round(h / dt)))
         self.reset()
 
     def reset(self):
@@ -377,9 +382,30 @@ class _MpcAxis:
         self.U = np.zeros(nu)
         self.z = np.zeros(self.A.shape[0])
         self.y = np.zeros(self.A.shape[0])
+        self.count = 0
+        self.u_now = (0.0, 0.0)
+        self.solves = 0
 
     def step(self, f_ref):
-        """Apply the first input for one cueing step; returns ``(p, tilt)``."""
+        """One cueing step with the plan's first input (re-planned every horizon step);
+        returns ``(p, tilt)``.
+        """
+        if self.count % self.every == 0:
+            self._plan(f_ref)
+        self.count += 1
+        a, tr = self.u_now
+        s0 = self.s
+        dt = self.dt
+        p, v, tilt = s0[0], s0[1], s0[2]
+        p, v, tilt = p + v * dt + 0.5 * a * dt * dt, v + a * dt, tilt + tr * dt
+        # the otolith state follows the error over the cueing step (its model at dt)
+        oto = self.oto_a_dt @ s0[3:] + self.oto_b_dt * (a + GRAVITY * s0[2] - f_ref)
+        self.s = np.concatenate([[p, v, tilt], oto])
+        return p, tilt
+
+    def _plan(self, f_ref):
+        """Solve the programme from the current state; keep its first input."""
+        self.solves += 1
         s0 = self.s
         wp, wv, wt = self.weights
         base_p = self.F[:, 0, :] @ s0 + self.Hf[:, 0] * f_ref
@@ -393,19 +419,11 @@ class _MpcAxis:
         # warm start: shift the previous solution by one step
         u0 = np.concatenate([self.U[2:], self.U[-2:]])
         z0 = self.A @ u0
-        u, z, y = _admm_qp(self.H, g, self.A, self.lo0 - off, self.hi0 - off, u0, z0,
-                           np.concatenate([self.y[:nu], self.y[nu:]]), self.chol, self.rho,
-                           self.iters)
+        u, z, y = _admm_qp(g, self.A, self.lo0 - off, self.hi0 - off, u0, z0, self.y,
+                           self.kkt_inv, self.rho, self.iters)
         self.U, self.z, self.y = u, z, y
-        a = float(np.clip(u[0], -self.a_max, self.a_max))
-        tr = float(np.clip(u[1], -self.tilt_rate, self.tilt_rate))
-        dt = self.dt
-        p, v, tilt = s0[0], s0[1], s0[2]
-        p, v, tilt = p + v * dt + 0.5 * a * dt * dt, v + a * dt, tilt + tr * dt
-        # the otolith state follows the error over the cueing step (its model at dt)
-        oto = self.oto_a_dt @ s0[3:] + self.oto_b_dt * (a + GRAVITY * s0[2] - f_ref)
-        self.s = np.concatenate([[p, v, tilt], oto])
-        return p, tilt
+        self.u_now = (float(np.clip(u[0], -self.a_max, self.a_max)),
+                      float(np.clip(u[1], -self.tilt_rate, self.tilt_rate)))
 
 
 class MpcWashout:
@@ -424,7 +442,8 @@ class MpcWashout:
     ``tilt_rate_limit_dps`` (the rotation threshold). Where the classical filters wash out
     early to stay safe for any input, the programme keeps a sustained cue as long as the
     workspace allows and then washes it out below the thresholds. Solved by ADMM (warm
-    started, ``mpc_iterations``), the first input applied.
+    started, ``mpc_iterations``) once per horizon step, whose first input is applied until
+    the next solve.
 
     :param prm: parameters; :param geometry: the platform's geometry (workspace extents).
     """
@@ -476,6 +495,34 @@ def head_to_platform(home, head_offset, displacement, rpy):
     out[:3] = head - r @ h
     out[3:] = matrix_to_rpy(r)
     return out
+
+
+def head_motion(t, poses, head_offset):
+    """What the rider's head undergoes on a pose trajectory: ``(f (K, 3), omega (K, 3))``.
+
+    The head point ``p_h = d + R h`` (``h = head_offset`` in {p}) is differentiated twice
+    (``numpy.gradient``, second order inside), ``f = R^T (a_h + (0, 0, g))`` in the head frame
+    (the platform's axes), and the body angular velocity from ``R_k^T R_{k+1}`` (the
+    skew-symmetric part over the step, centred).
+
+    :param t: uniform times (K,) [s]; :param poses: (K, 6) [m, rad].
+    """
+    t = np.asarray(t, dtype=np.float64)
+    q = np.asarray(poses, dtype=np.float64)
+    if q.shape != (t.size, 6) or t.size < 3:
+        raise InputError(f'head_motion: need (K, 6) poses for K >= 3 times, got {q.shape}')
+    dt = float(t[1] - t[0])
+    rot = rotation_matrix(q[:, 3:])
+    head = q[:, :3] + np.einsum('nij,j->ni', rot, np.asarray(head_offset, dtype=np.float64))
+    acc = np.gradient(np.gradient(head, dt, axis=0), dt, axis=0)
+    f = np.einsum('nji,nj->ni', rot, acc + np.array([0.0, 0.0, GRAVITY]))
+    rel = np.einsum('nji,njk->nik', rot[:-1], rot[1:])            # R_k^T R_{k+1}
+    w_mid = np.stack([rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0],
+                      rel[:, 1, 0] - rel[:, 0, 1]], axis=1) / (2.0 * dt)
+    w = np.empty_like(f)
+    w[1:-1] = 0.5 * (w_mid[:-1] + w_mid[1:])
+    w[0], w[-1] = w_mid[0], w_mid[-1]
+    return f, w
 
 
 class WorkspaceLimiter:
@@ -693,7 +740,7 @@ def run(platform, motion, prm=None, enable_at=0.0, disable_at=None):
     end = motion.duration_s
     if disable_at is not None:
         end = max(end, disable_at + eng.prm['fade_out_s'] + 0.5)
-    n = int(math.floor(end / dt)) + 1
+    n = int(round(end / dt)) + 1
     t = np.arange(n) * dt
     poses = np.empty((n, 6))
     usage = np.empty(n)

@@ -39,25 +39,31 @@ Start::
         -p source:=maneuver -p maneuver:=demo -p auto_enable:=true -p use_sim_time:=true
 """
 
-import collections
-import sys
+import os
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu
-from std_srvs.srv import SetBool
+# the MPC's small matrix products: one BLAS thread (several thrash on a loaded 2-core machine:
+# 25 ms per step against 3.7 ms measured, bench/bench_cueing.py); set before numpy loads
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from stewart_control import vehicle_motion
-from stewart_control.cueing import CUEING_PARAMS, CueingEngine, check_params
-from stewart_platform.errors import ParameterError, StewartError
-from stewart_platform.ros import inputs, qos, runtime
-from stewart_platform.ros import messages as ros_io
-from stewart_platform.ros.params import NodeParameters
-from stewart_platform.schema import Param
+import collections  # noqa: E402
+import sys  # noqa: E402
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_srvs.srv import SetBool  # noqa: E402
+
+from stewart_control import vehicle_motion  # noqa: E402
+from stewart_control.cueing import CUEING_PARAMS, CueingEngine, check_params  # noqa: E402
+from stewart_platform.errors import ParameterError, StewartError  # noqa: E402
+from stewart_platform.ros import inputs, qos, runtime  # noqa: E402
+from stewart_platform.ros import messages as ros_io  # noqa: E402
+from stewart_platform.ros.params import NodeParameters  # noqa: E402
+from stewart_platform.schema import Param  # noqa: E402
 
 SOURCES = ('imu', 'odometry', 'file', 'maneuver')
 #: Most grid points stepped for one clock message (a larger jump steps the latest only).

@@ -9,8 +9,9 @@ models are the linear ones the cueing literature uses (Reid and Nahon 1985, Telb
 * **otoliths** sense the specific force ``f = a - g`` (m/s^2; at rest (0, 0, +g)); Young and
   Meiry's transfer function
   ``f_hat / f = K (tau_a s + 1) / ((tau_L s + 1)(tau_s s + 1))`` with ``tau_a = 13.2 s``,
-  ``tau_L = 5.33 s``, ``tau_s = 0.66 s`` and ``K = tau_L / tau_a`` (0.404, their 0.4: unit
-  gain between about 0.03 and 0.2 Hz);
+  ``tau_L = 5.33 s``, ``tau_s = 0.66 s`` and ``K = 0.4`` (the gain is 0.4 at DC, 0.89 at its
+  peak near 0.07 Hz, 0.43 at 0.5 Hz: sustained and fast changes of specific force are felt
+  less than those of a few seconds);
 * **semicircular canals** sense the angular velocity ``omega`` (rad/s) with adaptation;
   ``omega_hat / omega = tau_a tau_L s^2 / ((tau_a s + 1)(tau_L s + 1)(tau_s s + 1))`` with
   ``tau_L = 5.73 s``, ``tau_s = 0.005 s`` and ``tau_a = 80 s`` (unit gain from about 0.03 to
@@ -36,7 +37,7 @@ from stewart_platform.errors import InputError
 
 #: Otolith time constants [s] and gain (Young and Meiry).
 OTOLITH_TAU_A, OTOLITH_TAU_L, OTOLITH_TAU_S = 13.2, 5.33, 0.66
-OTOLITH_GAIN = OTOLITH_TAU_L / OTOLITH_TAU_A
+OTOLITH_GAIN = 0.4
 #: Semicircular canal time constants [s].
 CANAL_TAU_A, CANAL_TAU_L, CANAL_TAU_S = 80.0, 5.73, 0.005
 #: Perception thresholds: specific force [m/s^2] (x, y, z), angular velocity [rad/s] (x, y, z).
