@@ -66,13 +66,16 @@ def run_experiment(name, platform, out_dir, args=None):
 def _register_builtin():
     from stewart_sim.experiments import (
         bandwidth,
+        cueing,
         gain_margin,
         leg_dynamics,
         modes,
         noise_identification,
+        setpoint_smoothing,
         x_sine,
     )
-    for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine):
+    for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine,
+                   setpoint_smoothing, cueing):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),
