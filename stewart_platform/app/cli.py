@@ -18,6 +18,7 @@ Subcommands::
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
     stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
     stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
+    stewart cueing report BAG --out DIR      what the rider felt (vestibular model) in a run
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -624,6 +625,9 @@ def build_parser(argv=None):
                           'instead of the trajectory node (bit-exact with a --sync recording)')
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)
+    # -- stewart cueing ... (issue 10; the subcommands live in app/cueing_report.py) ----------
+    from stewart_platform.app import cueing_report
+    cueing_report.add_parsers(sub, common, _Parser, _EPILOG, _print_json, _load_platform)
     return parser
 
 
