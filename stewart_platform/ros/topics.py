@@ -24,6 +24,10 @@ PROJECT_TOPICS = (
     ('platform_pose_estimate', 'geometry_msgs/msg/PoseStamped'),
     ('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
     ('/clock', 'rosgraph_msgs/msg/Clock'),
+    # the cueing input (issue 10): the pose's optional feed-forward, the cueing node's input
+    ('pose_command_velocity', 'geometry_msgs/msg/TwistStamped'),
+    ('pose_command_acceleration', 'geometry_msgs/msg/AccelStamped'),
+    ('cueing_input', 'sensor_msgs/msg/Imu'),
 )
 #: ``{name: type}`` of :data:`PROJECT_TOPICS`.
 PROJECT_TYPES = dict(PROJECT_TOPICS)
