@@ -307,6 +307,8 @@ class ControllerNode(Node):
                 'controller_node: setpoint stale or absent; holding the measured lengths',
                 throttle_duration_sec=1.0)
         u = self.law.update(l_d, y, ff)
+        if self.guard.command_weight != 1.0:
+            u = self.guard.command_weight * u           # a resumed loop fades its command in
         # belt and braces: nothing outside [-1, 1] and nothing non-finite ever leaves
         u = np.clip(np.where(np.isfinite(u), u, 0.0), -1.0, 1.0)
         self.command = u

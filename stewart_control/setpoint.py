@@ -332,12 +332,16 @@ class SetpointGuard:
     Per ``leg_state`` sample (:meth:`shape`, from :meth:`SetpointGate.inputs`):
 
     * **engage**: when the law goes from holding to tracking, or the loop resumes (the node's
-      time jumped back, or advanced more than ``resume_gap_s`` between two samples: a stopped
-      and continued process, a restarted plant), and the setpoint is more than
-      ``engage_threshold_m`` from where the law's setpoint is (the held lengths; the measured
-      ones after a resume), the law's setpoint fades from there to the setpoint over
-      ``engage_s`` (a smoothstep ``3 w^2 - 2 w^3`` of the elapsed samples), then tracks it
-      exactly (counted ``engages``, ``resumes``).
+      time jumped back, or advanced more than ``resume_gap_s`` between two samples, or a
+      measured leg jumped more than :data:`MEASURED_JUMP_M` between two samples: a stopped and
+      continued process, whose clock may lag its first samples; a restarted plant), and the
+      setpoint is more than ``engage_threshold_m`` from where the law's setpoint is (the held
+      lengths; the measured ones after a resume), the law's setpoint fades from there to the
+      setpoint over ``engage_s`` (a smoothstep ``3 w^2 - 2 w^3`` of the elapsed samples), then
+      tracks it exactly (counted ``engages``, ``resumes``). After a resume the law's command is
+      faded in the same way (:attr:`command_weight`): the valves were at their safe state
+      (null) and the pressures are off their static values, so even a zero position error can
+      command a full opening through the pressure term.
 
     :param l_min, l_max: the stroke [m]; :param margin_m: [m].
     :param v_max: [m/s]; :param a_max: [m/s^2] (0: that limit off).
@@ -350,6 +354,10 @@ class SetpointGuard:
     #: must pass).
     TOLERANCE = 1e-6
 
+    #: A jump of a measured leg length between two answered samples larger than this [m] is a
+    #: resumed loop too (samples were missed: a leg moves at most about 1 mm per 1 ms sample).
+    MEASURED_JUMP_M = 0.005
+
     def __init__(self, l_min, l_max, margin_m=0.005, v_max=1.0, a_max=200.0, period_s=1e-3,
                  engage_s=1.0, engage_threshold_m=1e-3, resume_gap_s=0.1):
         self.l_min, self.l_max = float(l_min), float(l_max)
@@ -360,9 +368,12 @@ class SetpointGuard:
                        'resumes': 0}
         self.engaging = False
         self.limiting = False
+        self.command_weight = 1.0        # factor of the law's command (a resume fades it in)
+        self._resumed = False
         self.out = None                  # the law's setpoint of the last sample
         self.velocity = None
         self.last_ns = None
+        self.last_measured = None
         self._target = None
         self._target_sample = 0
         self._target_v = None
@@ -430,11 +441,18 @@ class SetpointGuard:
         """
         resumed = self.last_ns is not None and (now_ns < self.last_ns or
                                                 now_ns - self.last_ns > self.resume_gap_ns)
+        measured = np.asarray(measured, dtype=np.float64)
+        if self.last_measured is not None and np.all(np.isfinite(measured)) and \
+                float(np.max(np.abs(measured - self.last_measured))) > self.MEASURED_JUMP_M:
+            resumed = True          # samples were missed (the clock may not know it yet)
         self.last_ns = now_ns
+        if np.all(np.isfinite(measured)):
+            self.last_measured = measured.copy()
         if resumed:
             self.counts['resumes'] += 1
         if holding:
             self.engaging = self.limiting = False
+            self.command_weight = 1.0
             out = l_d
         else:
             if transition == 'tracking' or resumed:
@@ -443,17 +461,22 @@ class SetpointGuard:
                 if float(np.max(np.abs(l_d - start))) > self.engage_threshold and \
                         self.engage_s > 0.0:
                     self.engaging, self._start, self._n = True, start.copy(), 0
+                    self._resumed = resumed
                     self.counts['engages'] += 1
             base = np.clip(l_d, self.low, self.high)
             if not np.array_equal(base, l_d):
                 self.counts['clipped'] += 1
+            self.command_weight = 1.0
             if self.engaging:
                 self._n += 1
                 w = self._n * self.period_s / self.engage_s
                 if w >= 1.0:
                     self.engaging = False
                 else:
-                    base = self._start + (w * w * (3.0 - 2.0 * w)) * (l_d - self._start)
+                    s = w * w * (3.0 - 2.0 * w)
+                    base = self._start + s * (l_d - self._start)
+                    if self._resumed:
+                        self.command_weight = s
             out = base
             if self.limiting:
                 out = self.limiter(base, self.period_s, self.v_max, self.a_max, self.low,
