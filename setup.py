@@ -20,6 +20,7 @@ EXECUTABLES = {
     'plant_node': 'stewart_sim.plant_node:main',
     'trajectory_node': 'stewart_control.trajectory_node:main',
     'viz_node': 'stewart_sim.viz_node:main',
+    'cueing_node': 'stewart_control.cueing_node:main',
 }
 
 setup(
@@ -32,6 +33,7 @@ setup(
         # presets (*.yaml), the Fast DDS profile, the RViz config and the Foxglove layout
         ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.*'))),
         ('share/' + PACKAGE_NAME + '/launch', sorted(glob('launch/*.launch.xml'))),
+        ('share/' + PACKAGE_NAME + '/config/cueing', sorted(glob('config/cueing/*.yaml'))),
         ('share/' + PACKAGE_NAME + '/msg_docs', sorted(glob('msg_docs/*.md'))),
     ],
     install_requires=['setuptools'],

@@ -23,6 +23,7 @@ Subcommands::
     stewart sweep SPEC.yaml --out DIR [--workers N] [--scheduler tcp://HOST:PORT]
                                              parameter sweep: results.csv, report.md, figures
     stewart bag reindex BAG                  make a bag whose recorder was killed whole again
+    stewart cueing report BAG --out DIR      what the rider felt (vestibular model) in a run
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -788,6 +789,9 @@ def build_parser(argv=None):
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)
     _add_sweep_parser(sub, common)
+    # -- stewart cueing ... (issue 10; the subcommands live in app/cueing_report.py) ----------
+    from stewart_platform.app import cueing_report
+    cueing_report.add_parsers(sub, common, _Parser, _EPILOG, _print_json, _load_platform)
     return parser
 
 

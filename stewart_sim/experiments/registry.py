@@ -67,16 +67,18 @@ def _register_builtin():
     from stewart_sim.experiments import (
         bandwidth,
         bulk_modulus_id,
+        cueing,
         gain_margin,
         leg_dynamics,
         modes,
         noise_identification,
         robustness,
+        setpoint_smoothing,
         sway_damping,
         x_sine,
     )
     for module in (leg_dynamics, noise_identification, modes, gain_margin, bandwidth, x_sine,
-                   robustness, bulk_modulus_id, sway_damping):
+                   robustness, bulk_modulus_id, sway_damping, setpoint_smoothing, cueing):
         register(Experiment(module.NAME, module.HELP, module.run,
                             getattr(module, 'add_arguments', None),
                             getattr(module, 'text_summary', None),
