@@ -220,6 +220,22 @@ PRESET_FIELDS = (
        description='usable K_p of plain P control (X_v = K_p A (l_d - l))'),
     _f('control.kp_pressure_feedback_per_m2', '1/m^2', 0.0, 1e6,
        description='K_p of the pressure-feedback law (eq. 39)'),
+    # --- sensor calibration of a real rig (issue 9, the hardware bridge): the bridge reads
+    # calibrated = gain * raw + offset per channel; the defaults (0, 1) leave the readings as
+    # they are. A separate block at the end, so that other additions merge mechanically.
+    _a('calibration.length_offset_m', 'm', 6, -0.1, 0.1, default=(0.0,) * 6,
+       description='leg length sensors A..F: offset added after the gain (bridge backend)'),
+    _a('calibration.length_gain', '-', 6, 0.5, 2.0, default=(1.0,) * 6,
+       description='leg length sensors A..F: gain (bridge backend)'),
+    _a('calibration.pressure_offset_pa', 'Pa', 6, -1e7, 1e7, default=(0.0,) * 6,
+       description='blind-end pressure sensors A..F: offset added after the gain (bridge '
+                   'backend)'),
+    _a('calibration.pressure_gain', '-', 6, 0.5, 2.0, default=(1.0,) * 6,
+       description='blind-end pressure sensors A..F: gain (bridge backend)'),
+    _f('calibration.supply_offset_pa', 'Pa', -1e7, 1e7, default=0.0,
+       description='supply pressure sensor: offset added after the gain (bridge backend)'),
+    _f('calibration.supply_gain', '-', 0.5, 2.0, default=1.0,
+       description='supply pressure sensor: gain (bridge backend)'),
 )
 
 FIELDS_BY_NAME = {f.name: f for f in PRESET_FIELDS}

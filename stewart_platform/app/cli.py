@@ -18,6 +18,8 @@ Subcommands::
     stewart bag play BAG [--rate R] [--loop] [--start-offset S] [--topics ...] [--remap A:=B]
     stewart bag analyze BAG --out DIR        tracking, pressures, spool, events: report.md
     stewart bag identify BAG --out DIR       valve and cylinder fitted from a noise record
+    stewart rig [--bind ADDR] [--port N] [--fault SPEC]
+                                             the virtual valve I/O unit (or a fault proxy)
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -624,6 +626,8 @@ def build_parser(argv=None):
                           'instead of the trajectory node (bit-exact with a --sync recording)')
     run.set_defaults(handler=cmd_run)
     _add_bag_parser(sub, common, argv)
+    from stewart_platform.app import rig as rig_command  # stewart rig (its own module)
+    rig_command.add_parser(sub, common, _EPILOG)
     return parser
 
 
