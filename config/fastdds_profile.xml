@@ -16,6 +16,15 @@
     </transport_descriptors>
     <participant profile_name="stewart_run" is_default_profile="true">
       <rtps>
+        <builtin>
+          <discovery_config>
+            <!-- a process killed with SIGKILL never says goodbye: its readers stay matched
+                 (and cost every writer that still serves them) until this lease ends; the
+                 default is 20 s -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
         <userTransports>
           <transport_id>stewart_shm</transport_id>
           <transport_id>stewart_udp</transport_id>

@@ -100,23 +100,33 @@ def freeze_heap():
     return gc.get_freeze_count()
 
 
+def check_environment(env=None):
+    """Raise ``ValueError`` for a malformed :data:`PRIORITY_ENV` (nothing is applied)."""
+    env = os.environ if env is None else env
+    text = env.get(PRIORITY_ENV, '').strip()
+    if not text:
+        return None
+    try:
+        priority = int(text)
+    except ValueError:
+        raise ValueError(f'{PRIORITY_ENV}={text!r} is not an integer in [1, 99]') from None
+    _check_priority(priority)
+    return priority
+
+
 def apply_from_environment(env=None, log=None):
     """The levers :data:`PRIORITY_ENV` and :data:`MLOCK_ENV` ask for, for this process.
 
-    Call it before threads are created (they inherit the policy). ``log(text)`` gets one line per
-    lever applied or refused.
+    The priority applies to every thread of the process that exists (``/proc/self/task``), and
+    threads created later inherit it. ``log(text)`` gets one line per lever applied or refused.
 
     :returns: ``{'priority': int or None, 'realtime': bool, 'mlock': bool}``.
     :raises ValueError: for a malformed priority (the caller reports it as a bad parameter).
     """
     env = os.environ if env is None else env
     out = {'priority': None, 'realtime': False, 'mlock': False}
-    text = env.get(PRIORITY_ENV, '').strip()
-    if text:
-        try:
-            priority = int(text)
-        except ValueError:
-            raise ValueError(f'{PRIORITY_ENV}={text!r} is not an integer in [1, 99]') from None
+    priority = check_environment(env)
+    if priority is not None:
         out['priority'] = priority
         ok, msg = set_realtime(priority, all_threads=True)
         out['realtime'] = ok

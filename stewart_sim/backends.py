@@ -131,8 +131,67 @@ class SimBackend(Backend):
         return self.x[self._sl_pos].copy(), self.x[self._sl_quat].copy()
 
 
-#: Registered backends, name -> class. A hardware backend adds itself here.
-BACKENDS = {'sim': SimBackend}
+def leg_forces(platform, leg_state, supply_pressure=None):
+    """Hydraulic leg forces (6,) [N] of a ``leg_state`` (6, 3): ``A P_c - a P_s`` (three-way
+    valve: the rod end at supply; positive extends the leg).
+
+    :param supply_pressure: measured supply [Pa] (default the preset's ``P_s``).
+    """
+    act = platform.actuator
+    p_s = act.supply_pressure if supply_pressure is None else float(supply_pressure)
+    return act.bore_area * np.asarray(leg_state)[:, 2] - act.annulus_area * p_s
+
+
+class BridgeBackend(Backend):
+    """The valve I/O unit behind the UDP bridge (:mod:`stewart_sim.bridge.host`).
+
+    Not simulated: realtime only, no emulated delay, no ground-truth pose. The unit's clock
+    paces it: :meth:`step` does nothing, :meth:`read_state` is the latest calibrated sample,
+    :meth:`apply_command` hands the command to :meth:`BridgeHost.on_command` (sent at once
+    when the host is active). The plant node with this backend is a lifecycle node
+    (:class:`stewart_sim.plant_node.BridgePlantNode`), which uses :attr:`host` for configure,
+    activate, deactivate and the e-stop.
+
+    :param settings: :class:`~stewart_sim.bridge.host.BridgeSettings`.
+    :param on_sample, log: passed to the host.
+    """
+
+    name = 'bridge'
+    simulated = False
+    OPTIONS = {}
+
+    def __init__(self, platform, period_s=None, *, settings=None, on_sample=None, log=None):
+        from stewart_sim.bridge.host import BridgeHost, BridgeSettings
+        super().__init__(platform, platform.control.sample_period if period_s is None
+                         else period_s)
+        self.host = BridgeHost(platform, settings or BridgeSettings(), on_sample, log)
+
+    def reset(self):
+        """The safe command (the unit's state is its own)."""
+        return SAFE_COMMAND.copy()
+
+    def read_state(self):
+        """The latest calibrated ``leg_state`` (6, 3); NaN before the first sample."""
+        y = self.host.y
+        return np.full((6, 3), np.nan) if y is None else y.copy()
+
+    def apply_command(self, u):
+        """Hand ``u`` (6,) to the host (it goes to the valves only when active)."""
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != (6,) or not np.all(np.isfinite(u)) or np.any(np.abs(u) > 1.0):
+            raise InputError(f'valve command must be 6 finite values in [-1, 1], got {u!r}')
+        self.host.on_command(u)
+
+    def step(self):
+        """Nothing: the unit's own clock advances the plant."""
+
+    def close(self):
+        """Valves disabled, the link closed."""
+        self.host.close()
+
+
+#: Registered backends, name -> class.
+BACKENDS = {'sim': SimBackend, 'bridge': BridgeBackend}
 
 
 def make_backend(name, platform, period_s=None, **options):

@@ -47,34 +47,82 @@ Modes (parameter ``mode``):
     ``start_delay_s``).
 
 A ``valve_command`` with the wrong length or layout, a non-finite value or a value outside
-[-1, 1] is rejected (counted, logged throttled, on diagnostics) and counts as no command.
+[-1, 1] is rejected (counted, logged throttled, on diagnostics) and counts as no command; so is
+every command while ``valve_command`` has more than one publisher (a second source: the valves
+go to their safe state at once, diagnostics ERROR, until one publisher is left; lockstep then
+resynchronises as after a timeout). ``joint_states`` (sensor_msgs/JointState, stamped with the
+sample time) is the stamped companion of ``leg_state``: position = length, velocity, effort =
+leg force ``A P_c - a P_s``. Diagnostics tell a past event from a present fault: a rejected
+message or a timeout keeps the level at WARN for :data:`EVENT_HOLD_S`, then it is history
+(counted in the values); a present fault (the safe state, two publishers) is ERROR.
+
+The ``bridge`` backend: a lifecycle node (:class:`BridgePlantNode`)
+-------------------------------------------------------------------
+
+``plant_node --ros-args -p backend:=bridge -p unit_port:=5600`` builds a managed node
+(``main()`` reads ``backend`` first) over the valve I/O unit (``msg_docs/valve_io_protocol.md``;
+the states, limits and faults: :mod:`stewart_sim.bridge.host`):
+
+* **configure**: connect to the unit and read sensors only (one clear error and ``FAILURE``
+  when no valid sensor packet arrives within ``connect_timeout_s``);
+* **activate**: engage (RESET, ENABLE, a quintic ramp from the measured rest pose to home); the
+  transition returns once the platform holds home (``SUCCESS``) or the engage failed
+  (``FAILURE``; valves disabled, back to inactive). ``valve_command`` takes over at the
+  bumpless handover (the latest ``leg_length_setpoint`` within ``handover_tolerance_m`` of the
+  measured lengths);
+* **deactivate**: park (the ramp back to the rest pose of configure), then valves disabled;
+* **cleanup** / **shutdown**: valves disabled, the link closed;
+* the service ``~/estop`` (``std_srvs/Trigger``): the e-stop at once, in any state.
+
+``~/estop`` and ``diagnostics`` are served from a helper node (``<name>_safety``) spun by a
+thread of its own, so they answer while a transition (an engage of seconds) blocks the node's
+executor. A receive thread handles each sensor packet as it arrives: it publishes
+``leg_state`` (calibrated) and ``joint_states`` (stamped with the ROS time of the arrival),
+runs the engage / park law and sends the commands. SIGINT / SIGTERM disable the valves at once
+(no park) and exit. ``/clock`` only with ``publish_clock`` (default off: hardware runs on the
+wall clock). ``autostart``: configure and activate by itself; a failure ends the process with
+status 1 and one line.
 
 Start::
 
     python -m stewart_sim.plant_node --ros-args -p mode:=lockstep \
         --params-file config/ubc_1997.yaml
     ros2 run stewart_platform plant_node --ros-args -p max_samples:=5000
+    stewart rig --port 5600 &
+    ros2 run stewart_platform plant_node --ros-args -p backend:=bridge -p unit_port:=5600
+    ros2 lifecycle set /plant_node configure
+    ros2 lifecycle set /plant_node activate
+    ros2 service call /plant_node/estop std_srvs/srv/Trigger
 """
 
 import collections
+import dataclasses
 import math
 import sys
+import threading
 import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle.node import LifecycleNodeMixin
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
-from stewart_platform.errors import ParameterError, StewartError
+from stewart_platform.errors import InputError, ParameterError, StewartError
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
-from stewart_sim.backends import BACKENDS, SAFE_COMMAND, make_backend
+from stewart_sim.backends import BACKENDS, SAFE_COMMAND, leg_forces, make_backend
+from stewart_sim.bridge import host as bridge
 from stewart_sim.closed_loop import DelayLine
 
 MODES = ('lockstep', 'realtime')
@@ -124,7 +172,14 @@ PARAMS = (
               description='publish /clock (sim time t_k) before every leg_state'),
     Param('publish_pose', 'bool', True, read_only=True,
               description='publish platform_pose (ground truth) every sample'),
+    Param('publish_joint_states', 'bool', True, read_only=True,
+              description='publish joint_states (sensor_msgs/JointState, the stamped companion '
+                          'of leg_state) every sample'),
 )
+
+#: Seconds a past event (a rejected message, a timeout) keeps the diagnostics at WARN; after
+#: that it is history (counted in the values), not a present fault.
+EVENT_HOLD_S = 5.0
 
 
 #: Default command_timeout_s per mode [s].
@@ -181,17 +236,23 @@ class PlantNode(Node):
         self._resync_pending = False
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        self._foreign = 0                  # publishers on valve_command while more than one
+        self._event_wall = -math.inf       # the last timeout or refusal (diagnostics)
+        self._event_text = ''
         self._fault_text = ''
         self._tick_walls = collections.deque(maxlen=2000)
         # messages reused every sample
         self._state_msg = ros_io.leg_state_msg(np.zeros((6, 3)))
         self._clock_msg = ClockMsg()
         self._pose_msg = PoseStamped()
+        self._joint_msg = ros_io.joint_state_msg(np.zeros((6, 3)), np.zeros(6), 0)
 
         self.pub_state = self.create_publisher(Float64MultiArray, 'leg_state', qos.LOOP)
         self.pub_pose = self.create_publisher(PoseStamped, 'platform_pose', qos.POSE)
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
+        self.pub_joint = self.create_publisher(JointState, 'joint_states', qos.LOOP) \
+            if prm['publish_joint_states'] else None
         self.sub_command = self.create_subscription(Float64MultiArray, 'valve_command',
                                                     self._on_command, qos.LOOP)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -225,6 +286,9 @@ class PlantNode(Node):
         t_ns = self.t_ns
         y = self.backend.read_state()
         self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
+        if self.pub_joint is not None:
+            self.pub_joint.publish(ros_io.joint_state_msg(
+                y, leg_forces(self.platform, y), t_ns, '', self._joint_msg))
         if self.params['publish_clock']:
             ros_io.ns_to_stamp(t_ns, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
@@ -272,6 +336,7 @@ class PlantNode(Node):
             u = ros_io.read_leg_vector(msg)
             if np.any(np.abs(u) > 1.0):
                 raise ros_io.MessageError(f'command {u.tolist()} outside [-1, 1]', 'range')
+            self._check_publishers()
         except ros_io.MessageError as exc:
             self.rejects.reject('valve_command', exc)
             return
@@ -288,11 +353,34 @@ class PlantNode(Node):
         else:
             self.counts['unexpected commands'] += 1
 
-    def _enter_safe(self, why):
+    def _check_publishers(self):
+        """More than one publisher on valve_command: refuse, go to the safe state, say so."""
+        n = self.sub_command.get_publisher_count()
+        if n <= 1:
+            if self._foreign:
+                self._foreign = 0
+                self.get_logger().info('plant_node: one valve_command publisher again')
+            return
+        if not self._foreign:
+            self.counts['foreign publishers'] += 1
+            why = f'{n} publishers on valve_command (commands refused)'
+            if self.mode == 'lockstep' and self.state == WAITING:
+                self._enter_safe(why, 'refusals')
+                self.state = DEGRADED
+                self._resync_pending = False
+                self._tick_timer.reset()
+            elif not self._safe and self.state not in (DONE, FAULT, STARTING):
+                self._enter_safe(why, 'refusals')
+        self._foreign = n
+        raise ros_io.MessageError(f'{n} publishers on valve_command', 'publishers')
+
+    def _enter_safe(self, why, count='timeouts'):
+        self._event_wall = time.monotonic()
+        self._event_text = why
         self._safe = True
         self.delay_line.fill(SAFE_COMMAND)
         self._held = SAFE_COMMAND.copy()
-        self.counts['timeouts'] += 1
+        self.counts[count] += 1
         self.get_logger().error(f'plant_node: {why}; valves at their safe state (spool '
                                 'command 0)')
 
@@ -392,8 +480,16 @@ class PlantNode(Node):
             level, text = ros_io.ERROR, f'{self.state}: valves at their safe state'
         elif self.state == FAULT:
             level, text = ros_io.ERROR, self._fault_text
-        elif self.rejects.total:
-            level, text = ros_io.WARN, f'{self.state}; {self.rejects.total} rejected command(s)'
+        elif self.rejects.recent(EVENT_HOLD_S):
+            level, text = ros_io.WARN, (f'{self.state}; {self.rejects.total} rejected '
+                                        f'command(s), the last '
+                                        f'{time.monotonic() - self.rejects.last_wall:.1f} s ago')
+        elif time.monotonic() - self._event_wall < EVENT_HOLD_S:
+            level, text = ros_io.WARN, (f'{self.state}; {self._event_text} '
+                                        f'{time.monotonic() - self._event_wall:.1f} s ago')
+        if self._foreign:
+            level, text = ros_io.ERROR, (f'{self._foreign} publishers on valve_command: '
+                                         'commands refused, valves at their safe state')
         values = {'mode': self.mode, 'backend': self.params['backend'], 'sample': self.k,
                   'sim time [s]': self.t_ns * 1e-9, 'delay [samples]': self.delay,
                   'safe state': self._safe}
@@ -407,12 +503,432 @@ class PlantNode(Node):
                                                       self.get_clock().now().nanoseconds))
 
 
+# == the bridge backend: a lifecycle node ===================================================
+
+#: Parameters of the bridge backend (besides the plant's ``backend``, ``mode``,
+#: ``command_timeout_s``, ``max_samples``, ``linger_s``, ``publish_clock``).
+BRIDGE_PARAMS = (
+    Param('unit_address', 'string', '127.0.0.1', read_only=True,
+          description='host name or IPv4 address of the valve I/O unit'),
+    Param('unit_port', 'int', 0, 'port', 0, 65535, read_only=True,
+          description='UDP port of the valve I/O unit (required: 1..65535)'),
+    Param('sensor_timeout_s', 'float', 0.02, 's', 1e-3, 10.0, read_only=True,
+          description='no valid sensor packet for this long while the valves are enabled: '
+                      'the safe state'),
+    Param('connect_timeout_s', 'float', 2.0, 's', 0.01, 60.0, read_only=True,
+          description='configure: wait this long for the first valid sensor packet'),
+    Param('stroke_margin_m', 'float', 0.02, 'm', 0.0, 0.2, read_only=True,
+          description='soft limits: within this of an end of the stroke, commands towards it '
+                      'are set to 0'),
+    Param('stroke_tolerance_m', 'float', 0.005, 'm', 0.0, 0.1, read_only=True,
+          description='a length reading beyond the stroke by more than this is a sensor fault'),
+    Param('pressure_min_pa', 'float', 0.0, 'Pa', -1e8, 1e8, read_only=True,
+          description='blind-end pressure readings below this are a fault (safe state)'),
+    Param('pressure_max_pa', 'float', None, 'Pa', 0.0, 1e9, low_open=True, read_only=True,
+          description='blind-end pressure readings above this are a fault; default 1.1 x the '
+                      'supply pressure'),
+    Param('supply_min_fraction', 'float', 0.8, '-', 0.0, 1.0, read_only=True,
+          description='supply pressure below this x nominal: the safe state'),
+    Param('spool_slew_per_s', 'float', 200.0, '1/s', 1.0, 1e6, read_only=True,
+          description='largest change of a spool command per second (full scale = 1)'),
+    Param('engage_speed_mps', 'float', 0.05, 'm/s', 1e-3, 1.0, read_only=True,
+          description='largest leg speed of the engage and park ramps'),
+    Param('engage_tolerance_m', 'float', 0.005, 'm', 1e-4, 0.1, read_only=True,
+          description='the engage ends when every leg is this close to its end pose'),
+    Param('settle_timeout_s', 'float', 2.0, 's', 0.0, 60.0, read_only=True,
+          description='an engage or park not within engage_tolerance_m this long after its '
+                      'ramp ends gives the safe state'),
+    Param('handover', 'string', 'setpoint', read_only=True, choices=('setpoint', 'immediate'),
+          description='setpoint: the external valve_command takes over only while the latest '
+                      'leg_length_setpoint is within handover_tolerance_m of the measured '
+                      'lengths (bumpless); immediate: the first command takes over'),
+    Param('handover_tolerance_m', 'float', 0.005, 'm', 1e-4, 0.1, read_only=True,
+          description='largest |setpoint - length| of any leg for the handover'),
+    Param('stuck_timeout_s', 'float', 0.5, 's', 0.0, 60.0, read_only=True,
+          description='a sensor reading unchanged this long is a fault (0: off; needs sensor '
+                      'noise of about one converter step)'),
+    Param('velocity_filter_s', 'float', 0.005, 's', 0.0, 1.0, read_only=True,
+          description='time constant of the leg velocity estimate (differentiated lengths)'),
+    Param('realtime_priority', 'int', 0, '-', 0, 99, read_only=True,
+          description='SCHED_FIFO priority of the receive thread (0: off)'),
+    Param('autostart', 'bool', False, read_only=True,
+          description='configure and activate without a lifecycle manager'),
+)
+
+
+def _bridge_plant_params():
+    """The plant parameters that apply to the bridge, with its defaults."""
+    keep = ('backend', 'mode', 'command_timeout_s', 'max_samples', 'linger_s', 'publish_clock')
+    defaults = {'mode': 'realtime', 'publish_clock': False, 'command_timeout_s': 0.05}
+    return tuple(dataclasses.replace(p, default=defaults[p.name]) if p.name in defaults else p
+                 for p in PARAMS if p.name in keep)
+
+
+def _bridge_defaults(platform, values, name):
+    if name == 'pressure_max_pa':
+        return {name: 1.1 * platform.actuator.supply_pressure}
+    return None
+
+
+def bridge_settings(params):
+    """The :class:`~stewart_sim.bridge.host.BridgeSettings` of the node's parameters.
+
+    :raises ParameterError: ``unit_port`` not set.
+    """
+    port = params['unit_port']
+    if port == 0:
+        raise ParameterError('parameter unit_port = 0: set the UDP port of the valve I/O unit; '
+                             'allowed [1, 65535]', name='unit_port', value=0,
+                             allowed='[1, 65535]')
+    return bridge.BridgeSettings(
+        unit=(params['unit_address'], port), sensor_timeout_s=params['sensor_timeout_s'],
+        connect_timeout_s=params['connect_timeout_s'],
+        command_timeout_s=params['command_timeout_s'],
+        stroke_margin_m=params['stroke_margin_m'],
+        stroke_tolerance_m=params['stroke_tolerance_m'],
+        pressure_min_pa=params['pressure_min_pa'], pressure_max_pa=params['pressure_max_pa'],
+        supply_min_fraction=params['supply_min_fraction'],
+        slew_per_s=params['spool_slew_per_s'], engage_speed_mps=params['engage_speed_mps'],
+        engage_tolerance_m=params['engage_tolerance_m'],
+        settle_timeout_s=params['settle_timeout_s'], handover=params['handover'],
+        handover_tolerance_m=params['handover_tolerance_m'],
+        stuck_timeout_s=params['stuck_timeout_s'],
+        velocity_filter_s=params['velocity_filter_s'],
+        realtime_priority=params['realtime_priority'])
+
+
+class BridgePlantNode(LifecycleNode):
+    """The plant node with the ``bridge`` backend (see the module docstring).
+
+    :param kwargs: passed to :class:`rclpy.lifecycle.LifecycleNode`.
+    :raises ParameterError: on a bad parameter (named, with its range).
+    """
+
+    def __init__(self, node_name='plant_node', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = NodeParameters(self, _bridge_plant_params() + BRIDGE_PARAMS,
+                                     _bridge_defaults)
+        prm = self.params
+        if prm['backend'] != 'bridge':
+            raise ParameterError(f'parameter backend = {prm["backend"]!r}: this node is the '
+                                 'bridge; allowed bridge', name='backend')
+        if prm['mode'] != 'realtime':
+            raise ParameterError(f'parameter mode = {prm["mode"]} needs a simulated backend; '
+                                 "'bridge' runs only in realtime; allowed realtime",
+                                 name='mode', value=prm['mode'], allowed='realtime')
+        self.platform = prm.platform
+        self.mode = 'realtime'
+        self.executor_kind = prm['executor']
+        self.frame_id = prm['frame_id']
+        self.settings = bridge_settings(prm)
+        try:
+            self.settings.check(self.platform)
+        except InputError as exc:
+            raise ParameterError(f'parameter {exc}', name='bridge') from None
+        self.host = None
+        self.done = False
+        self.failed = ''                       # autostart: the failure ending the process
+        self.counts = {'commands': 0, 'setpoints': 0, 'foreign publishers': 0}
+        self.rejects = ros_io.RejectLog(self.get_logger())
+        self._foreign = 0
+        self._tick_walls = collections.deque(maxlen=2000)
+        self._state_msg = ros_io.leg_state_msg(np.zeros((6, 3)))
+        self._joint_msg = ros_io.joint_state_msg(np.zeros((6, 3)), np.zeros(6), 0)
+        self._clock_msg = ClockMsg()
+        self.pub_state = self.create_publisher(Float64MultiArray, 'leg_state', qos.LOOP)
+        self.pub_joint = self.create_publisher(JointState, 'joint_states', qos.LOOP)
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) \
+            if prm['publish_clock'] else None
+        self.sub_command = self.create_subscription(Float64MultiArray, 'valve_command',
+                                                    self._on_command, qos.LOOP)
+        self.create_subscription(Float64MultiArray, 'leg_length_setpoint', self._on_setpoint,
+                                 qos.LOOP)
+        # the safety helper: e-stop and diagnostics on a thread of their own
+        self.safety = Node(f'{self.get_name()}_safety', namespace=self.get_namespace(),
+                           context=self.context, start_parameter_services=False)
+        self.pub_diag = self.safety.create_publisher(DiagnosticArray, 'diagnostics',
+                                                     qos.DIAGNOSTICS)
+        self.safety.create_service(Trigger, f'{self.get_name()}/estop', self._on_estop)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.safety.create_timer(prm['diagnostics_period_s'], self._publish_diag, clock=steady)
+        self.safety.create_timer(0.02, self._watch_publishers, clock=steady)
+        self._safety_exe = SingleThreadedExecutor(context=self.context)
+        self._safety_exe.add_node(self.safety)
+        self._safety_run = True
+        self._safety_thread = threading.Thread(target=self._spin_safety, name='bridge-safety',
+                                               daemon=True)
+        self._safety_thread.start()
+        # the receive thread must get the GIL within a fraction of a period, not after the
+        # default 5 ms switch interval of a thread that computes
+        sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
+        if prm['autostart']:
+            self._autostart = self.create_timer(0.0, self._on_autostart, clock=steady)
+        self.get_logger().info(
+            f'plant_node: backend bridge to {self.settings.unit[0]}:{self.settings.unit[1]}, '
+            f'unconfigured (lifecycle: configure, activate)')
+
+    # -- the safety thread ---------------------------------------------------------------------
+    def _spin_safety(self):
+        while self._safety_run and self.context.ok():
+            try:
+                self._safety_exe.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - a shutdown race; the loop's condition ends it
+                time.sleep(0.01)
+
+    def _on_estop(self, request, response):
+        if self.host is None:
+            response.success, response.message = False, 'not configured: no valves to stop'
+            return response
+        ok, text = self.host.estop('e-stop service')
+        response.success, response.message = ok, text
+        self.get_logger().error(f'plant_node: {text}')
+        return response
+
+    def _watch_publishers(self):
+        """More than one publisher on valve_command: refused, the safe state, said so."""
+        n = self.sub_command.get_publisher_count()
+        if n > 1 and not self._foreign:
+            self.counts['foreign publishers'] += 1
+            self.get_logger().error(f'plant_node: {n} publishers on valve_command; commands '
+                                    'refused')
+            if self.host is not None:
+                self.host.go_safe(f'{n} publishers on valve_command')
+        self._foreign = n if n > 1 else 0
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def _log(self, level, text):
+        # one call site per severity: rclpy's logger refuses a severity change at one site
+        log = self.get_logger()
+        if level == 'error':
+            log.error(f'plant_node: {text}')
+        elif level == 'warn':
+            log.warning(f'plant_node: {text}')
+        else:
+            log.info(f'plant_node: {text}')
+
+    def _LifecycleNodeMixin__on_change_state(self, request, response):  # noqa: N802
+        """The ``change_state`` service: a transition not available in the current state is
+        refused (``success = False``, one warning) instead of raising out of the executor (as
+        rclpy's own handler does, which would end the node).
+        """
+        try:
+            return LifecycleNodeMixin._LifecycleNodeMixin__on_change_state(self, request,
+                                                                           response)
+        except RCLError:
+            state = self._state_machine.current_state[1]
+            self.get_logger().warning(
+                f'plant_node: transition {request.transition.id} '
+                f'{request.transition.label!r} is not available in state {state}; refused')
+            response.success = False
+            return response
+
+    def on_configure(self, state):
+        """Connect to the unit and read sensors only."""
+        self.host = bridge.BridgeHost(self.platform, self.settings, self._on_sample, self._log)
+        try:
+            self.host.configure()
+        except bridge.BridgeError as exc:
+            self.host = None
+            self.failed = f'configure failed: {exc}'
+            self.get_logger().error(f'plant_node: configure failed: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self.failed = ''
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state):
+        """Engage: the ramp from the measured rest pose to home (blocks until done)."""
+        ok, text = self.host.activate()
+        if not ok:
+            self.failed = f'activate failed: {text}'
+            self.get_logger().error(f'plant_node: activate failed: {text}')
+            self.host.deactivate()
+            return TransitionCallbackReturn.FAILURE
+        self.failed = ''
+        self.get_logger().info(f'plant_node: {text}')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state):
+        """Park, then the valves disabled."""
+        ok, text = self.host.deactivate()
+        if ok:
+            self.get_logger().info(f'plant_node: {text}')
+        else:
+            self.get_logger().error(f'plant_node: {text}')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state):
+        """Valves disabled, link closed."""
+        self._close_host()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state):
+        """Valves disabled at once, link closed."""
+        self._close_host()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state):
+        """A transition raised: valves disabled at once."""
+        self._close_host()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _close_host(self):
+        host, self.host = self.host, None
+        if host is not None:
+            host.close()
+
+    def _on_autostart(self):
+        self._autostart.cancel()
+        try:
+            self.trigger_configure()
+            if self.host is None:
+                self.done = True
+                return
+            self.trigger_activate()
+        except RCLError as exc:              # a transition not available (a manager was first)
+            self.get_logger().warning(f'plant_node: autostart: {exc}')
+            return
+        if self.host is None or self.host.state not in (bridge.HOLDING, bridge.ACTIVE):
+            self.done = True
+
+    def destroy_node(self):
+        """Valves disabled, the link closed, the helper stopped, the node destroyed."""
+        self._close_host()
+        self._safety_run = False
+        if self._safety_thread.is_alive():
+            self._safety_thread.join(timeout=1.0)
+        self._safety_exe.remove_node(self.safety)
+        self._safety_exe.shutdown(timeout_sec=0.5)
+        self.safety.destroy_node()
+        return super().destroy_node()
+
+    # -- data ------------------------------------------------------------------------------
+    def _on_sample(self, sample):
+        """A sensor packet (receive thread): publish leg_state, joint_states (and /clock)."""
+        y = sample.leg_state
+        try:
+            self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
+            stamp = self.get_clock().now().nanoseconds
+            forces = leg_forces(self.platform, y, sample.supply)
+            self.pub_joint.publish(ros_io.joint_state_msg(y, forces, stamp, '',
+                                                          self._joint_msg))
+            if self.pub_clock is not None:
+                ros_io.ns_to_stamp(sample.stamp_ns, self._clock_msg.clock)
+                self.pub_clock.publish(self._clock_msg)
+        except RCLError:
+            if self.context.ok():
+                raise
+            return                               # shutting down: the context is gone
+        self._tick_walls.append(sample.wall)
+        max_samples = self.params['max_samples']
+        host = self.host
+        if max_samples and host is not None and host.counts['samples'] >= max_samples:
+            self.done = True
+
+    def _on_setpoint(self, msg):
+        try:
+            sp = ros_io.read_leg_vector(msg)
+        except ros_io.MessageError as exc:
+            self.rejects.reject('leg_length_setpoint', exc)
+            return
+        self.counts['setpoints'] += 1
+        host = self.host
+        if host is not None:
+            host.on_setpoint(sp)
+
+    def _on_command(self, msg):
+        try:
+            u = ros_io.read_leg_vector(msg)
+            if np.any(np.abs(u) > 1.0):
+                raise ros_io.MessageError(f'command {u.tolist()} outside [-1, 1]', 'range')
+            if self._foreign:
+                raise ros_io.MessageError(f'{self._foreign} publishers on valve_command',
+                                          'publishers')
+        except ros_io.MessageError as exc:
+            self.rejects.reject('valve_command', exc)
+            return
+        self.counts['commands'] += 1
+        host = self.host
+        if host is not None:
+            host.on_command(u)
+
+    # -- diagnostics ------------------------------------------------------------------------
+    def _publish_diag(self):
+        host = self.host
+        now = time.monotonic()
+        values = {'backend': 'bridge', 'mode': self.mode,
+                  'lifecycle': self._state_machine.current_state[1]}
+        if host is None:
+            level, text = ros_io.WARN, 'unconfigured: valves disabled (lifecycle: configure)'
+            if self.failed:
+                level, text = ros_io.ERROR, self.failed
+        else:
+            st = host.status()
+            values.update(st)
+            state = st['bridge state']
+            level, text = ros_io.OK, state
+            if state in (bridge.SAFE, bridge.ESTOP):
+                level, text = ros_io.ERROR, f'{state}: valves disabled: {st["reason"]}'
+            elif state == bridge.INACTIVE:
+                text = 'inactive: valves disabled, reading sensors (lifecycle: activate)'
+                if self.failed:
+                    level, text = ros_io.ERROR, f'inactive: {self.failed}'
+                elif st.get('sensor age [s]', math.inf) > 5 * self.settings.sensor_timeout_s:
+                    level, text = ros_io.WARN, 'inactive: no fresh sensor packet from the unit'
+                elif st['sensor faults'] != 'none':
+                    level, text = ros_io.WARN, f'inactive: sensor fault: {st["sensor faults"]}'
+            elif state == bridge.HOLDING:
+                text = f'holding home; handover waits: {st["handover"]}'
+            loss = host.loss_rate(now)
+            values['sensor packets lost (last 1 s)'] = loss
+            if level == ros_io.OK and loss >= 0.05:
+                level, text = ros_io.WARN, (f'{state}; {100 * loss:.0f} % of the sensor '
+                                            'packets lost in the last second')
+        if self._foreign:
+            level, text = ros_io.ERROR, (f'{self._foreign} publishers on valve_command: '
+                                         'commands refused')
+        if level == ros_io.OK and self.rejects.recent(EVENT_HOLD_S, now):
+            level, text = ros_io.WARN, (f'{text}; {self.rejects.total} rejected message(s), '
+                                        f'the last {now - self.rejects.last_wall:.1f} s ago')
+        values.update(self.counts)
+        values.update(self.rejects.values())
+        values.update(_sensor_period_stats(self._tick_walls, self.platform))
+        status = ros_io.diagnostic_status(f'{self.get_name()}: plant', level, text, values,
+                                          hardware_id=f'bridge {self.settings.unit[0]}:'
+                                                      f'{self.settings.unit[1]}')
+        self.pub_diag.publish(ros_io.diagnostic_array([status],
+                                                      self.get_clock().now().nanoseconds))
+
+
+def _sensor_period_stats(walls, platform):
+    if len(walls) < 3:
+        return {}
+    dt = np.diff(np.asarray(walls))
+    t_s = platform.control.sample_period
+    return {'sensor period median [s]': float(np.median(dt)),
+            'sensor period p99 [s]': float(np.percentile(dt, 99)),
+            'sensor period max [s]': float(dt.max()),
+            'sensor gaps > 1.5 T_s': int(np.count_nonzero(dt > 1.5 * t_s))}
+
+
+def make_plant_node():
+    """The plant node the parameters ask for: :class:`PlantNode`, or with ``backend:=bridge``
+    the lifecycle node :class:`BridgePlantNode`.
+    """
+    if runtime.peek_parameter('plant_node', 'backend', 'sim') == 'bridge':
+        return BridgePlantNode()
+    return PlantNode()
+
+
 def main(args=None):
-    """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad parameter."""
-    return runtime.run_node(PlantNode, 'plant_node', args, until=_finished)
+    """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad
+    parameter, 1 when a bridge's ``autostart`` failed.
+    """
+    return runtime.run_node(make_plant_node, 'plant_node', args, until=_finished)
 
 
 def _finished(node):
+    if not hasattr(node, 'done_wall'):         # the bridge: done on max_samples or a failure
+        return node.done
     return node.done and time.monotonic() - node.done_wall >= node.params['linger_s']
 
 

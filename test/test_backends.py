@@ -69,5 +69,5 @@ def test_sim_backend_starts_at_equilibrium_and_checks_commands(platform):
     assert np.array_equal(backend._u, np.ones(6))
     with pytest.raises(InputError, match='unknown backend'):
         make_backend('hardware', platform)
-    assert set(BACKENDS) == {'sim'}
+    assert set(BACKENDS) == {'sim', 'bridge'}             # issue 9: the valve I/O bridge
     assert set(SimBackend.OPTIONS) == {'legs', 'payload_mass'}

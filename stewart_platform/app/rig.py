@@ -74,9 +74,10 @@ def add_parser(sub, common, epilog):
                    help='address to listen on (default 127.0.0.1: this machine only)')
     p.add_argument('--port', type=_port, default=5600, metavar='N',
                    help='UDP port (default 5600; 0: any free port, printed)')
-    p.add_argument('--watchdog', type=finite_float, default=0.05, metavar='S',
+    p.add_argument('--watchdog', type=finite_float, default=0.1, metavar='S',
                    help='no valid command for S seconds while enabled: spools to null, '
-                        'watchdog bit set (default 0.05)')
+                        "watchdog bit set (default 0.1: longer than the bridge's 0.05 s "
+                        'command timeout, so the host acts first)')
     p.add_argument('--rest-z', type=finite_float, default=-0.1, metavar='M',
                    help='rest pose: home moved by M along z [m] (default -0.1: lowered)')
     p.add_argument('--fault', action='append', default=[], metavar='SPEC',
@@ -106,6 +107,10 @@ def add_parser(sub, common, epilog):
                    help="write the run's counts and tick statistics as JSON to FILE at the end")
     p.add_argument('--proxy-to', type=_address, default=None, metavar='HOST:PORT',
                    help='be a fault-injection proxy to the unit at HOST:PORT instead of a rig')
+    p.add_argument('--faults-from-stdin', action='store_true',
+                   help='read fault specs from stdin while running, one line of SPECs at a '
+                        "time; their START counts from the line's arrival; the end of stdin "
+                        'ends the process')
     p.set_defaults(handler=command)
     return p
 
@@ -113,12 +118,14 @@ def add_parser(sub, common, epilog):
 def _stop_on_signals():
     flag = {'stop': False}
 
-    def handler(signum, frame):
+    def handler(signum=None, frame=None):
         flag['stop'] = True
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, handler)
-    return lambda: flag['stop']
+    stop = lambda: flag['stop']  # noqa: E731
+    stop.set = handler
+    return stop
 
 
 def _levers(args):
@@ -139,10 +146,12 @@ def command(args):
     stop = _stop_on_signals()
     if args.proxy_to is not None:
         return _proxy(args, specs, stop)
-    from stewart_platform.app.cli import _load_platform
+    from pathlib import Path
+
+    from stewart_platform.preset import load_preset
     from stewart_platform.realtime import freeze_heap
     from stewart_sim.bridge.rig import RigConfig, VirtualRig
-    platform = _load_platform(args)
+    platform = load_preset(Path(args.config) if args.config else args.preset)
     cfg = RigConfig(watchdog_s=args.watchdog, rest_offset=(0.0, 0.0, args.rest_z, 0.0, 0.0, 0.0),
                     length_noise_m=args.length_noise, pressure_noise_pa=args.pressure_noise,
                     spin_s=args.spin, seed=args.seed, faults=specs)
@@ -161,6 +170,9 @@ def command(args):
           f'{1e3 * rig.period_s:g} ms, watchdog {args.watchdog:g} s, rest z = '
           f'{rig.rest_pose[2]:.4f} m, faults: {faults})', flush=True)
     _levers(args)
+    rig.on_event = _print_event
+    if args.faults_from_stdin:
+        rig.on_idle = _stdin_injector(rig.inject, fl, stop.set)
     freeze_heap()
     try:
         stats = rig.run(stop, args.duration or None)
@@ -168,6 +180,28 @@ def command(args):
         rig.close()
     _report(args, stats)
     return 0
+
+
+def _print_event(t, text):
+    when = 'before enable' if t is None else f't = {t:.4f} s'
+    print(f'stewart rig: {when}: {text}', flush=True)
+
+
+def _stdin_injector(inject, fl, stop_flag):
+    reader = fl.LineReader(sys.stdin.fileno())
+
+    def on_idle():
+        lines = reader.lines()
+        if reader.closed:           # the process that feeds the faults went away: end too
+            stop_flag()
+        for line in lines:
+            try:
+                inject(fl.parse_faults(line.split()))
+            except fl.FaultSpecError as exc:
+                print(f'stewart rig: refused: {exc}', flush=True)
+            else:
+                print(f'stewart rig: injected {line}', flush=True)
+    return on_idle
 
 
 def _report(args, stats):
@@ -187,6 +221,7 @@ def _report(args, stats):
 
 
 def _proxy(args, specs, stop):
+    from stewart_sim.bridge import faults as fl
     from stewart_sim.bridge.faults import NETWORK_KINDS, FaultProxy
     bad = [f.kind for f in specs if f.kind not in NETWORK_KINDS]
     if bad:
@@ -203,8 +238,9 @@ def _proxy(args, specs, stop):
     _levers(args)
     import time
     end = time.monotonic() + args.duration if args.duration else math.inf
+    on_idle = _stdin_injector(proxy.inject, fl, stop.set) if args.faults_from_stdin else None
     try:
-        proxy.run(lambda: stop() or time.monotonic() >= end)
+        proxy.run(lambda: stop() or time.monotonic() >= end, on_idle)
     finally:
         proxy.close()
     c = dict(proxy.counts, **proxy.net.counts)

@@ -41,9 +41,10 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from stewart_platform.conventions import BASE_FRAME
+from stewart_platform.conventions import BASE_FRAME, LEG_NAMES
 from stewart_platform.errors import StewartError
 from stewart_platform.ros.topics import FEEDFORWARD_DIMS, LEG_STATE_DIMS, LEG_VECTOR_DIMS
 from stewart_platform.rotations import quaternion_from_rpy, quaternion_to_rpy
@@ -285,6 +286,14 @@ class RejectLog:
         self.counts = {}
         self.total = 0
         self.last = ''
+        self.last_wall = -math.inf
+
+    def recent(self, window_s, now=None):
+        """Whether a message was rejected within the last ``window_s`` [s] (a present event,
+        for diagnostics; older rejections are history: counted, not a fault).
+        """
+        now = time.monotonic() if now is None else now
+        return now - self.last_wall < window_s
 
     def reject(self, topic, error):
         """Record a rejection of a message on ``topic`` (``error``: exception or text)."""
@@ -294,6 +303,7 @@ class RejectLog:
         self.total += 1
         self.last = f'{topic}: {error}'
         now = time.monotonic()
+        self.last_wall = now
         if now - self._last_log.get(key, -math.inf) >= self._period:
             self._last_log[key] = now
             self._logger.warning(f'rejected {topic} ({reason}, {self.counts[key]} so far): '
@@ -305,3 +315,40 @@ class RejectLog:
         if self.last:
             out['last rejection'] = self.last
         return out
+
+
+# -- joint_states: the stamped companion of leg_state ----------------------------------------
+
+#: Joint names of ``joint_states``: one prismatic joint per leg, A..F.
+LEG_JOINT_NAMES = tuple(f'leg_{c}' for c in LEG_NAMES)
+
+
+def joint_state_msg(leg_state, forces, stamp_ns, frame_id='', msg=None):
+    """``sensor_msgs/JointState`` of a (6, 3) ``leg_state``: position = length [m], velocity
+    [m/s], effort = leg force [N] (``forces`` (6,)), stamped ``stamp_ns``.
+    """
+    y = np.asarray(leg_state, dtype=np.float64)
+    msg = JointState() if msg is None else msg
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    if list(msg.name) != list(LEG_JOINT_NAMES):
+        msg.name = list(LEG_JOINT_NAMES)
+    msg.position = y[:, 0].tolist()
+    msg.velocity = y[:, 1].tolist()
+    msg.effort = np.asarray(forces, dtype=np.float64).tolist()
+    return msg
+
+
+def read_joint_state(msg):
+    """``(stamp_ns, leg_state (6, 3) with P_c NaN, effort (6,))`` of a ``joint_states``
+    message; raises :class:`MessageError` for other joint names or lengths.
+    """
+    if list(msg.name) != list(LEG_JOINT_NAMES):
+        raise MessageError(f'joint names {list(msg.name)} are not {list(LEG_JOINT_NAMES)}',
+                           'names')
+    if not (len(msg.position) == len(msg.velocity) == len(msg.effort) == 6):
+        raise MessageError('joint_states needs 6 positions, velocities and efforts', 'length')
+    y = np.full((6, 3), np.nan)
+    y[:, 0] = msg.position
+    y[:, 1] = msg.velocity
+    return stamp_to_ns(msg.header.stamp), y, np.array(msg.effort, dtype=np.float64)

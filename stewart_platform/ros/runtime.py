@@ -70,30 +70,74 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
             exe.shutdown(timeout_sec=1.0)
 
 
+def peek_parameter(node_name, name, default=None):
+    """The value of parameter ``name`` that node ``node_name`` would get from the command line
+    and parameter files (``--ros-args -p``, ``--params-file``), before the node is built;
+    ``default`` if none is given. Needs ``rclpy.init`` done.
+
+    A probe node of that name reads its overrides and is destroyed at once: ``main()`` uses it
+    to choose the node class (the plant: a lifecycle node with the bridge backend).
+    """
+    from rclpy.node import Node
+    probe = Node(node_name, start_parameter_services=False, enable_rosout=False)
+    try:
+        override = (getattr(probe, '_parameter_overrides', {}) or {}).get(name)
+        return default if override is None else override.value
+    finally:
+        probe.destroy_node()
+
+
 def run_node(node_class, name, args=None, until=None):
     """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down.
 
     Jazzy has no ``with rclpy.init()``: ``try/except (KeyboardInterrupt,
     ExternalShutdownException)/finally: rclpy.try_shutdown()``, as in ros2/demos.
 
-    :param node_class: the node's class (its constructor takes no arguments here).
+    Real-time levers (:mod:`stewart_platform.realtime`): ``STEWART_RT_PRIORITY`` (``SCHED_FIFO``
+    for every thread of the process, set once the node is built: a start-up at a real-time
+    priority would hold a core for seconds) and ``STEWART_RT_MLOCK``; a malformed value is exit
+    status 2, a lever the OS refuses one line on stderr and the node runs on.
+    Once the node is built, :func:`~stewart_platform.realtime.freeze_heap` moves the objects of
+    the imports (numba, scipy, rclpy) out of the collector: the loop's collections stay short,
+    and the exit no longer walks them (measured: teardown after ``main()`` 1.0 s -> 0.2 s idle).
+
+    :param node_class: the node's class, or a factory (called without arguments after init).
     :param name: executable name, for the one-line error.
     :param until: optional ``until(node) -> bool`` that ends the spin (e.g. the plant's
         ``max_samples``).
-    :returns: exit status: 0, or 2 on a bad parameter (one line on stderr).
+    :returns: exit status: 0; 2 on a bad parameter (one line on stderr); 1 when the node ended
+        itself on a failure (its ``failed`` text, one line on stderr).
     """
     import sys
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from stewart_platform import realtime
     from stewart_platform.ros.params import ParameterError
+
+    def log(text):
+        print(f'{name}: {text}', file=sys.stderr, flush=True)
+
+    try:
+        realtime.check_environment()
+    except ValueError as exc:
+        log(f'error: {exc}')
+        return 2
     rclpy.init(args=args)
     node = None
+    status = 0
     try:
         node = node_class()
+        realtime.freeze_heap()
+        # after the start-up (imports, compilation, discovery threads): every thread of the
+        # process, and those created later inherit it
+        realtime.apply_from_environment(log=log)
         spin_node(node, node.executor_kind,
                   until=None if until is None else (lambda: until(node)))
+        if getattr(node, 'done', False) and getattr(node, 'failed', ''):
+            log(f'error: {node.failed}')
+            status = 1
     except ParameterError as exc:
         print(f'{name}: error: {exc}', file=sys.stderr)
         return 2
@@ -103,4 +147,6 @@ def run_node(node_class, name, args=None, until=None):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        sys.stdout.flush()
+        sys.stderr.flush()
+    return status

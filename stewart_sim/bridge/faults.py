@@ -273,6 +273,18 @@ class FaultProxy:
         """Seconds since the first enabling command (``None`` before it)."""
         return None if self.enabled_at is None else now - self.enabled_at
 
+    def inject(self, faults, now=None):
+        """Add network faults at run time, their START counted from ``now``."""
+        import dataclasses
+        now = time.monotonic() if now is None else now
+        for f in faults:
+            if f.kind not in NETWORK_KINDS:
+                raise FaultSpecError(f'the proxy injects network faults only, not {f.kind}')
+        if self.enabled_at is None:
+            self.enabled_at = now
+        base = now - self.enabled_at
+        self.net.faults += [dataclasses.replace(f, start_s=base + f.start_s) for f in faults]
+
     def poll(self, timeout_s=0.001):
         """Relay what arrives within ``timeout_s``; returns the number of packets read."""
         now = time.monotonic()
@@ -310,7 +322,38 @@ class FaultProxy:
                 pass
         return n
 
-    def run(self, stop):
-        """Relay until ``stop()`` is true."""
+    def run(self, stop, on_idle=None):
+        """Relay until ``stop()`` is true (``on_idle()`` about every 10 ms)."""
+        last = time.monotonic()
         while not stop():
             self.poll(0.001)
+            if on_idle is not None and time.monotonic() - last >= 0.01:
+                last = time.monotonic()
+                on_idle()
+
+
+class LineReader:
+    """Complete lines of a file descriptor (stdin), read without blocking."""
+
+    def __init__(self, fd):
+        import os
+        self.fd = fd
+        self.buf = b''
+        self.closed = False         # end of file: the writer went away
+        os.set_blocking(fd, False)
+
+    def lines(self):
+        """The complete lines that arrived (decoded, stripped); ``[]`` if none."""
+        import os
+        try:
+            chunk = os.read(self.fd, 4096)
+        except (BlockingIOError, InterruptedError):
+            return []
+        except OSError:
+            return []
+        if not chunk:
+            self.closed = True
+            return []
+        self.buf += chunk
+        *done, self.buf = self.buf.split(b'\n')
+        return [ln.decode(errors='replace').strip() for ln in done if ln.strip()]

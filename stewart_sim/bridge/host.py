@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The host side of the valve I/O bridge: link, calibration, limits, engage / park, safe state.
 
-ROS-free; the plant node (``backend:=bridge``, :mod:`stewart_sim.bridge_node`) is a thin
-lifecycle shell over :class:`BridgeHost`. Threads: a receive thread (real time, ``SCHED_FIFO``
+ROS-free; the plant node with ``backend:=bridge``
+(:class:`stewart_sim.plant_node.BridgePlantNode`) is a thin lifecycle shell over
+:class:`BridgeHost`. Threads: a receive thread (real time, ``SCHED_FIFO``
 where permitted) handles every sensor packet as it arrives; the caller's threads call
 :meth:`BridgeHost.configure`, :meth:`~BridgeHost.activate`, :meth:`~BridgeHost.deactivate`,
 :meth:`~BridgeHost.estop`, :meth:`~BridgeHost.on_command` and :meth:`~BridgeHost.on_setpoint`.
@@ -29,8 +30,8 @@ States (:data:`STATES`):
     the external commands (``valve_command``) go to the valves, through the limits, as they
     arrive; none for ``command_timeout_s`` gives the safe state.
 ``parking``
-    deactivate from engaging / holding / active: the same ramp back to the rest pose, then
-    ``inactive`` (valves disabled).
+    deactivate from engaging / holding / active: the same ramp back to the rest pose (measured
+    at configure), then ``inactive`` (valves disabled).
 ``safe``
     a fault: valves disabled (spool 0, no ENABLE) at once, latched with its reason until
     deactivate (then activate engages again from the measured pose).
@@ -188,6 +189,10 @@ class Link:
         self.unit = infos[0][4]
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.connect(self.unit)
+        self.sock.setblocking(False)
+        import select
+        self._poll = select.poll()
+        self._poll.register(self.sock, select.POLLIN)
         self.session = int.from_bytes(np.random.default_rng().bytes(4), 'little') or 1
         self.seq = 0
         self.tracker = protocol.SequenceTracker()
@@ -213,7 +218,7 @@ class Link:
                 self.sock.send(data)
             except ConnectionRefusedError:
                 self.counts['refused'] += 1
-            except OSError:
+            except OSError:             # BlockingIOError: a full send buffer, counted
                 self.counts['send errors'] = self.counts.get('send errors', 0) + 1
             self.counts['sent'] += 1
             self.last_sent = (np.array(u, dtype=float), flags, t_ns)
@@ -225,11 +230,13 @@ class Link:
         ``old``, ``duplicate``).
         """
         out = []
-        self.sock.settimeout(max(timeout_s, 1e-5))
+        if not self._poll.poll(max(0, int(timeout_s * 1e3 + 0.5))):
+            return out
+        recv, unpack, accept = self.sock.recv, protocol.unpack_sensor, self.tracker.accept
         while True:
             try:
-                data = self.sock.recv(2048)
-            except (TimeoutError, socket.timeout, BlockingIOError):
+                data = recv(2048)
+            except BlockingIOError:
                 break
             except ConnectionRefusedError:
                 self.counts['refused'] += 1
@@ -239,16 +246,15 @@ class Link:
             wall = time.monotonic()
             self.counts['received'] += 1
             try:
-                pkt = protocol.unpack_sensor(data)
+                pkt = unpack(data)
             except protocol.PacketError as exc:
                 self._reject(exc.reason)
+                continue
+            verdict = accept(pkt.session, pkt.seq)
+            if verdict in ('old', 'duplicate'):
+                self._reject(verdict)
             else:
-                verdict = self.tracker.accept(pkt.session, pkt.seq)
-                if verdict in ('old', 'duplicate'):
-                    self._reject(verdict)
-                else:
-                    out.append((pkt, verdict, wall))
-            self.sock.settimeout(0.0)
+                out.append((pkt, verdict, wall))
         return out
 
     def _reject(self, reason):
@@ -312,16 +318,33 @@ class BridgeHost:
                        'safe states': 0, 'e-stops': 0, 'unit sessions': 0, 'engages': 0,
                        'parks': 0}
         self.events = []                   # (wall, text) of the latest events
+        self._channel_arrays()
         self._reset_reading()
         self.rest_pose = None
         self.ramp = None                   # (start pose, end pose, t0 device ns, T [s])
         self.setpoint = None
         self.setpoint_wall = -math.inf
+        self.handover_wait = 'no valve_command yet'   # why the handover has not come
         self.command_wall = -math.inf
         self.u_sent = np.zeros(6)
         self.rtt_ns = []                   # round trips (command out -> its echo back)
         self._echo_seen = 0
+        self._reset_seq = 0                # sequence of the last RESET packet sent
+        self._echo_after_reset = True      # the unit has answered a command sent after it
         self.loss_window = []              # (wall, cumulative lost) for the loss rate
+        self.rx_gap_max = 0.0              # longest gap between two turns of the receive loop
+
+    def _channel_arrays(self):
+        """Per-channel calibration and limits, 13 channels: lengths, pressures, supply."""
+        c, cfg = self.cal, self.cfg
+        self._gain = np.concatenate([c.length_gain, c.pressure_gain, [c.supply_gain]])
+        self._offset = np.concatenate([c.length_offset, c.pressure_offset, [c.supply_offset]])
+        tol = cfg.stroke_tolerance_m
+        self._low = np.array([self.l_min - tol] * 6 + [cfg.pressure_min_pa] * 6 + [-np.inf])
+        self._high = np.array([self.l_max + tol] * 6 + [cfg.pressure_max_pa] * 6 + [np.inf])
+        self._bits = np.arange(13)
+        self._stuck_ns = int(cfg.stuck_timeout_s * 1e9)
+        self._raw = np.empty(13)
 
     def _reset_reading(self):
         self.y = None                      # (6, 3) calibrated
@@ -347,6 +370,11 @@ class BridgeHost:
             if reason:
                 self.reason = reason
             self.changed.notify_all()
+
+    def go_safe(self, reason):
+        """Valves disabled at once, latched (from the enabled states), for ``reason``."""
+        with self.lock:
+            self._go_safe(reason)
 
     def _go_safe(self, reason):
         """Valves disabled at once, latched (from the enabled states)."""
@@ -393,6 +421,7 @@ class BridgeHost:
         self.thread = threading.Thread(target=self._run, name='bridge-rx', daemon=True)
         self.thread.start()
         pose = self.measured_pose()
+        self.rest_pose = pose                  # the rest pose: where park returns to
         self._event('info', f'connected to the valve I/O unit at {link.unit[0]}:{link.unit[1]}'
                             f' (session {self.link.tracker.session:#010x}); rest pose z = '
                             f'{pose[2]:.4f} m' if pose is not None else
@@ -423,11 +452,14 @@ class BridgeHost:
         if pose is None:
             return False, 'the rest pose is unknown (forward kinematics of the lengths failed)'
         with self.lock:
-            self.rest_pose = pose
+            if self.rest_pose is None:
+                self.rest_pose = pose          # where park returns to
             duration = self._ramp_duration(pose, self.home_pose)
             self.law.reset()
             self.u_sent = np.zeros(6)
             self._send(np.zeros(6), protocol.FLAG_RESET)
+            self._reset_seq = self.link.seq
+            self._echo_after_reset = False
             self.ramp = (pose, self.home_pose.copy(), self.stamp_ns, duration)
             self.counts['engages'] += 1
             self._set_state(ENGAGING, '')
@@ -554,30 +586,42 @@ class BridgeHost:
     def _handover_ok(self, now):
         if self.cfg.handover == 'immediate':
             return True
-        if self.setpoint is None or now - self.setpoint_wall > self.cfg.setpoint_timeout_s:
+        if self.setpoint is None:
+            self.handover_wait = 'no leg_length_setpoint yet'
             return False
-        err = np.max(np.abs(self.setpoint - self.y[:, 0]))
-        return bool(err <= self.cfg.handover_tolerance_m)
+        age = now - self.setpoint_wall
+        if age > self.cfg.setpoint_timeout_s:
+            self.handover_wait = f'the latest leg_length_setpoint is {age:.2f} s old'
+            return False
+        err = np.abs(self.setpoint - self.y[:, 0])
+        if err.max() > self.cfg.handover_tolerance_m:
+            leg = 'ABCDEF'[int(np.argmax(err))]
+            self.handover_wait = (f'leg_length_setpoint {1e3 * err.max():.1f} mm from leg {leg}'
+                                  f' (> {1e3 * self.cfg.handover_tolerance_m:g} mm)')
+            return False
+        return True
 
     # -- sending -----------------------------------------------------------------------------
     def _limit(self, u):
         """The limits of every enabled command (see the module docstring)."""
-        u = np.where(np.isfinite(u), u, 0.0)
-        u = np.clip(u, -1.0, 1.0)
+        u = np.asarray(u, dtype=np.float64)
+        if not np.isfinite(u).all():
+            u = np.where(np.isfinite(u), u, 0.0)
+        u = np.minimum(np.maximum(u, -1.0), 1.0)
         step = self.cfg.slew_per_s * self.period_s
-        du = np.clip(u - self.u_sent, -step, step)
-        if np.any(du != u - self.u_sent):
+        du = u - self.u_sent
+        if np.abs(du).max() > step:
             self.counts['slew limited'] += 1
-        u = self.u_sent + du
+            u = self.u_sent + np.clip(du, -step, step)
         if self.y is not None:
             length = self.y[:, 0]
             m = self.cfg.stroke_margin_m
             block = ((length >= self.l_max - m) & (u > 0.0)) | \
                 ((length <= self.l_min + m) & (u < 0.0))
-            if np.any(block):
+            if block.any():
                 self.counts['soft limit'] += 1
                 u = np.where(block, 0.0, u)
-        return np.clip(u, -1.0, 1.0)
+        return u
 
     def _send_enabled(self, u):
         self._send(self._limit(u), protocol.FLAG_ENABLE)
@@ -604,11 +648,17 @@ class BridgeHost:
             from stewart_platform.realtime import set_realtime
             ok, text = set_realtime(int(self.cfg.realtime_priority))
             self.log('info' if ok else 'warn', f'bridge receive thread: {text}')
+        last = time.monotonic()
         while self.running:
             link = self.link
             if link is None:
                 break
             got = link.receive(0.002)
+            now = time.monotonic()
+            gap = now - last
+            last = now
+            if gap > self.rx_gap_max:
+                self.rx_gap_max = gap
             samples = []
             with self.lock:
                 if not self.running:
@@ -633,87 +683,85 @@ class BridgeHost:
             self._reset_reading()
         if verdict in ('first', 'session'):
             self.counts['unit sessions'] += 1
-        raw_l = np.asarray(pkt.lengths, dtype=np.float64)
-        raw_p = np.asarray(pkt.pressures, dtype=np.float64)
-        lengths, pressures, supply = self.cal.apply(raw_l, raw_p, float(pkt.supply))
-        velocity = np.zeros(6) if self.y is None else self.y[:, 1].copy()
-        if self.y is not None and self.stamp_ns is not None:
+        raw = self._raw
+        raw[:6] = pkt.lengths
+        raw[6:12] = pkt.pressures
+        raw[12] = pkt.supply
+        vals = self._gain * raw + self._offset            # calibrated, 13 channels
+        y = np.empty((6, 3))
+        y[:, 0] = vals[:6]
+        y[:, 2] = vals[6:12]
+        if self.y is not None and self.stamp_ns is not None and \
+                0 < pkt.device_time_ns - self.stamp_ns < 100_000_000:
             dt = (pkt.device_time_ns - self.stamp_ns) * 1e-9
-            if 0.0 < dt < 0.1:
-                v_raw = (lengths - self.y[:, 0]) / dt
-                a = dt / (self.cfg.velocity_filter_s + dt)
-                velocity = np.where(np.isfinite(v_raw), velocity + a * (v_raw - velocity),
-                                    math.nan)
-        self.y = np.column_stack([lengths, velocity, pressures])
-        self.supply = supply
+            a = dt / (self.cfg.velocity_filter_s + dt)
+            v = self.y[:, 1]
+            v_raw = (vals[:6] - self.y[:, 0]) / dt        # NaN of a failed channel: no warning
+            y[:, 1] = np.where(np.isfinite(v), v + a * (v_raw - v), v_raw)
+        else:
+            y[:, 1] = 0.0
+        self.y = y
+        self.supply = supply = float(vals[12])
         self.stamp_ns = pkt.device_time_ns
         self.packet_wall = wall
         self.unit_status = pkt.status
         self.unit_faults = pkt.faults
         self.unit_counters = (pkt.rx_rejected, pkt.rx_lost, pkt.held_ticks)
         self.counts['samples'] += 1
-        if pkt.echo_session == self.link.session and pkt.echo_seq > self._echo_seen:
+        if pkt.echo_session == self.link.session and \
+                protocol.seq_delta(pkt.echo_seq, self._echo_seen) > 0:
             self._echo_seen = pkt.echo_seq
+            self._echo_after_reset = protocol.seq_delta(pkt.echo_seq, self._reset_seq) >= 0
             self.rtt_ns.append(time.monotonic_ns() - pkt.echo_host_time_ns)
             if len(self.rtt_ns) > 200000:
                 del self.rtt_ns[:100000]
-        self._check_channels(raw_l, raw_p, float(pkt.supply), lengths, pressures, supply,
-                             pkt.device_time_ns)
+        self._check_channels(raw, vals, pkt.device_time_ns)
         self._check_unit()
-        return Sample(self.y.copy(), supply, pkt.device_time_ns, wall, pkt.seq, self.state)
+        return Sample(y.copy(), supply, pkt.device_time_ns, wall, pkt.seq, self.state)
 
-    def _check_channels(self, raw_l, raw_p, raw_s, lengths, pressures, supply, t_ns):
+    def _check_channels(self, raw, vals, t_ns):
+        """Fault bits, non-finite or out-of-range readings, stuck channels, supply (13
+        channels at once; the names only when something is wrong).
+        """
         cfg = self.cfg
-        bad = np.zeros(13, dtype=bool)
-        for i in range(13):
-            if self.unit_faults & (1 << i):
-                bad[i] = True
-        values = np.concatenate([lengths, pressures, [supply]])
-        bad |= ~np.isfinite(values)
-        tol = cfg.stroke_tolerance_m
-        with np.errstate(invalid='ignore'):
-            bad[:6] |= (lengths < self.l_min - tol) | (lengths > self.l_max + tol)
-            bad[6:12] |= (pressures < cfg.pressure_min_pa) | (pressures > cfg.pressure_max_pa)
-        low_supply = not supply >= cfg.supply_min_fraction * self.supply_nominal
-        raw = np.concatenate([raw_l, raw_p, [raw_s]])
+        bad = ~((vals >= self._low) & (vals <= self._high))           # NaN: bad too
+        if self.unit_faults:
+            bad |= ((self.unit_faults >> self._bits) & 1).astype(bool)
+        stuck = None
         if cfg.stuck_timeout_s > 0.0:
             if self._raw_prev is None:
                 self._same_since = np.full(13, t_ns, dtype=np.int64)
+                self._raw_prev = raw.copy()
             else:
                 changed = raw != self._raw_prev
-                self._same_since = np.where(changed, t_ns, self._same_since)
-                stuck = (t_ns - self._same_since) * 1e-9 >= cfg.stuck_timeout_s
+                self._same_since[changed] = t_ns
+                self._raw_prev[:] = raw
+                stuck = (t_ns - self._same_since) >= self._stuck_ns
                 bad |= stuck
-            self._raw_prev = raw
-        names = [CHANNEL_NAMES[i] for i in np.flatnonzero(bad)]
+        if not bad.any():
+            if self.faults:
+                self.faults = []
+            if not vals[12] >= cfg.supply_min_fraction * self.supply_nominal:
+                self._go_safe(f'supply pressure {vals[12]:.4g} Pa below '
+                              f'{cfg.supply_min_fraction:g} x {self.supply_nominal:.4g} Pa')
+            return
+        idx = np.flatnonzero(bad)
+        names = [CHANNEL_NAMES[i] for i in idx]
         if names != self.faults:
-            if names:
-                self._event('error', f'sensor fault: {", ".join(names)}')
+            self._event('error', f'sensor fault: {", ".join(names)}')
             self.faults = names
-        if names:
-            self._go_safe(f'sensor fault: {", ".join(names)} ('
-                          f'{self._describe(names, lengths, pressures, supply)})')
-        elif low_supply:
-            self._go_safe(f'supply pressure {supply:.4g} Pa below {cfg.supply_min_fraction:g}'
-                          f' x {self.supply_nominal:.4g} Pa')
-
-    def _describe(self, names, lengths, pressures, supply):
-        parts = []
-        for name in names[:3]:
-            i = CHANNEL_NAMES.index(name)
-            v = lengths[i] if i < 6 else pressures[i - 6] if i < 12 else supply
-            stuck = self._same_since is not None and self._raw_prev is not None and \
-                self.stamp_ns is not None and \
-                (self.stamp_ns - self._same_since[i]) * 1e-9 >= self.cfg.stuck_timeout_s > 0
-            flag = ' (fault bit)' if self.unit_faults & (1 << i) else ' (unchanged)' if stuck \
-                else ''
-            parts.append(f'{name} = {v:.6g}{flag}')
-        return ', '.join(parts)
+        if self.state in ENABLED_STATES:
+            parts = []
+            for i in idx[:3]:
+                flag = ' (fault bit)' if self.unit_faults & (1 << int(i)) else \
+                    ' (unchanged)' if stuck is not None and stuck[i] else ''
+                parts.append(f'{CHANNEL_NAMES[i]} = {vals[i]:.6g}{flag}')
+            self._go_safe(f'sensor fault: {", ".join(names)} ({", ".join(parts)})')
 
     def _check_unit(self):
         st = self.unit_status
-        if self.state not in ENABLED_STATES:
-            return
+        if self.state not in ENABLED_STATES or not self._echo_after_reset:
+            return                  # the unit's status answers our RESET only once echoed
         if st & protocol.ST_ESTOP:
             self._go_safe('the unit reports an e-stop')
         elif st & protocol.ST_WATCHDOG:
@@ -771,6 +819,7 @@ class BridgeHost:
         with self.lock:
             link = self.link
             out = {'bridge state': self.state, 'reason': self.reason,
+                   'handover': self.handover_wait if self.state == HOLDING else '',
                    'sensor faults': ', '.join(self.faults) or 'none',
                    'unit status': ', '.join(protocol.Sensor(
                        np.zeros(6), np.zeros(6), 0.0, status=self.unit_status).status_names())
@@ -786,9 +835,15 @@ class BridgeHost:
                 out['unit: commands rejected'] = rej
                 out['unit: commands lost'] = lost
                 out['unit: held ticks'] = held
+            if self.y is not None:
+                out['leg lengths [m]'] = self.y[:, 0].copy()
+                out['blind-end pressures [Pa]'] = self.y[:, 2].copy()
+                out['supply pressure [Pa]'] = self.supply
             if self.stamp_ns is not None:
                 out['unit time [s]'] = self.stamp_ns * 1e-9
                 out['sensor age [s]'] = time.monotonic() - self.packet_wall
+            out['receive loop max gap [s]'] = self.rx_gap_max
+            out['last spool command'] = self.u_sent.copy()
             rtt = np.asarray(self.rtt_ns[-2000:], dtype=np.float64) * 1e-9
             if rtt.size:
                 out['round trip median [s]'] = float(np.median(rtt))

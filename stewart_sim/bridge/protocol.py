@@ -138,7 +138,8 @@ class Command:
 class Sensor:
     """A sensor packet (unit -> host). Lengths [m], pressures [Pa]; NaN: a failed channel.
 
-    :param lengths: (6,) leg lengths, legs A..F, as the unit measured them (uncalibrated).
+    :param lengths: (6,) leg lengths, legs A..F, as the unit measured them (uncalibrated; a
+        tuple of floats when unpacked, any sequence when packed).
     :param pressures: (6,) blind-end pressures.
     :param supply: supply pressure.
     :param status: ``ST_*`` bits; :param faults: per-channel fault bits.
@@ -175,11 +176,12 @@ def encode_spool(u):
     :raises PacketError: (reason ``'value'``) for a wrong shape, a non-finite value or one
         outside [-1, 1]: such a command is never sent.
     """
-    u = np.asarray(u, dtype=np.float64)
-    if u.shape != (6,) or not np.all(np.isfinite(u)) or np.any(np.abs(u) > 1.0):
+    values = np.asarray(u, dtype=np.float64).reshape(-1).tolist()
+    # plain floats: a comparison chain is false for NaN, so NaN and +/-inf are refused too
+    if len(values) != 6 or not all(-1.0 <= v <= 1.0 for v in values):
         raise PacketError(f'spool commands must be 6 finite values in [-1, 1], got '
                           f'{np.array2string(np.atleast_1d(u), precision=4)}', 'value')
-    return [int(v) for v in np.rint(u * SPOOL_SCALE)]
+    return [round(v * SPOOL_SCALE) for v in values]
 
 
 def decode_spool(q):
@@ -242,7 +244,7 @@ def unpack_sensor(data):
     """The :class:`Sensor` of 128 bytes, or :class:`PacketError` naming why it is dropped."""
     _check(data, SENSOR_SIZE, 'sensor', TYPE_SENSOR)
     f = _SENSOR.unpack_from(data)
-    return Sensor(lengths=np.array(f[13:19]), pressures=np.array(f[19:25]), supply=f[25],
+    return Sensor(lengths=f[13:19], pressures=f[19:25], supply=f[25],
                   session=f[5], seq=f[6], device_time_ns=f[7], echo_seq=f[8],
                   echo_session=f[9], echo_host_time_ns=f[10], status=f[11], faults=f[12],
                   rx_rejected=f[26], rx_lost=f[27], held_ticks=f[28])

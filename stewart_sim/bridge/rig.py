@@ -108,7 +108,7 @@ class RigConfig:
     :param faults: :class:`~stewart_sim.bridge.faults.Fault` s.
     """
 
-    watchdog_s: float = 0.05
+    watchdog_s: float = 0.1
     rest_offset: tuple = REST_OFFSET
     length_bits: int = 20
     pressure_bits: int = 14
@@ -206,10 +206,35 @@ class VirtualRig:
                        'watchdog trips': 0, 'e-stops': 0, 'ticks': 0}
         self.reject_reasons = {}
         self.tick_walls = []
+        self.events = []                # (seconds since the fault epoch, text)
+        self.on_event = None            # on_event(t, text): e.g. print a line
+        self.on_idle = None             # called between ticks (e.g. read injected faults)
         # compile / load the kernels now, not on the first tick
         self.plant.step_zoh(self.x.copy(), np.zeros(6))
 
     # -- faults ------------------------------------------------------------------------------
+    def _note(self, now, text):
+        """An event of the unit (enable, disable and why), kept and passed to ``on_event``."""
+        t = self.elapsed(now)
+        self.events.append((t, text))
+        del self.events[:-1000]
+        if self.on_event is not None:
+            self.on_event(t, text)
+
+    def inject(self, faults, now=None):
+        """Add faults at run time: their START counts from ``now`` (the fault epoch, the first
+        enabling command, starts now if it has not yet).
+        """
+        import dataclasses
+        now = time.monotonic() if now is None else now
+        if self.enabled_at is None:
+            self.enabled_at = now
+        base = now - self.enabled_at
+        shifted = [dataclasses.replace(f, start_s=base + f.start_s) for f in faults]
+        self.unit_faults += [f for f in shifted if f.kind in UNIT_KINDS]
+        self.net.faults += [f for f in shifted if f.kind not in UNIT_KINDS]
+        self._note(now, 'injected ' + ', '.join(f.kind for f in faults))
+
     def elapsed(self, now):
         """Seconds since the first enabling command (``None`` before)."""
         return None if self.enabled_at is None else now - self.enabled_at
@@ -251,6 +276,15 @@ class VirtualRig:
                 self._reject(verdict)
                 continue
             self.counts['rx_lost'] = self.tracker.lost
+            # the flags act on every valid packet, in sequence order; the spools follow the
+            # newest only
+            if cmd.estop:
+                if not self.estop:
+                    self.counts['e-stops'] += 1
+                self.estop = True
+            elif cmd.reset:
+                self.estop = False
+                self.watchdog = False
             self.last_cmd, self.last_cmd_wall, self.new_cmd = cmd, now, True
             self.peer, self.peer_wall = addr, now
 
@@ -260,13 +294,6 @@ class VirtualRig:
 
     def _decide(self, now):
         cmd = self.last_cmd
-        if self.new_cmd and cmd is not None:
-            if cmd.estop and not self.estop:
-                self.estop = True
-                self.counts['e-stops'] += 1
-            if cmd.reset and not cmd.estop:
-                self.estop = False
-                self.watchdog = False
         enable = cmd is not None and cmd.enable and not cmd.reset and not self.estop and \
             not self.watchdog
         if enable and now - self.last_cmd_wall > self.cfg.watchdog_s:
@@ -279,6 +306,11 @@ class VirtualRig:
             u = np.rint(np.clip(cmd.spool, -1.0, 1.0) * self.dac_steps) / self.dac_steps
         else:
             u = np.zeros(6)
+        if enable != self.enabled:
+            why = 'enabled' if enable else (
+                'disabled: watchdog' if self.watchdog else 'disabled: e-stop' if self.estop
+                else 'disabled: reset' if cmd is not None and cmd.reset else 'disabled')
+            self._note(now, why)
         self.enabled = enable
         self.new_cmd = False
         self.u = u
@@ -380,7 +412,7 @@ class VirtualRig:
         self.counts['ticks'] += 1
 
     def idle(self, now):
-        """Between ticks: send what the delay faults made due."""
+        """Between ticks: apply what the delay faults made due (both directions)."""
         self._flush(now)
 
     # -- the loop ----------------------------------------------------------------------------
@@ -390,12 +422,14 @@ class VirtualRig:
         ticker.start()
         end = math.inf if duration_s is None else time.monotonic() + duration_s
         walls = self.tick_walls
-        delayed = any(f.kind == 'delay' for f in self.net.faults)
 
         def nap(seconds):
-            time.sleep(min(seconds, 0.0005) if delayed else seconds)
+            delayed = bool(self.out_queue.items or self.in_queue.items)
+            time.sleep(min(seconds, 0.0002) if delayed else seconds)
             if delayed:
                 self.idle(time.monotonic())
+
+        idle_every = max(1, int(round(0.01 / self.period_s)))
 
         while not stop():
             now = ticker.wait(sleep=nap)
@@ -403,6 +437,8 @@ class VirtualRig:
                 break
             walls.append(now)
             self.tick(now)
+            if self.on_idle is not None and self.k % idle_every == 0:
+                self.on_idle()
         self.ticker = ticker
         return self.stats()
 
@@ -412,6 +448,7 @@ class VirtualRig:
         out['reject reasons'] = dict(self.reject_reasons)
         out['network faults'] = dict(self.net.counts)
         out['estop'], out['watchdog'], out['enabled'] = self.estop, self.watchdog, self.enabled
+        out['events'] = [(None if t is None else round(t, 6), text) for t, text in self.events]
         dt = np.diff(np.asarray(self.tick_walls))
         if dt.size:
             out.update({'period median [s]': float(np.median(dt)),
