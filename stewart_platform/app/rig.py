@@ -81,7 +81,7 @@ def add_parser(sub, common, epilog):
     p.add_argument('--rest-z', type=finite_float, default=-0.1, metavar='M',
                    help='rest pose: home moved by M along z [m] (default -0.1: lowered)')
     p.add_argument('--fault', action='append', default=[], metavar='SPEC',
-                   help='inject a fault, KIND[=VALUE][@START[+DURATION]][/up|down|both]; '
+                   help='inject a fault, KIND[=VALUE][@START][+DURATION][/up|down|both]; '
                         'START counts from the first enabling command; repeatable (kinds: '
                         'loss, burst, reorder, duplicate, corrupt, delay, silence, stuck, nan, '
                         'range, frozen, supply)')

@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Fault injection between the bridge and the valve I/O unit (ROS-free).
 
-A fault is written ``KIND[=VALUE][@START[+DURATION]][/DIRECTION]``:
+A fault is written ``KIND[=VALUE][@START][+DURATION][/DIRECTION]`` (e.g. ``loss=0.1+2``,
+``burst=30@1.5/up``, ``nan=l-A@2+0.5``):
 
 * ``START`` and ``DURATION`` [s] count from the first command packet with the ENABLE flag (the
   moment the valves are first enabled); without ``@`` the fault acts from the start, without
@@ -54,8 +55,8 @@ UNIT_KINDS = ('silence', 'stuck', 'nan', 'range', 'frozen', 'supply')
 KINDS = NETWORK_KINDS + UNIT_KINDS
 DIRECTIONS = ('both', 'up', 'down')
 CHANNELS = tuple(f'l-{c}' for c in 'ABCDEF') + tuple(f'p-{c}' for c in 'ABCDEF') + ('ps',)
-_SPEC = re.compile(r'^(?P<kind>[a-z]+)(=(?P<value>[^@/]+))?(@(?P<start>[0-9.eE+-]+?)'
-                   r'(\+(?P<duration>[0-9.eE+-]+))?)?(/(?P<dir>[a-z]+))?$')
+_SPEC = re.compile(r'^(?P<kind>[a-z]+)(=(?P<value>[^@/+]+))?(@(?P<start>[0-9.eE-]+))?'
+                   r'(\+(?P<duration>[0-9.eE-]+))?(/(?P<dir>[a-z]+))?$')
 
 
 class FaultSpecError(ValueError):
@@ -96,7 +97,7 @@ def parse_fault(spec):
     """Parse one fault ``spec`` into a :class:`Fault` (raises :class:`FaultSpecError`)."""
     m = _SPEC.match(spec.strip())
     if not m:
-        raise FaultSpecError(f'fault {spec!r} is not KIND[=VALUE][@START[+DURATION]][/DIR]')
+        raise FaultSpecError(f'fault {spec!r} is not KIND[=VALUE][@START][+DURATION][/DIR]')
     kind, value = m['kind'], m['value']
     if kind not in KINDS:
         raise FaultSpecError(f'fault {spec!r}: kind {kind!r} is not one of {", ".join(KINDS)}')
