@@ -175,6 +175,19 @@ PARAMS = (
     Param('publish_joint_states', 'bool', True, read_only=True,
               description='publish joint_states (sensor_msgs/JointState, the stamped companion '
                           'of leg_state) every sample'),
+    Param('clock_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+              description='realtime: publish /clock on every n-th sample only (fewer wake-ups '
+                          'of the sim-time nodes; lockstep always publishes every sample)'),
+    Param('pose_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+              description='realtime: publish platform_pose on every n-th sample only'),
+    Param('tick', 'string', 'timer', read_only=True, choices=('timer', 'spin'),
+              description='realtime: tick from an rclpy timer, or from the spin loop '
+                          '(sleep-then-spin to the deadline, commands handled while waiting)'),
+    Param('tick_spin_s', 'float', 2e-4, 's', 0.0, 1e-3, read_only=True,
+              description="tick 'spin': poll (do not sleep) this long before each deadline"),
+    Param('tick_gc', 'string', 'auto', read_only=True, choices=('auto', 'manual'),
+              description="tick 'spin': 'manual' turns the garbage collector off while "
+                          'ticking and collects its youngest generation in the slack'),
 )
 
 #: Seconds a past event (a rejected message, a timeout) keeps the diagnostics at WARN; after
@@ -260,8 +273,16 @@ class PlantNode(Node):
         # same start gate as lockstep)
         self._gated = self.mode == 'lockstep' or prm['wait_for_subscribers'] > 0 or \
             prm['wait_for_clock_subscribers'] > 0
+        self.spin_tick = self.mode == 'realtime' and prm['tick'] == 'spin'
+        if self.spin_tick:                  # ticked by runtime.spin_node (see ticking())
+            self.tick_period_s = self.period_s
+            self.tick_spin_s = prm['tick_spin_s']
+            self.tick_gc = prm['tick_gc']
+            self.ticker = None
+        self._period_hist = np.zeros(1001, dtype=np.int64)   # 10 us bins to 10 ms, run-long
         self._tick_timer = self.create_timer(self.period_s, self._on_tick, clock=steady,
-                                             autostart=not self._gated)
+                                             autostart=not self._gated and
+                                             not self.spin_tick)
         self._watchdog = self.create_timer(0.005, self._on_watchdog, clock=steady)
         self._diag_timer = self.create_timer(prm['diagnostics_period_s'], self._publish_diag,
                                              clock=steady)
@@ -289,10 +310,12 @@ class PlantNode(Node):
         if self.pub_joint is not None:
             self.pub_joint.publish(ros_io.joint_state_msg(
                 y, leg_forces(self.platform, y), t_ns, '', self._joint_msg))
-        if self.params['publish_clock']:
+        every = self.mode == 'lockstep' or self.k % self.params['clock_every_n'] == 0
+        if self.params['publish_clock'] and every:
             ros_io.ns_to_stamp(t_ns, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
-        if self.params['publish_pose']:
+        if self.params['publish_pose'] and (self.mode == 'lockstep' or
+                                            self.k % self.params['pose_every_n'] == 0):
             pose = self.backend.read_pose()
             if pose is not None:
                 self.pub_pose.publish(ros_io.pose_msg_from_quaternion(
@@ -385,11 +408,20 @@ class PlantNode(Node):
                                 'command 0)')
 
     def _start_running(self):
-        """Realtime: start the tick timer with sample 0."""
+        """Realtime: start the tick timer (or the spin loop's ticks) with sample 0."""
         self.state = 'running'
         self._last_command_wall = time.monotonic()
         self._publish_sample()
-        self._tick_timer.reset()
+        if not self.spin_tick:
+            self._tick_timer.reset()
+
+    def ticking(self):
+        """Whether the spin loop ticks this node now (realtime, ``tick: spin``, running)."""
+        return self.spin_tick and self.state == 'running'
+
+    def realtime_tick(self, now):
+        """One realtime tick at monotonic ``now`` [s] (the spin loop's deadline)."""
+        self._on_tick(now)
 
     def _on_watchdog(self):
         now = time.monotonic()
@@ -423,13 +455,16 @@ class PlantNode(Node):
             return False
         return self.pub_clock.get_subscription_count() >= prm['wait_for_clock_subscribers']
 
-    def _on_tick(self):
-        now = time.monotonic()
+    def _on_tick(self, now=None):
+        now = time.monotonic() if now is None else now
         if self.state in (DONE, FAULT):
             return
         if self.mode == 'realtime':
-            if self._tick_walls and now - self._tick_walls[-1] > 1.5 * self.period_s:
-                self.counts['missed deadlines (run)'] += 1
+            if self._tick_walls:
+                dt = now - self._tick_walls[-1]
+                if dt > 1.5 * self.period_s:
+                    self.counts['missed deadlines (run)'] += 1
+                self._period_hist[min(int(dt * 1e5), 1000)] += 1
             self._tick_walls.append(now)
             if self._fresh is not None:
                 self._held, self._fresh = self._fresh, None
@@ -463,14 +498,22 @@ class PlantNode(Node):
 
     # -- diagnostics --------------------------------------------------------------------------
     def period_statistics(self):
-        """Realtime tick periods: ``{median_s, p99_s, max_s, missed}`` over the last ticks."""
+        """Realtime tick periods: median, p99, max and missed deadlines (periods > 1.5 T_s) over
+        the last 2000 ticks, and the p99 over the whole run (10 us bins) [s].
+        """
         if len(self._tick_walls) < 3:
             return {}
         dt = np.diff(np.asarray(self._tick_walls))
-        return {'period median [s]': float(np.median(dt)),
-                'period p99 [s]': float(np.percentile(dt, 99)),
-                'period max [s]': float(dt.max()),
-                'missed deadlines': int(np.count_nonzero(dt > 1.5 * self.period_s))}
+        out = {'period median [s]': float(np.median(dt)),
+               'period p99 [s]': float(np.percentile(dt, 99)),
+               'period max [s]': float(dt.max()),
+               'missed deadlines': int(np.count_nonzero(dt > 1.5 * self.period_s))}
+        total = int(self._period_hist.sum())
+        if total:
+            cum = np.cumsum(self._period_hist)
+            out['period p99 (run) [s]'] = float(np.searchsorted(cum, 0.99 * total) + 1) * 1e-5
+            out['tick periods (run)'] = total
+        return out
 
     def _publish_diag(self):
         level, text = ros_io.OK, self.state
@@ -923,10 +966,13 @@ def main(args=None):
     """Run the plant node until shutdown (or ``max_samples``); exit status 2 on a bad
     parameter, 1 when a bridge's ``autostart`` failed.
     """
-    return runtime.run_node(make_plant_node, 'plant_node', args, until=_finished)
+    return runtime.run_node(make_plant_node, 'plant_node', args, until=finished)
 
 
-def _finished(node):
+def finished(node):
+    """Whether the plant is done: ``max_samples`` reached and ``linger_s`` passed (the bridge:
+    ``max_samples`` or an autostart failure).
+    """
     if not hasattr(node, 'done_wall'):         # the bridge: done on max_samples or a failure
         return node.done
     return node.done and time.monotonic() - node.done_wall >= node.params['linger_s']

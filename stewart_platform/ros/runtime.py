@@ -34,25 +34,65 @@ def make_executor(kind='single', context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
-    """Spin ``node`` with timeouts until its context shuts down (or ``until()`` is true).
+def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None, companions=()):
+    """Spin ``node`` (and ``companions``, on the same executor) with timeouts until the context
+    shuts down (or ``until()`` is true).
 
     Always ``spin_once(timeout_sec=...)``: the EventsExecutor runs no callbacks without a
     timeout, and a timeout lets a SIGINT / SIGTERM shutdown end the loop promptly. An
     ``ExternalShutdownException`` propagates to the caller (the node's ``main()``); a
     ``RuntimeError`` raised by ``spin_once`` once the context is shut down ends the loop.
 
+    A node with ``tick_period_s`` and ``ticking()`` true (the plant in realtime with ``tick:
+    spin``) is ticked from this loop instead of an rclpy timer: sleep-then-spin
+    (:class:`stewart_platform.realtime.Ticker`): the executor runs callbacks (commands) while it
+    waits for the next deadline (``spin_once`` with the time left, then without waiting for
+    the last ``tick_spin_s``), then ``realtime_tick(now)``. With ``tick_gc == 'manual'`` the
+    garbage collector is off while ticking and collects its youngest generation in the slack
+    after a tick.
+
     :param executor: ``'single'``, ``'events'`` or an executor instance.
     :param timeout_s: spin timeout [s].
     :param until: optional callable; the loop ends when it returns true.
+    :param companions: more nodes on the same executor (a composed process).
     """
+    import gc
+
+    from stewart_platform.realtime import Ticker
     ctx = node.context
     exe = make_executor(executor, ctx) if isinstance(executor, str) else executor
-    exe.add_node(node)
+    nodes = [node, *companions]
+    for n in nodes:
+        exe.add_node(n)
+    ticking = next((n for n in nodes if getattr(n, 'tick_period_s', None)), None)
+    ticker = None
+    gc_was = gc.isenabled()
     try:
         while ctx.ok() and not (until is not None and until()):
             try:
-                exe.spin_once(timeout_sec=timeout_s)
+                if ticking is None or not ticking.ticking():
+                    if ticker is not None:
+                        ticker = None
+                        if gc_was:
+                            gc.enable()
+                    exe.spin_once(timeout_sec=timeout_s)
+                    continue
+                if ticker is None:
+                    ticker = Ticker(ticking.tick_period_s, ticking.tick_spin_s)
+                    ticker.start()
+                    ticking.ticker = ticker
+                    if ticking.tick_gc == 'manual':
+                        gc.disable()
+                rest = ticker.remaining()
+                if rest > ticker.spin_s:
+                    exe.spin_once(timeout_sec=min(rest - ticker.spin_s, timeout_s))
+                elif rest > 0.0:
+                    exe.spin_once(timeout_sec=0.0)
+                else:
+                    ticking.realtime_tick(ticker.tick(time.monotonic()))
+                    if ticking.tick_gc == 'manual' and gc.get_count()[0] > 700 and \
+                            ticker.remaining() > 0.5 * ticker.period_s:
+                        gc.collect(0)
             except RuntimeError:
                 # a SIGINT that lands while the EventsExecutor converts a message raises
                 # 'Unable to convert call argument' (the KeyboardInterrupt, swallowed by
@@ -65,7 +105,10 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None):
                     raise
                 break
     finally:
-        exe.remove_node(node)
+        if gc_was:
+            gc.enable()
+        for n in nodes:
+            exe.remove_node(n)
         if isinstance(executor, str):
             exe.shutdown(timeout_sec=1.0)
 
@@ -87,7 +130,7 @@ def peek_parameter(node_name, name, default=None):
         probe.destroy_node()
 
 
-def run_node(node_class, name, args=None, until=None):
+def run_node(node_class, name, args=None, until=None, companions=()):
     """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down.
 
     Jazzy has no ``with rclpy.init()``: ``try/except (KeyboardInterrupt,
@@ -105,6 +148,8 @@ def run_node(node_class, name, args=None, until=None):
     :param name: executable name, for the one-line error.
     :param until: optional ``until(node) -> bool`` that ends the spin (e.g. the plant's
         ``max_samples``).
+    :param companions: more node classes built after it and spun on the same executor (a
+        composed process: the plant and the controller in one).
     :returns: exit status: 0; 2 on a bad parameter (one line on stderr); 1 when the node ended
         itself on a failure (its ``failed`` text, one line on stderr).
     """
@@ -126,15 +171,18 @@ def run_node(node_class, name, args=None, until=None):
         return 2
     rclpy.init(args=args)
     node = None
+    others = []
     status = 0
     try:
         node = node_class()
+        for companion in companions:
+            others.append(companion())
         realtime.freeze_heap()
         # after the start-up (imports, compilation, discovery threads): every thread of the
         # process, and those created later inherit it
         realtime.apply_from_environment(log=log)
         spin_node(node, node.executor_kind,
-                  until=None if until is None else (lambda: until(node)))
+                  until=None if until is None else (lambda: until(node)), companions=others)
         if getattr(node, 'done', False) and getattr(node, 'failed', ''):
             log(f'error: {node.failed}')
             status = 1
@@ -144,8 +192,9 @@ def run_node(node_class, name, args=None, until=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
+        for n in reversed([node] + others):
+            if n is not None:
+                n.destroy_node()
         rclpy.try_shutdown()
         sys.stdout.flush()
         sys.stderr.flush()

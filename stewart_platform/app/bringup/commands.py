@@ -60,6 +60,12 @@ class RunConfig:
     :param replay: a bag whose ``pose_command`` replaces ``trajectory_node`` (``python -m
         stewart_platform.app.bag.play BAG --topics pose_command --follow-clock``): published on
         each ``/clock`` by header stamp, as the trajectory node does.
+    :param compose: the plant and the controller in one process on one executor
+        (:mod:`stewart_platform.app.bringup.composed`), started as ``plant_node``.
+    :param tick: the plant's realtime ``tick`` (``'timer'`` or ``'spin'``: sleep-then-spin).
+    :param realtime_priority: ``SCHED_FIFO`` priority of the loop's processes (the plant and
+        the controller; the trajectory and kinematics nodes 10 below), set by each process once
+        started (``STEWART_RT_PRIORITY``); 0: off.
     """
 
     preset_file: str
@@ -83,6 +89,9 @@ class RunConfig:
     record_force: bool = False
     record_topics: list = None
     replay: str = None
+    compose: bool = False
+    tick: str = 'timer'
+    realtime_priority: int = 0
 
 
 def _ros_float(value):
@@ -115,6 +124,26 @@ def _flag(cfg, node, name, default=True):
     return value.strip().lower() not in ('false', '0', 'no', 'off')
 
 
+#: Module of the composed plant + controller process (``RunConfig.compose``).
+COMPOSED = 'stewart_platform.app.bringup.composed'
+
+
+def node_names(cfg):
+    """The node processes of ``cfg``, in start order (the controller is inside the plant's
+    process with ``compose``).
+    """
+    return tuple(n for n in NODE_NAMES if not (cfg.compose and n == 'controller_node'))
+
+
+def node_priority(cfg, name):
+    """``SCHED_FIFO`` priority of process ``name`` (0: off)."""
+    if not cfg.realtime_priority:
+        return 0
+    if name in ('plant_node', 'controller_node'):
+        return int(cfg.realtime_priority)
+    return max(1, int(cfg.realtime_priority) - 10)
+
+
 def node_command(cfg, name, period_s):
     """The command line of node ``name`` for ``cfg``.
 
@@ -122,8 +151,21 @@ def node_command(cfg, name, period_s):
     """
     if name == 'trajectory_node' and cfg.replay:
         return player_command(cfg)
+    if name == 'plant_node' and cfg.compose:
+        args = [sys.executable, '-m', COMPOSED] + ros_args(cfg)
+        for node in ('controller_node', 'plant_node'):
+            for key, value in _node_params(cfg, node, period_s):
+                args += ['-p', f'{node}:{key}:={value}']
+        return args
     module = dict(NODES)[name]
     args = [sys.executable, '-m', module] + ros_args(cfg)
+    for key, value in _node_params(cfg, name, period_s):
+        args += ['-p', f'{key}:={value}']
+    return args
+
+
+def _node_params(cfg, name, period_s):
+    """``[(name, value text)]`` of node ``name``'s own parameters for ``cfg``."""
     params = []
     if name != 'plant_node' and 'use_sim_time' not in dict(cfg.extra_params.get(name, ())):
         params.append(('use_sim_time', 'true'))
@@ -160,10 +202,10 @@ def node_command(cfg, name, period_s):
                    ('start_delay_s', _ros_float(cfg.start_delay_s)),
                    ('wait_for_subscribers', str(n_state)),
                    ('wait_for_clock_subscribers', str(n_clock))]
+        if cfg.tick != 'timer':
+            params.append(('tick', cfg.tick))
     params += list(cfg.extra_params.get(name, ()))
-    for key, value in params:
-        args += ['-p', f'{key}:={value}']
-    return args
+    return params
 
 
 def recorded_topics(cfg):

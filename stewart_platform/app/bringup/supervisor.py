@@ -11,12 +11,13 @@ import time
 from pathlib import Path
 
 from stewart_platform.app.bringup.commands import (
-    NODE_NAMES,
     RECORDER,
     RECORDER_DRAIN_S,
     NodeFailedError,
     max_samples,
     node_command,
+    node_names,
+    node_priority,
     recorder_command,
 )
 from stewart_platform.app.bringup.figures import RunResult
@@ -81,10 +82,14 @@ class Bringup:
         log = open(self.log_dir / f'{name}.log', 'wb')
         command = recorder_command(self.cfg) if name == RECORDER else \
             node_command(self.cfg, name, self.period_s)
+        env = self.env
+        priority = node_priority(self.cfg, name)
+        if priority:
+            env = dict(env, STEWART_RT_PRIORITY=str(priority))
         try:
             self.procs[name] = subprocess.Popen(
                 command, stdin=subprocess.DEVNULL,
-                stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True)
+                stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         finally:
             log.close()
 
@@ -95,9 +100,14 @@ class Bringup:
         return name
 
     @property
+    def node_names(self):
+        """The node processes (``plant_node`` holds the controller with ``compose``)."""
+        return node_names(self.cfg)
+
+    @property
     def process_names(self):
         """The node names, and the recorder's with ``record``."""
-        return NODE_NAMES + ((RECORDER,) if self.cfg.record else ())
+        return self.node_names + ((RECORDER,) if self.cfg.record else ())
 
     def log_tail(self, name, lines=1):
         """The last ``lines`` non-empty lines of node ``name``'s output."""
@@ -142,13 +152,13 @@ class Bringup:
         if cfg.sync:
             # the setpoint chain must be connected before sample 0 (the plant's gate sees only
             # its own endpoints): start the plant once the graph shows it
-            for name in NODE_NAMES[:3]:
+            for name in self.node_names[:-1]:
                 self._spawn(name)
             m = self.monitor
             chain = [('pose_command', True), ('pose_command', False),
                      ('leg_length_setpoint', True), ('leg_length_setpoint', False)]
             while not all(m.count(topic, pub) >= 1 for topic, pub in chain):
-                self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
+                self._check_alive(self.node_names[:-1] + self._extra_names())
                 if self.stop_requested:
                     return False
                 if time.monotonic() > end:
@@ -157,7 +167,7 @@ class Bringup:
                 m.executor.spin_once(timeout_sec=0.02)
             self._spawn('plant_node')
         else:
-            for name in NODE_NAMES:
+            for name in self.node_names:
                 self._spawn(name)
         while not self.monitor.leg_state:
             self._check_alive(self.process_names)
@@ -185,7 +195,11 @@ class Bringup:
                 self.monitor.spin_for(0.3)                # the last samples in flight
                 self.plant_finished = True
                 return
-            self._check_alive(NODE_NAMES[:3] + self.process_names[4:])
+            self._check_alive(self.node_names[:-1] + self._extra_names())
+
+    def _extra_names(self):
+        """The processes besides the nodes (the recorder)."""
+        return self.process_names[len(self.node_names):]
 
     def _check_bags(self):
         """Bad ``record`` / ``replay`` bags fail before anything starts (one-line BagError)."""
@@ -231,14 +245,14 @@ class Bringup:
         """
         if self.plant_finished:
             self._stop_recorder()
-        for name in reversed(NODE_NAMES):
+        for name in reversed(self.node_names):
             proc = self.procs.get(name)
             if proc is not None and proc.poll() is None:
                 try:
                     os.killpg(proc.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
-        for name in reversed(NODE_NAMES):
+        for name in reversed(self.node_names):
             proc = self.procs.get(name)
             if proc is not None:
                 self.exit_codes[name] = stop_process(proc, sigint_sent=True)
