@@ -22,6 +22,8 @@
   <!-- the cueing node: vehicle motion in (Imu, Odometry), the motion-enable service -->
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <!-- the plant node's joint_states, lifecycle and e-stop service (the hardware bridge) -->
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -299,6 +299,22 @@ PRESET_FIELDS = (
     _f('actuator.friction_smoothing_velocity_mps', 'm/s', 0.0, 10.0, default=0.0,
        description='velocity of the tanh that smooths the Coulomb step (0: '
                    'actuator.stribeck_velocity_mps, which then also sets the Stribeck decay)'),
+    # --- sensor calibration of a real rig (issue 9, the hardware bridge): the bridge reads
+    # calibrated = gain * raw + offset per channel; the defaults (0, 1) leave the readings as
+    # they are. A separate block at the end, so that other additions merge mechanically.
+    _a('calibration.length_offset_m', 'm', 6, -0.1, 0.1, default=(0.0,) * 6,
+       description='leg length sensors A..F: offset added after the gain (bridge backend)'),
+    _a('calibration.length_gain', '-', 6, 0.5, 2.0, default=(1.0,) * 6,
+       description='leg length sensors A..F: gain (bridge backend)'),
+    _a('calibration.pressure_offset_pa', 'Pa', 6, -1e7, 1e7, default=(0.0,) * 6,
+       description='blind-end pressure sensors A..F: offset added after the gain (bridge '
+                   'backend)'),
+    _a('calibration.pressure_gain', '-', 6, 0.5, 2.0, default=(1.0,) * 6,
+       description='blind-end pressure sensors A..F: gain (bridge backend)'),
+    _f('calibration.supply_offset_pa', 'Pa', -1e7, 1e7, default=0.0,
+       description='supply pressure sensor: offset added after the gain (bridge backend)'),
+    _f('calibration.supply_gain', '-', 0.5, 2.0, default=1.0,
+       description='supply pressure sensor: gain (bridge backend)'),
 )
 
 FIELDS_BY_NAME = {f.name: f for f in PRESET_FIELDS}

@@ -24,6 +24,8 @@ Subcommands::
                                              parameter sweep: results.csv, report.md, figures
     stewart bag reindex BAG                  make a bag whose recorder was killed whole again
     stewart cueing report BAG --out DIR      what the rider felt (vestibular model) in a run
+    stewart rig [--bind ADDR] [--port N] [--fault SPEC]
+                                             the virtual valve I/O unit (or a fault proxy)
 
 Options of every subcommand: ``--preset NAME`` (default ``ubc_1997``) or ``--config FILE``,
 ``--json`` (one JSON object on stdout), ``--degrees`` (angles in and out in degrees instead of
@@ -792,6 +794,8 @@ def build_parser(argv=None):
     # -- stewart cueing ... (issue 10; the subcommands live in app/cueing_report.py) ----------
     from stewart_platform.app import cueing_report
     cueing_report.add_parsers(sub, common, _Parser, _EPILOG, _print_json, _load_platform)
+    from stewart_platform.app import rig as rig_command  # stewart rig (its own module)
+    rig_command.add_parser(sub, common, _EPILOG)
     return parser
 
 
