@@ -134,7 +134,7 @@ def test_the_shipped_preset_file_gives_the_default_platform(rig, repo_root):
 
 @pytest.mark.parametrize('name, value, text', [
     ('platform.mass_kg', 2e6, 'parameter platform.mass_kg = 2000000.0 is out of range; '
-                              'allowed (0, 100000] kg'),
+                              'allowed [0.1, 100000] kg'),
     ('valve.dac_bits', 40, 'parameter valve.dac_bits = 40 is out of range; allowed [1, 32] bit'),
     ('geometry.home_pose', [0.0, 0.0, -1.05], 'parameter geometry.home_pose'),
     ('actuator.rod_diameter_m', 0.05, 'parameter actuator.rod_diameter_m'),   # whole preset
@@ -205,7 +205,7 @@ def test_process_with_a_bad_parameter_exits_non_zero_with_one_line():
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert lines == ['plant_node: error: parameter platform.mass_kg = 2000000.0 is out of '
-                     'range; allowed (0, 100000] kg'], proc.stderr
+                     'range; allowed [0.1, 100000] kg'], proc.stderr
 
 
 def test_process_with_a_bad_choice_exits_non_zero_with_one_line():
