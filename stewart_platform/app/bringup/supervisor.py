@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from stewart_platform.app.bringup.commands import (
+    MONITOR_LINGER_S,
     RECORDER,
     RECORDER_DRAIN_S,
     NodeFailedError,
@@ -200,6 +201,18 @@ class Bringup:
                 self.plant_finished = True
                 return
             self._check_alive(self.node_names[:-1] + self._extra_names())
+        if not self.stop_requested:
+            raise NodeFailedError(f'the plant was not done after {wall_timeout_s:g} s of wall '
+                                  f'time (a {self.cfg.duration_s:g} s realtime run): stopped')
+
+    def wall_timeout_s(self):
+        """Wall-time bound of a realtime run with a duration [s] (``None``: no bound): three
+        times its duration, the monitor's linger and a minute; a loop starved of the CPU (a
+        real-time priority process spinning on a small machine) ends instead of hanging.
+        """
+        if self.cfg.mode != 'realtime' or not self.cfg.duration_s:
+            return None
+        return 3.0 * self.cfg.duration_s + MONITOR_LINGER_S + 60.0
 
     def _extra_names(self):
         """The processes besides the nodes (the recorder)."""
@@ -308,7 +321,7 @@ def run(cfg, platform, env=None, on_started=None):
             if b.start():
                 if on_started is not None:
                     on_started(b)
-                b.loop()
+                b.loop(b.wall_timeout_s())
         finally:
             b.shutdown()
         return b.result()
