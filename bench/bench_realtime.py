@@ -99,8 +99,14 @@ def realtime_figures(fig, diag):
 
 
 def run_realtime(platform, preset_file, tag, duration, options):
-    fig, res = bench_ros.run_case(platform, preset_file, tag, mode='realtime',
-                                  duration_s=duration, executor='events', **options)
+    from stewart_platform.errors import StewartError
+    try:
+        fig, res = bench_ros.run_case(platform, preset_file, tag, mode='realtime',
+                                      duration_s=duration, executor='events', **options)
+    except StewartError as exc:                  # a case that failed is reported, not fatal
+        return {'failed': str(exc), 'ticks': 0, 'missed_fraction': float('nan'),
+                'held_fraction': float('nan'), 'p99_run_s': float('nan'),
+                'x_error_amplitude_m': float('nan'), 'exit_codes_ok': False}
     out = realtime_figures(fig, res.plant_diag)
     out['exit_codes_ok'] = fig['exit_codes_ok']
     return out
@@ -164,6 +170,9 @@ def main(argv=None):
     def row(name, r):
         dx = r['x_error_amplitude_m'] / x_ref - 1.0
         r['x_error_vs_lockstep'] = dx
+        if 'failed' in r:
+            print(f'  {name:34s} FAILED: {r["failed"]}')
+            return
         print(f'  {name:34s} {r["ticks"]:7d} {100 * r["missed_fraction"]:7.3f}% '
               f'{100 * r["held_fraction"]:7.3f}% {1e3 * r["p99_run_s"]:9.3f} '
               f'{1e3 * r["x_error_amplitude_m"]:10.3f} {100 * dx:+10.1f}%')
