@@ -26,6 +26,7 @@ try:
 except ImportError:  # a bare checkout: use the source tree
     sys.path.insert(1, str(HERE.parent))
 
+import bench_cueing as bc  # noqa: E402
 import bench_model as bm  # noqa: E402
 import bench_plant as bp  # noqa: E402
 import numba  # noqa: E402
@@ -38,10 +39,10 @@ from stewart_platform.preset import load_preset  # noqa: E402
 SIZES = {
     'full': dict(ik_batch=1_000_000, ik_loop=20_000, fk_samples=10_000, fk_ls_stride=20,
                  id_batch=100_000, id_loop=2_000, plant_s=5.0, plant_baseline_s=0.05,
-                 batch_n=100, batch_s=1.0, repeat=5),
+                 batch_n=100, batch_s=1.0, cueing_steps=1000, repeat=5),
     'quick': dict(ik_batch=20_000, ik_loop=1_000, fk_samples=1_000, fk_ls_stride=50,
                   id_batch=2_000, id_loop=100, plant_s=0.2, plant_baseline_s=0.01,
-                  batch_n=4, batch_s=0.05, repeat=3),
+                  batch_n=4, batch_s=0.05, cueing_steps=100, repeat=3),
 }
 
 #: Targets of the issue.
@@ -256,6 +257,8 @@ def main(argv=None):
                                    sizes['repeat'])
     res['batch'] = bp.bench_batch(pl, sizes['batch_n'], sizes['batch_s'], sizes['repeat'])
     report_plant(res['plant'], res['batch'])
+    res['cueing'] = bc.bench_engine(pl, sizes['cueing_steps'], sizes['repeat'])
+    bc.report_engine(res['cueing'])
     res['targets'] = targets(res)
     report_targets(res['targets'])
     res['meta']['wall_s'] = time.perf_counter() - t_start

@@ -45,3 +45,8 @@ def test_bench_quick_runs_and_writes_json(repo_root, tmp_path):
     assert data['ik']['max_abs_diff_loop_m'] < 1e-12
     assert data['id']['baseline_max_rel_diff_vs_legs_none'] < 1e-9
     assert data['fk']['cases']['batch']['n_not_converged'] == 0
+    # the cueing engine ran along the manoeuvre and stayed inside the stroke
+    cue = data['cueing']['cases']
+    assert {'classical', 'mpc', 'ik_one_pose', 'plant_period'} <= set(cue)
+    assert cue['classical']['inside_stroke'] and cue['mpc']['inside_stroke']
+    assert data['cueing']['baseline_ik_max_abs_diff_m'] < 1e-12
