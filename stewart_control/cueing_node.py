@@ -223,6 +223,9 @@ class CueingNode(Node):
             self.get_logger().warning('cueing_node: /clock jumped back; parking and starting '
                                       'again')
             self.counts['clock jumps'] += 1
+            # a new run (a restarted plant): the engine starts at home and, if the motion was
+            # enabled (or still to be auto-enabled), engages again with its fade-in
+            self._auto = self._auto or self.engine.enabled
             self.engine = CueingEngine(self.params.platform, self.engine.prm)
             self.next_n, self.motion_t0, self.last_t_ns = None, None, None
         self.last_clock_ns = t_ns
