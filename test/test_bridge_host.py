@@ -192,3 +192,63 @@ def test_calibration_from_the_preset_removes_the_rigs_sensor_offsets():
     np.testing.assert_allclose(y_raw[:, 0] - true, offsets_l, atol=1e-4)   # creeping 0.2 mm/s
     np.testing.assert_allclose(y_cal[:, 0], true, atol=1e-4 + lsb)
     assert np.all(np.abs(y_cal[:, 2] - (y_raw[:, 2] - 2e5)) < 2e3)
+
+
+def test_round_trips_and_unit_status_are_tracked_again_after_a_reconfigure():
+    """Cleanup + configure opens a new link whose commands count from 1 again: the host must
+    take their echoes (the round trip, and whether the unit has answered a RESET, which gates
+    its e-stop / watchdog / supply-low bits) at once, not only once the new sequence numbers
+    pass those of the previous link. The unit is played here over a real UDP socket: one
+    sensor packet per millisecond, echoing the newest command.
+    """
+    import threading
+    import time
+    dev = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    dev.bind(('127.0.0.1', 0))
+    dev.settimeout(0.05)
+    stop = threading.Event()
+    y = np.column_stack([HOME_L, np.zeros(6), np.full(6, 3.5e6)])
+
+    def unit():
+        seq, peer, last = 0, None, None
+        while not stop.is_set():
+            try:
+                data, peer = dev.recvfrom(2048)
+                last = P.unpack_command(data)
+            except (TimeoutError, socket.timeout):
+                pass
+            if peer is None:
+                continue
+            seq += 1
+            dev.sendto(P.pack_sensor(P.Sensor(
+                y[:, 0], y[:, 2], PLATFORM.actuator.supply_pressure, session=5, seq=seq,
+                device_time_ns=seq * 1_000_000, echo_seq=last.seq, echo_session=last.session,
+                echo_host_time_ns=last.host_time_ns, status=P.ST_SIMULATED)), peer)
+            time.sleep(0.001)
+
+    thread = threading.Thread(target=unit, daemon=True)
+    thread.start()
+    h = BridgeHost(PLATFORM, BridgeSettings(unit=dev.getsockname(), sensor_timeout_s=1.0))
+    try:
+        h.configure()
+        end = time.monotonic() + 30.0
+        while len(h.rtt_ns) < 1000 and time.monotonic() < end:
+            time.sleep(0.01)
+        assert len(h.rtt_ns) >= 1000
+        h.close()
+        h.configure()                                   # a new link: sequence from 1 again
+        n = len(h.rtt_ns)
+        end = time.monotonic() + 30.0
+        while h.link.seq < 100 and time.monotonic() < end:
+            time.sleep(0.01)
+        sent = h.link.seq
+        assert sent >= 100
+        # the echoes of the new link are counted (about one per command; before the fix none
+        # until its sequence passed the old link's 1000)
+        assert len(h.rtt_ns) - n >= sent // 2, (len(h.rtt_ns) - n, sent)
+        assert all(0 < v < 1e9 for v in h.rtt_ns[n:])
+    finally:
+        h.close()
+        stop.set()
+        thread.join(timeout=2.0)
+        dev.close()

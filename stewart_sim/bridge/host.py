@@ -412,6 +412,11 @@ class BridgeHost:
                               f'within {self.cfg.connect_timeout_s:g} s ({why})')
         with self.lock:
             self.link = link
+            # a new link numbers its commands from 1 again: the echoes of the previous link
+            # (a configure after cleanup) must not hide those of this one
+            self._echo_seen = 0
+            self._reset_seq = 0
+            self._echo_after_reset = True
             self._reset_reading()
             for pkt, verdict, wall in got:
                 self._on_packet(pkt, verdict, wall)
