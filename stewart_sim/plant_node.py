@@ -600,11 +600,17 @@ BRIDGE_PARAMS = (
 
 
 def _bridge_plant_params():
-    """The plant parameters that apply to the bridge, with its defaults."""
+    """The plant parameters that apply to the bridge, with its defaults.
+
+    ``command_timeout_s`` is read-only here: the host copies it at start-up
+    (:class:`~stewart_sim.bridge.host.BridgeSettings`), so a run-time change would be accepted
+    and never applied.
+    """
     keep = ('backend', 'mode', 'command_timeout_s', 'max_samples', 'linger_s', 'publish_clock')
     defaults = {'mode': 'realtime', 'publish_clock': False, 'command_timeout_s': 0.05}
-    return tuple(dataclasses.replace(p, default=defaults[p.name]) if p.name in defaults else p
-                 for p in PARAMS if p.name in keep)
+    return tuple(dataclasses.replace(p, default=defaults[p.name],
+                                     read_only=p.read_only or p.name == 'command_timeout_s')
+                 if p.name in defaults else p for p in PARAMS if p.name in keep)
 
 
 def _bridge_defaults(platform, values, name):

@@ -214,3 +214,19 @@ def test_process_with_a_bad_choice_exits_non_zero_with_one_line():
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith('controller_node: error: parameter law')
     assert 'one of p, pressure_feedback, model_based' in lines[0]
+
+
+def test_the_bridge_node_refuses_run_time_changes_it_would_not_apply(rig):
+    """The bridge copies its settings at start-up: ``command_timeout_s`` (run-time settable on
+    the sim plant) is read-only there, so ``ros2 param set`` says no instead of doing nothing.
+    No socket is opened before configure.
+    """
+    from stewart_sim.plant_node import BridgePlantNode
+    node = rig.make(BridgePlantNode, backend='bridge', unit_port=5600)
+    try:
+        assert node.describe_parameter('command_timeout_s').read_only
+        res = node.set_parameters([Parameter('command_timeout_s', value=1.0)])[0]
+        assert not res.successful
+        assert node.host is None and node.settings.command_timeout_s == 0.05
+    finally:
+        node.destroy_node()
