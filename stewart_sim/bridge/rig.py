@@ -25,8 +25,9 @@
    ``t_{k+1}``: one sample of delay, as ``control.delay_samples = 1`` emulates.
 
 The rig starts at rest at the static equilibrium of ``rest_pose`` (default home lowered by
-0.1 m), with the valves disabled; with the spools at null the platform creeps (about
-0.2 mm/s with the default preset's underlap). Device time is ``k T_s`` (the plant's time).
+0.1 m), with the valves disabled; with the spools at null the platform creeps (with the
+default preset's underlap every leg shortens by about 0.53 mm/s from the default rest pose: the
+platform rises). Device time is ``k T_s`` (the plant's time).
 
 Unit faults (``silence``, ``stuck``, ``nan``, ``range``, ``frozen``, ``supply``) and the network
 faults of :mod:`~stewart_sim.bridge.faults` act here too (``faults=``).
