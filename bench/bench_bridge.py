@@ -3,7 +3,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The bridge round trip on loopback: command out to sensor packet back, against a bare UDP echo.
 
-    python bench/bench_bridge.py                      # 4 rounds of 3 s per case, about 1 min
+    python bench/bench_bridge.py                      # 4 rounds of 3 s per case and priority
     python bench/bench_bridge.py --quick              # 2 rounds of 1 s
     python bench/bench_bridge.py --priorities 0       # without SCHED_FIFO only
     python bench/bench_bridge.py --json out.json
