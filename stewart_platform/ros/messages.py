@@ -45,8 +45,9 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from stewart_platform.conventions import BASE_FRAME, LEG_NAMES
+from stewart_platform.conventions import BASE_FRAME
 from stewart_platform.errors import StewartError
+from stewart_platform.ros import topics
 from stewart_platform.ros.topics import FEEDFORWARD_DIMS, LEG_STATE_DIMS, LEG_VECTOR_DIMS
 from stewart_platform.rotations import quaternion_from_rpy, quaternion_to_rpy
 
@@ -498,8 +499,9 @@ class RejectLog:
 
 # -- joint_states: the stamped companion of leg_state ----------------------------------------
 
-#: Joint names of ``joint_states``: one prismatic joint per leg, A..F.
-LEG_JOINT_NAMES = tuple(f'leg_{c}' for c in LEG_NAMES)
+#: Joint names of ``joint_states``: one prismatic joint per leg, A..F (written once, in
+#: :mod:`stewart_platform.ros.topics`).
+LEG_JOINT_NAMES = topics.LEG_JOINT_NAMES
 
 
 def joint_state_msg(leg_state, forces, stamp_ns, frame_id='', msg=None):

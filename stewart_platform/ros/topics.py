@@ -12,6 +12,8 @@ gets (:func:`clock_topic`, :func:`resolve_topic`).
 
 import importlib
 
+from stewart_platform.conventions import LEG_NAMES
+
 #: The project's topics (relative names, ``/clock`` absolute) and their types, in the order
 #: ``stewart bag record`` lists them.
 PROJECT_TOPICS = (
@@ -19,6 +21,7 @@ PROJECT_TOPICS = (
     ('leg_length_setpoint', 'std_msgs/msg/Float64MultiArray'),
     ('leg_force_feedforward', 'std_msgs/msg/Float64MultiArray'),
     ('leg_state', 'std_msgs/msg/Float64MultiArray'),
+    ('joint_states', 'sensor_msgs/msg/JointState'),
     ('valve_command', 'std_msgs/msg/Float64MultiArray'),
     ('platform_pose', 'geometry_msgs/msg/PoseStamped'),
     ('platform_pose_estimate', 'geometry_msgs/msg/PoseStamped'),
@@ -34,6 +37,10 @@ PROJECT_TYPES = dict(PROJECT_TOPICS)
 FLOAT64_ARRAY = 'std_msgs/msg/Float64MultiArray'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+#: ``joint_states`` (the stamped companion of ``leg_state``): one prismatic joint per leg, A..F;
+#: position = length [m], velocity [m/s], effort = leg force [N], stamped with the sample time.
+LEG_JOINT_NAMES = tuple(f'leg_{c}' for c in LEG_NAMES)
 
 #: ``leg_length_setpoint`` and ``valve_command``: one value per leg, ``layout.dim``
 #: ``((label, size, stride), ...)``.

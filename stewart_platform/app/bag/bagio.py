@@ -48,6 +48,8 @@ from stewart_platform.app.bag.cdr import (  # noqa: F401
     decode,
     encode,
     float64_arrays,
+    joint_state_arrays,
+    joint_state_message,
     known_type,
     pose_arrays,
     pose_message,
@@ -56,6 +58,7 @@ from stewart_platform.app.bag.cdr import (  # noqa: F401
 from stewart_platform.ros.topics import (  # noqa: F401
     CLOCK,
     FLOAT64_ARRAY,
+    JOINT_STATE,
     POSE_STAMPED,
     PROJECT_TOPICS,
     PROJECT_TYPES,

@@ -6,7 +6,8 @@
 vectorised decoders read the per-sample topics in bulk, one numpy view per group of equally long
 messages, checked against the first message's layout: :func:`float64_arrays`
 (std_msgs/Float64MultiArray), :func:`pose_arrays` (geometry_msgs/PoseStamped), :func:`clock_ns`
-(rosgraph_msgs/Clock). The encoders build single messages (synthetic bags, tests).
+(rosgraph_msgs/Clock), :func:`joint_state_arrays` (sensor_msgs/JointState). The encoders build
+single messages (synthetic bags, tests).
 """
 
 import math
@@ -16,7 +17,13 @@ import numpy as np
 from stewart_platform.app.argtypes import one_line
 from stewart_platform.app.bag import BagError
 from stewart_platform.conventions import BASE_FRAME
-from stewart_platform.ros.topics import CLOCK, FLOAT64_ARRAY, POSE_STAMPED
+from stewart_platform.ros.topics import (
+    CLOCK,
+    FLOAT64_ARRAY,
+    JOINT_STATE,
+    LEG_JOINT_NAMES,
+    POSE_STAMPED,
+)
 
 _TYPESTORE = None
 
@@ -179,6 +186,87 @@ def clock_ns(datas):
     return out
 
 
+def _joint_state_layout(msg):
+    """(mask of the bytes that must equal the first message's, offsets of position, velocity
+    and effort data, size) of a JointState with the frame, names and sequence lengths of
+    ``msg`` (padding left out of the mask, as in :func:`_array_prefix`).
+    """
+    spans = []
+    pos = 12                                        # encapsulation header, stamp
+    pos_f = pos + 4 + len(msg.header.frame_id.encode()) + 1
+    spans.append((pos, pos_f))
+    pos = _align(pos_f, 4)
+    spans.append((pos, pos + 4))                    # name count
+    pos += 4
+    for name in msg.name:
+        pos = _align(pos, 4)
+        end = pos + 4 + len(name.encode()) + 1
+        spans.append((pos, end))
+        pos = end
+    starts = []
+    for seq in (msg.position, msg.velocity, msg.effort):
+        pos = _align(pos, 4)
+        spans.append((pos, pos + 4))                # sequence length
+        pos += 4
+        if len(seq):
+            pos = _align(pos, 8)
+        starts.append(pos)
+        pos += 8 * len(seq)
+    mask = np.zeros(pos, dtype=bool)
+    for a, b in spans:
+        mask[a:b] = True
+    return mask, starts, pos
+
+
+def joint_state_arrays(datas, topic='joint_states'):
+    """Decode sensor_msgs/JointState messages of the legs (:data:`LEG_JOINT_NAMES`).
+
+    :returns: ``(stamp_ns (N,) int64, position (N, 6) [m], velocity (N, 6) [m/s], effort
+        (N, 6) [N])``.
+    :raises BagError: a message with other joint names, or without 6 positions, velocities and
+        efforts; one that does not decode.
+    """
+    n = len(datas)
+    stamps = np.zeros(n, dtype=np.int64)
+    arrays = [np.zeros((n, 6)) for _ in range(3)]
+
+    def check(m, i):
+        if list(m.name) != list(LEG_JOINT_NAMES):
+            raise BagError(f'{topic}: message {i} has the joints {list(m.name)}, not '
+                           f'{list(LEG_JOINT_NAMES)}')
+        if not (len(m.position) == len(m.velocity) == len(m.effort) == 6):
+            raise BagError(f'{topic}: message {i} needs 6 positions, velocities and efforts')
+
+    def one(i):
+        m = decode(JOINT_STATE, datas[i])
+        check(m, i)
+        stamps[i] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        for a, v in zip(arrays, (m.position, m.velocity, m.effort)):
+            a[i] = v
+
+    for length, idx in _groups(datas).items():
+        first = decode(JOINT_STATE, datas[idx[0]])
+        check(first, idx[0])
+        mask, starts, size = _joint_state_layout(first)
+        if length != size:
+            for i in idx:
+                one(i)
+            continue
+        block = _stack(datas, idx, size)
+        ref = block[0][mask]
+        same = np.all(block[:, mask] == ref, axis=1)
+        for i in np.flatnonzero(~same):                # another frame or names: one by one
+            one(idx[i])
+        ok = np.asarray(idx)[same]
+        b = block[same]
+        sec = np.ascontiguousarray(b[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
+        nsec = np.ascontiguousarray(b[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
+        stamps[ok] = sec * 1_000_000_000 + nsec
+        for a, s in zip(arrays, starts):
+            a[ok] = np.ascontiguousarray(b[:, s:s + 48]).view('<f8')
+    return (stamps, *arrays)
+
+
 # -- encoders (synthetic bags, tests) -------------------------------------------------------
 
 def array_message(values, dims):
@@ -214,6 +302,23 @@ def pose_message(stamp_ns, pose7, frame_id=BASE_FRAME):
                                          orientation=t['geometry_msgs/msg/Quaternion'](
                                              x=qx, y=qy, z=qz, w=qw)))
     return encode(POSE_STAMPED, msg)
+
+
+def joint_state_message(stamp_ns, position, velocity, effort, frame_id=''):
+    """CDR bytes of the legs' JointState (:data:`LEG_JOINT_NAMES`): position = lengths [m],
+    velocity [m/s], effort = leg forces [N], each (6,).
+    """
+    ts = typestore()
+    t = ts.types
+
+    def f64(v):
+        return np.ascontiguousarray(v, dtype=np.float64).reshape(6)
+
+    msg = t[JOINT_STATE](
+        header=t['std_msgs/msg/Header'](stamp=time_message(ts, stamp_ns), frame_id=frame_id),
+        name=list(LEG_JOINT_NAMES), position=f64(position), velocity=f64(velocity),
+        effort=f64(effort))
+    return encode(JOINT_STATE, msg)
 
 
 def clock_message(ns):

@@ -11,6 +11,9 @@ identify``), their tests and the benchmark can read what a recording of the node
 topic                      written
 =========================  ==================================================================
 ``leg_state``              one per sample k, log time ``t_k = k round(T_s 1e9)`` ns, (6, 3)
+``joint_states``           (optional, with ``efforts``) one per sample, right after
+                           ``leg_state(k)``, stamp and log time ``t_k``: its lengths and
+                           velocities, effort = the leg forces
 ``/clock``                 one per sample, right after ``leg_state``, ``t_k``
 ``platform_pose``          one per sample (optional), stamp ``t_k``, after ``/clock``
 ``leg_length_setpoint``    one per sample (optional), log time ``t_k``, written before
@@ -21,6 +24,9 @@ topic                      written
 ``pose_command``           (optional) stamps and log times as given
 ``diagnostics``            (optional) ``[(t_ns, [status dict, ...]), ...]``
 =========================  ==================================================================
+
+``drop_samples`` leaves samples out of ``leg_state`` and ``joint_states`` (what a recorder
+that missed them holds; the other topics keep every sample).
 
 The array layouts are :data:`stewart_platform.ros.topics.ARRAY_DIMS`, the ones the nodes use
 (``msg_docs/``).
@@ -33,7 +39,13 @@ import numpy as np
 
 from stewart_platform.app.bag import bagio, cdr
 from stewart_platform.conventions import BASE_FRAME
-from stewart_platform.ros.topics import ARRAY_DIMS, CLOCK, FLOAT64_ARRAY, POSE_STAMPED
+from stewart_platform.ros.topics import (
+    ARRAY_DIMS,
+    CLOCK,
+    FLOAT64_ARRAY,
+    JOINT_STATE,
+    POSE_STAMPED,
+)
 from stewart_platform.rotations import pose7_of_poses
 
 #: DiagnosticStatus levels (``diagnostic_msgs/DiagnosticStatus``).
@@ -76,6 +88,22 @@ def pose_messages(stamp_ns, pose7, frame_id=BASE_FRAME):
     block = np.tile(np.frombuffer(template, dtype=np.uint8), (pose7.shape[0], 1))
     _stamp_block(block, stamp_ns)
     block[:, len(template) - 56:] = pose7.view(np.uint8).reshape(-1, 56)
+    return _rows(block)
+
+
+def joint_state_messages(stamp_ns, position, velocity, effort, frame_id=''):
+    """CDR bytes of one legs' JointState per sample: stamps (N,) [ns], position, velocity,
+    effort (N, 6) each (:func:`stewart_platform.app.bag.cdr.joint_state_message`).
+    """
+    from stewart_platform.app.bag.cdr import _joint_state_layout
+    stamp_ns = np.asarray(stamp_ns, dtype=np.int64).reshape(-1)
+    template = bagio.joint_state_message(0, np.zeros(6), np.zeros(6), np.zeros(6), frame_id)
+    _, starts, size = _joint_state_layout(bagio.decode(JOINT_STATE, template))
+    block = np.tile(np.frombuffer(template, dtype=np.uint8), (stamp_ns.size, 1))
+    _stamp_block(block, stamp_ns)
+    for s, v in zip(starts, (position, velocity, effort)):
+        v = np.ascontiguousarray(v, dtype=np.float64).reshape(stamp_ns.size, 6)
+        block[:, s:s + 48] = v.view(np.uint8).reshape(-1, 48)
     return _rows(block)
 
 
@@ -144,7 +172,8 @@ def _stamped(arg, what):
 
 def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, poses=None,
                   platform_pose=None, diagnostics=None, storage='mcap', force=False, *,
-                  feedforward=None, namespace='', clock=True, frame_id=BASE_FRAME):
+                  feedforward=None, namespace='', clock=True, frame_id=BASE_FRAME,
+                  efforts=None, drop_samples=()):
     """Write a run as a bag of the project's topics (see the module docstring for the timing).
 
     :param path: bag directory to create (refused if it exists, unless ``force``).
@@ -162,6 +191,8 @@ def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, pose
     :param feedforward: (K, 6, 2) ``leg_force_feedforward`` per sample (optional).
     :param namespace: namespace of the relative topics (``/clock`` stays absolute).
     :param clock: write ``/clock`` (one per sample).
+    :param efforts: (K, 6) leg forces [N]: write ``joint_states`` (one per sample).
+    :param drop_samples: sample indices left out of ``leg_state`` and ``joint_states``.
     :returns: ``{topic: messages written}``.
     :raises BagError: on bad shapes or an existing ``path`` without ``force``.
     """
@@ -178,7 +209,12 @@ def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, pose
     ff = None if feedforward is None else np.asarray(feedforward, dtype=np.float64)
     if ff is not None and ff.shape != (k, 6, 2):
         raise bagio.BagError(f'feedforward must be ({k}, 6, 2), got {ff.shape}')
+    ef = None if efforts is None else np.asarray(efforts, dtype=np.float64)
+    if ef is not None and ef.shape != (k, 6):
+        raise bagio.BagError(f'efforts must be ({k}, 6), got {ef.shape}')
     t = sample_times_ns(k, period_s)
+    kept = np.ones(k, dtype=bool)
+    kept[np.asarray(drop_samples, dtype=np.int64).reshape(-1)] = False
     if platform_pose is not None:
         if isinstance(platform_pose, tuple):
             pp_t, pp = _stamped(platform_pose, 'platform_pose')
@@ -198,7 +234,12 @@ def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, pose
     if sp is not None:
         streams.append(('leg_length_setpoint', FLOAT64_ARRAY, t,
                         array_messages(sp, ARRAY_DIMS['leg_length_setpoint'])))
-    streams.append(('leg_state', FLOAT64_ARRAY, t, array_messages(ls, ARRAY_DIMS['leg_state'])))
+    streams.append(('leg_state', FLOAT64_ARRAY, t[kept],
+                    array_messages(ls[kept], ARRAY_DIMS['leg_state'])))
+    if ef is not None:
+        streams.append(('joint_states', JOINT_STATE, t[kept],
+                        joint_state_messages(t[kept], ls[kept, :, 0], ls[kept, :, 1],
+                                             ef[kept])))
     if clock:
         streams.append(('/clock', CLOCK, t, clock_messages(t)))
     if platform_pose is not None:
@@ -236,8 +277,12 @@ def write_run_bag(path, period_s, leg_state, valve_command, setpoints=None, pose
     return dict(writer.counts)
 
 
-def closed_loop_bag(path, platform, result, poses6=None, pose_stamps_ns=None, **kwargs):
+def closed_loop_bag(path, platform, result, poses6=None, pose_stamps_ns=None,
+                    joint_states=False, **kwargs):
     """Write a :class:`stewart_sim.closed_loop.ClosedLoopResult` as a bag.
+
+    ``joint_states``: write it too, effort = :func:`stewart_sim.backends.leg_forces` of
+    each sample (as the plant node publishes it).
 
     ``leg_state``, ``valve_command`` (the computed commands) and ``leg_length_setpoint`` from the
     result; ``platform_pose`` from its states when they were recorded; ``pose_command`` from
@@ -254,6 +299,9 @@ def closed_loop_bag(path, platform, result, poses6=None, pose_stamps_ns=None, **
         stamps = sample_times_ns(p6.shape[0], period) if pose_stamps_ns is None \
             else np.asarray(pose_stamps_ns, dtype=np.int64)
         poses = (stamps, pose7_of_poses(p6))
+    if joint_states:
+        from stewart_sim.backends import leg_forces
+        kwargs['efforts'] = np.array([leg_forces(platform, y) for y in result.leg_state])
     return write_run_bag(path, period, result.leg_state, result.command,
                          setpoints=result.setpoint, poses=poses, platform_pose=truth, **kwargs)
 

@@ -248,6 +248,7 @@ def expected_publishers(cfg):
     """
     publish = {'pose_command': 1, 'leg_length_setpoint': 1, 'valve_command': 1,
                'leg_state': 1,
+               'joint_states': int(_flag(cfg, 'plant_node', 'publish_joint_states')),
                'platform_pose': int(_flag(cfg, 'plant_node', 'publish_pose')),
                'platform_pose_estimate': int(_flag(cfg, 'kinematics_node', 'estimate_pose')),
                'leg_force_feedforward': int(_flag(cfg, 'kinematics_node', 'publish_feedforward',
