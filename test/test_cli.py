@@ -219,13 +219,17 @@ def test_demo_writes_report_and_summary(tmp_path):
     assert 'The ROS 2 pipeline, recorded and analysed' in text
     pipe = summary['pipeline']
     assert pipe['offline']['bit_identical'] and pipe['offline']['samples'] == 5000
-    assert pipe['analysis']['samples'] == 5000 and pipe['analysis']['time_source'] == 'clock'
+    assert pipe['analysis']['samples'] == 5000
+    # issue 14: sample times from the joint_states stamps, none missed (was 'clock')
+    assert pipe['analysis']['time_source'] == 'joint_states'
+    assert pipe['analysis']['samples_missed'] == 0
     x_rms = pipe['analysis']['cartesian']['vs_pose_command']['rms'][0]
     assert 1e-3 < x_rms < 0.01                # the x-sine tracks within a few mm, not exactly
     assert (out / 'pipeline' / 'analysis' / 'report.md').is_file()
     info = stewart('bag', 'info', out / 'pipeline' / 'run_bag', '--json')
     counts = {t['name']: t['count'] for t in json.loads(info.stdout)['topics']}
     assert counts['/leg_state'] == counts['/valve_command'] == counts['/clock'] == 5000
+    assert counts['/joint_states'] == 5000
 
     # the main job: every experiment, and the paper's claims with a figure each
     assert "The paper's claims, measured" in text

@@ -132,9 +132,7 @@ def report_section(run, prefix):
              f'{run["offline"]["samples"]} samples'
              f'{", bit for bit" if run["offline"]["bit_identical"] else ""} (`--sync`: '
              'trajectory at the plant rate, the controller waits for each setpoint).',
-             f'- Sample times from {a["time_source"]} ('
-             + ('one /clock per leg_state: exact' if a['time_source'] == 'clock' else 'log times')
-             + ').', '']
+             f'- From the bag: {a["coverage_line"]}.', '']
     rows = _rms_peak_rows(a['legs'], (('vs_setpoint', 'setpoint received - measured'),
                                       ('vs_pose_command_ik', 'IK(pose_command) - measured')))
     if rows:

@@ -6,9 +6,16 @@ ROS-free: reads the bag with :mod:`stewart_platform.app.bag.bagio` (the ``rosbag
 
 What is computed (``msg_docs/`` for every topic):
 
-* **Sample times** of ``leg_state`` (it has no stamp): when the bag holds as many ``/clock``
-  messages as ``leg_state`` messages (lockstep: one ``/clock`` right after each sample), sample i
-  is at ``/clock`` i, exactly; otherwise at its log time.
+* **Sample times** of ``leg_state`` (it has no stamp; :mod:`stewart_platform.app.stamps`):
+  the stamp of its ``joint_states`` companion (the same lengths and velocities, bit for bit);
+  a ``leg_state`` whose companion is not in the bag is left out (counted). Without
+  ``joint_states`` (older bags, ``publish_joint_states`` false): when the bag holds as many
+  ``/clock`` messages as ``leg_state`` messages (lockstep: one ``/clock`` right after each
+  sample), sample i is at ``/clock`` i, exactly; otherwise at its log time. The summary names
+  the time base (``time_source``).
+* **Missed samples**: with stamps (``joint_states`` or ``/clock``), the samples of the preset's
+  control period between the first and the last sample time against those in the bag
+  (``coverage``: expected, received, missed, gaps); unknown with log times.
 * **Leg tracking**: the setpoint as the controller saw it (the latest ``leg_length_setpoint``
   logged at or before the sample) minus the measured length: RMS and peak per leg. And the
   desired lengths from the inverse kinematics of ``pose_command``, interpolated by its header
@@ -44,6 +51,7 @@ import time
 
 import numpy as np
 
+from stewart_platform.app import stamps as stamps_
 from stewart_platform.app.argtypes import namespace
 from stewart_platform.app.bag import bagio
 from stewart_platform.conventions import AXES, AXIS_UNITS, LEG_NAMES
@@ -88,18 +96,26 @@ def _clock_topic(bag, namespace):
     return '/clock' if '/clock' in bag.topics else None
 
 
-def read_run(bag, namespace='', topics=OPTIONAL):
+def read_run(bag, namespace='', topics=OPTIONAL, stamps=True):
     """One pass over the bag: the run's topics as arrays.
 
     :returns: dict with ``topics`` ({relative name: full name}), ``missing`` (optional topics
         absent), ``leg_state`` (N, 6, 3), ``log_ns`` (N,), ``t_ns`` (N,) sample times,
-        ``time_source`` ('clock' or 'log'), and for each present topic its arrays:
+        ``time_source`` ('joint_states', 'clock' or 'log'), ``unpaired`` (leg_state samples
+        without their joint_states, left out), and for each present topic its arrays:
         ``setpoint`` (log_ns, (M, 6)), ``pose_command`` / ``platform_pose`` (stamp_ns, pose7,
         log_ns), ``valve_command`` (log_ns, (M, 6)), ``diagnostics`` (log_ns, datas).
+    :param stamps: read ``joint_states`` for the sample times (when the bag has it; its absence
+        is a note, not a missing topic: older bags have none).
     :raises BagError: no ``leg_state``; a message of a wrong layout.
     """
     names = bag.require(['leg_state'], namespace)
     missing = []
+    if stamps:
+        try:
+            names['joint_states'] = bag.resolve('joint_states', namespace)
+        except bagio.BagError:
+            pass
     for name in topics:
         try:
             names[name] = bag.resolve(name, namespace)
@@ -121,11 +137,23 @@ def read_run(bag, namespace='', topics=OPTIONAL):
     run['leg_state'], run['log_ns'] = ls, times['leg_state']
     run['time_source'] = 'log'
     run['t_ns'] = run['log_ns']
-    if '/clock' in datas:
-        clk = bagio.clock_ns(datas.pop('/clock'))
-        if clk.size == ls.shape[0]:
-            run['t_ns'] = np.sort(clk)
-            run['time_source'] = 'clock'
+    run['unpaired'] = 0
+    clk = bagio.clock_ns(datas.pop('/clock')) if '/clock' in datas else None
+    js = datas.pop('joint_states', None)
+    if js:
+        js_t, js_pos, js_vel, _ = bagio.joint_state_arrays(js, names['joint_states'])
+        t_js = stamps_.pair_stamps(ls, js_t, js_pos, js_vel)
+        paired = t_js >= 0
+        if np.any(paired):
+            order = np.argsort(t_js[paired], kind='stable')
+            run['leg_state'] = ls[paired][order]
+            run['log_ns'] = np.asarray(times['leg_state'])[paired][order]
+            run['t_ns'] = t_js[paired][order]
+            run['time_source'] = 'joint_states'
+            run['unpaired'] = int(np.count_nonzero(~paired))
+    if run['time_source'] == 'log' and clk is not None and clk.size == ls.shape[0]:
+        run['t_ns'] = np.sort(clk)
+        run['time_source'] = 'clock'
     for key, field, shape in (('leg_length_setpoint', 'setpoint', (6,)),
                               ('valve_command', 'valve_command', (6,))):
         if key in datas and datas[key]:
@@ -347,11 +375,30 @@ def compute(run, platform):
     t0 = int(t_ns[0])
     t = (t_ns - t0) * 1e-9
     length = ls[:, :, 0]
-    out = {'samples': n, 'time_source': run['time_source'],
+    source = run['time_source']
+    cov = None
+    if source in ('joint_states', 'clock'):
+        cov = stamps_.coverage(t_ns, platform.control.sample_period)
+        cov['unpaired'] = int(run.get('unpaired', 0))
+    out = {'samples': n, 'time_source': source,
+           'time_base': stamps_.TIME_BASES[source],
+           'samples_expected': None if cov is None else cov['expected'],
+           'samples_missed': None if cov is None else cov['missed'],
+           'coverage': cov, 'coverage_line': stamps_.coverage_line(cov, source),
            'start_ns': t0, 'duration_s': float(t[-1]) if n else 0.0,
            'period_s_median': float(np.median(np.diff(t))) if n > 1 else None}
     plot = {'t': t, 'length': length, 'pressure': ls[:, :, 2]}
     notes = []
+    if cov is not None and cov['off_grid']:
+        notes.append(f'{cov["off_grid"]} sample times are off the grid of the preset\'s control '
+                     f'period {platform.control.sample_period:g} s (another preset?): the missed '
+                     'count is rounded')
+    if run.get('unpaired'):
+        notes.append(f'{run["unpaired"]} leg_state samples without their joint_states (not '
+                     'recorded) left out: no sample time')
+    if source != 'joint_states' and 'joint_states' not in run['topics']:
+        notes.append(f'no joint_states (an older bag, or publish_joint_states false): sample '
+                     f'times from {stamps_.TIME_BASES[source]}')
 
     # legs against the setpoint as the controller saw it
     legs = {}
@@ -621,9 +668,8 @@ def report_markdown(summary):
     files = s['files']
     lines = [f'# Bag analysis: {s["bag"]}', '',
              f'Preset `{s["preset"]}`; namespace `{s["namespace"] or "/"}`; '
-             f'{s["samples"]} leg_state samples over {s["duration_s"]:.3f} s (sample times from '
-             f'{"/clock, one per sample" if s["time_source"] == "clock" else "log times"}; median '
-             f'period {_f(s["period_s_median"], ".6g")} s).', '',
+             f'{s["samples"]} leg_state samples over {s["duration_s"]:.3f} s (median period '
+             f'{_f(s["period_s_median"], ".6g")} s): {s["coverage_line"]}.', '',
              '## Topics', '',
              markdown_table(['topic', 'messages'],
                             [[name, s['counts'].get(rel, '-')]
@@ -780,7 +826,7 @@ def configure_parser(parser):
 def text_summary(s):
     """A few terminal lines of the summary."""
     lines = [f'bag {s["bag"]}: {s["samples"]} samples, {s["duration_s"]:.3f} s, preset '
-             f'{s["preset"]}']
+             f'{s["preset"]}', f'  {s["coverage_line"]}']
     for key, what in (('vs_setpoint', 'setpoint'), ('vs_pose_command_ik', 'IK(pose_command)')):
         v = s['legs'].get(key)
         if v and v.get('samples'):

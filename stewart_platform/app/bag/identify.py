@@ -347,7 +347,7 @@ def identify_bag(bag_path, out_dir, platform, namespace='', force=False, fmin=BA
     with bagio.open_bag(bag_path) as bag:
         bag.require_complete('bag identify')
         bag.require(['leg_state', 'valve_command'], namespace)
-        run = read_run(bag, namespace, topics=('valve_command',))
+        run = read_run(bag, namespace, topics=('valve_command',), stamps=False)
     if 'valve_command' not in run:
         raise bagio.BagError(f'bag {bag_path}: valve_command has no messages')
     t_read = time.perf_counter()
