@@ -16,8 +16,9 @@ class Monitor:
     :param executor: ``'single'`` or ``'events'``.
     :param raw: the run's result keeps the ``leg_state`` wire bytes too.
 
-    ``leg_state`` and ``valve_command`` are kept as the bytes on the wire (``raw=True``
-    subscriptions) and decoded after the run: the monitor costs the loop little CPU.
+    ``leg_state``, ``joint_states`` (its stamped companion: the sample times) and
+    ``valve_command`` are kept as the bytes on the wire (``raw=True`` subscriptions) and decoded
+    after the run: the monitor costs the loop little CPU.
     """
 
     def __init__(self, namespace='', executor='events', raw=False):
@@ -25,6 +26,7 @@ class Monitor:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from rclpy.signals import SignalHandlerOptions
+        from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
 
         from stewart_platform.ros import messages as ros_io
@@ -45,6 +47,7 @@ class Monitor:
         self.raw = raw
         self.leg_state = []            # wire bytes
         self.valve_command = []        # wire bytes
+        self.joint_states = []         # wire bytes
         self.leg_state_wall = []       # arrival wall time [s]
         self.pose = []                 # (stamp ns, x, y, z)
         self.plant_diag = {}
@@ -53,6 +56,8 @@ class Monitor:
         # a deep reader history: the monitor is not paced by the loop and may lag behind it
         deep = qos.DEEP_READER
         node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
+                                 raw=True)
+        node.create_subscription(JointState, 'joint_states', self.joint_states.append, deep,
                                  raw=True)
         node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, deep)
         node.create_subscription(Float64MultiArray, 'valve_command',
@@ -86,6 +91,30 @@ class Monitor:
         return np.array([self._ros_io.read_leg_state(
             deserialize_message(b, Float64MultiArray), allow_nonfinite=True)
             for b in self.leg_state]).reshape(-1, 6, 3)
+
+    def joint_state_arrays(self):
+        """Recorded ``joint_states``: ``(stamp_ns (M,), position (M, 6) [m], velocity (M, 6)
+        [m/s], effort (M, 6) [N])``; messages of other joints or lengths are left out (counted
+        in :attr:`joint_states_rejected`).
+        """
+        from stewart_platform.app.bag.cdr import joint_state_arrays
+        from stewart_platform.errors import StewartError
+        try:
+            return joint_state_arrays(self.joint_states)
+        except StewartError:        # a foreign publisher's message: decode one by one
+            pass
+        rows, self.joint_states_rejected = [], 0
+        for b in self.joint_states:
+            try:
+                rows.append(joint_state_arrays([b]))
+            except StewartError:
+                self.joint_states_rejected += 1
+        if not rows:
+            return np.zeros(0, dtype=np.int64), *(np.zeros((0, 6)) for _ in range(3))
+        return tuple(np.concatenate(parts) for parts in zip(*rows))
+
+    #: ``joint_states`` messages :meth:`joint_state_arrays` left out.
+    joint_states_rejected = 0
 
     def valve_command_arrays(self):
         """Recorded ``valve_command`` values, a list of arrays (any length, as sent)."""
