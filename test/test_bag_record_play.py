@@ -265,6 +265,14 @@ def test_stewart_run_record_from_the_command_line(tmp_path):
         assert b.storage == 'sqlite3'
     assert counts[f'/{ns}/leg_state'] == counts[f'/{ns}/clock'] == 300, counts
     assert fig['samples'] == 300, fig          # what the monitor of `stewart run` received
+    # issue 14: joint_states recorded by default; the figures and bag analyze use its stamps
+    assert counts[f'/{ns}/joint_states'] == 300, counts
+    assert fig['time_source'] == 'joint_states' and fig['samples_missed'] == 0, fig
+    assert fig['samples_expected'] == 300 and fig['coverage']['first_s'] == 0.0, fig
+    from stewart_platform.app.bag.analyze import analyze
+    s = analyze(bag, tmp_path / 'analysis', PLATFORM, namespace=ns, plots=False)
+    assert s['time_source'] == 'joint_states' and s['samples'] == 300, s['coverage']
+    assert s['samples_missed'] == 0 and s['coverage']['unpaired'] == 0, s['coverage']
     # the bag exists now: a second run without --force is refused before anything starts
     proc = subprocess.run(cmd, capture_output=True, text=True, env=_env(), cwd=REPO, timeout=60)
     line = _one_error_line(proc, 'stewart')
