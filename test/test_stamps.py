@@ -8,6 +8,7 @@ The references are computed here from the arrays the bags were written from: the
 lengths at each received sample's own time minus its measured lengths.
 """
 
+import json
 import math
 
 import numpy as np
@@ -171,6 +172,8 @@ def test_run_figures_from_monitor_data_with_a_gap(platform):
     ref = _rms(err[js_kept])
     np.testing.assert_allclose(fig['leg_rms_error_m'], ref, rtol=1e-9)
     assert np.isnan(res.t[10]) and res.t[11] == pytest.approx(kept[11] * T_S)
+    from stewart_sim.report import dumps  # what `stewart run --json` prints
+    assert json.loads(dumps(fig))['coverage']['missed'] == lost.size + 1
     lines = format_figures(fig, 'realtime')
     assert lines[1].startswith(f'{kept.size - 1} of {K} samples received, {lost.size + 1} '
                                'missed')
