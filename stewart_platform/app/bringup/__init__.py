@@ -5,9 +5,10 @@
 :func:`run` starts ``trajectory_node``, ``kinematics_node`` and ``controller_node`` (each
 ``python -m <module>`` in a session of its own), waits until the graph shows them connected,
 then starts ``plant_node`` (``max_samples`` from the duration, so it stops by itself) and records
-``leg_state``, ``platform_pose``, ``valve_command`` and ``diagnostics`` with a :class:`Monitor`
-node of its own. At the end (the plant done, a stop request, or a node that died) every process
-gets SIGINT to its process group, then SIGTERM and SIGKILL after timeouts.
+``leg_state``, ``joint_states`` (the sample times), ``platform_pose``, ``valve_command`` and
+``diagnostics`` with a :class:`Monitor` node of its own. At the end (the plant done, a stop
+request, or a node that died) every process gets SIGINT to its process group, then SIGTERM
+and SIGKILL after timeouts.
 
 Every node runs with ``use_sim_time`` (the plant's ``/clock``, in both modes); with a namespace
 ``/clock`` is remapped to ``<ns>/clock`` on every node, the monitor included. Two set-ups:
@@ -37,7 +38,9 @@ Bags (:mod:`stewart_platform.app.bag`):
 
 The tracking error is ``l_d(t_k) - l(t_k)`` with ``l_d`` the inverse kinematics of the desired
 pose at the sample time (the trajectory node's :class:`~stewart_control.setpoint.PoseSource`
-with the same parameters), ``l`` the measured lengths of ``leg_state``.
+with the same parameters), ``l`` the measured lengths of ``leg_state``, ``t_k`` the stamp of
+each sample's ``joint_states``; the figures say how many samples the monitor missed
+(:mod:`stewart_platform.app.bringup.figures`).
 """
 
 from stewart_platform.app.bringup.commands import (  # noqa: F401 (the package's API)
