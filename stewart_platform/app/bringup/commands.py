@@ -51,7 +51,8 @@ class RunConfig:
     :param start_delay_s: the plant's ``start_delay_s`` (lockstep) [s].
     :param extra_params: ``{node: [(name, value_text), ...]}`` extra ``-p name:=value``.
     :param raw: the monitor keeps ``leg_state`` as the bytes on the wire (else decoded).
-    :param start_timeout_s: wall time for the nodes to come up [s].
+    :param start_timeout_s: wall time for the nodes to come up [s] (generous: four node
+        processes starting at once on a loaded 2-core machine took more than 30 s).
     :param log_dir: where each node's output goes (default: a temporary directory).
     :param record: record the run into this rosbag2 bag (``python -m
         stewart_platform.app.bag.record ... --use-sim-time``, started first and counted by the
@@ -84,7 +85,7 @@ class RunConfig:
     start_delay_s: float = 0.5
     extra_params: dict = field(default_factory=dict)
     raw: bool = False
-    start_timeout_s: float = 30.0
+    start_timeout_s: float = 120.0
     log_dir: str = None
     record: str = None
     record_storage: str = 'mcap'
