@@ -53,13 +53,14 @@ def substitute(text, args):
 def node_params(executable):
     """``{name: Param}`` a node declares (its own, the common ones, the preset fields)."""
     module = importlib.import_module(executables()[executable].split(':')[0])
-    specs = list(module.PARAMS) + list(COMMON_PARAMS) + list(PRESET_FIELDS)
+    specs = list(module.PARAMS) + list(getattr(module, 'BRIDGE_PARAMS', ())) + \
+        list(COMMON_PARAMS) + list(PRESET_FIELDS)
     return {p.name: p for p in specs}
 
 
 def test_the_launch_files_exist():
     names = {p.name for p in LAUNCH_FILES}
-    assert {'pipeline.launch.xml', 'external_pose.launch.xml'} <= names
+    assert {'pipeline.launch.xml', 'external_pose.launch.xml', 'bridge.launch.xml'} <= names
 
 
 @pytest.mark.parametrize('path', LAUNCH_FILES, ids=lambda p: p.name)
@@ -149,3 +150,36 @@ def test_the_launch_arguments_are_checked_by_the_nodes_schema():
         assert '\n' not in str(err.value) and bad.split('/')[-1] in str(err.value)
     assert launch_check.clock_topic('/rig1/') == '/rig1/clock'
     assert launch_check.clock_topic('') == '/clock'
+
+
+def test_the_bridge_starts_the_plant_on_the_unit_with_the_controller_and_kinematics():
+    root = ET.parse(ROOT / 'launch' / 'bridge.launch.xml').getroot()
+    nodes = {n.get('exec'): n for n in root.iter('node')}
+    assert set(nodes) == {'trajectory_node', 'kinematics_node', 'controller_node', 'plant_node'}
+    assert nodes['trajectory_node'].get('if') == '$(var trajectory)'
+    plant = {p.get('name'): p.get('value') for p in nodes['plant_node'].iter('param')}
+    assert plant['backend'] == 'bridge' and plant['mode'] == 'realtime'
+    assert plant['unit_address'] == '$(var unit_address)'
+    assert plant['unit_port'] == '$(var unit_port)'
+    assert nodes['plant_node'].get('on_exit') == 'shutdown'
+    # hardware runs on the wall clock: no node waits for a /clock nobody publishes
+    assert [sp.get('value') for sp in root.iter('set_parameter')] == ['false']
+    remap = next(root.iter('set_remap'))
+    assert remap.get('from') == '/clock' and 'clock_topic' in remap.get('to')
+
+
+def test_the_bridge_arguments_are_checked_by_the_nodes_schema():
+    from stewart_platform.app import launch_check
+    from stewart_platform.errors import StewartError
+    root = ET.parse(ROOT / 'launch' / 'bridge.launch.xml').getroot()
+    text = next(let.get('value') for let in root.iter('let')
+                if let.get('name') == 'arguments_checked')
+    checked = set(re.findall(r'(\w+)=\'\$\(var \1\)\'', text))
+    assert checked == set(args_of(root))
+    good = {k: substitute(v, args_of(root)) for k, v in args_of(root).items()}
+    assert launch_check.check(**good) == 'ok'
+    for key, bad in (('unit_port', '70000'), ('unit_port', 'x'), ('autostart', 'maybe'),
+                     ('law', 'pid'), ('trajectory', 'yes'), ('namespace', '9rig')):
+        with pytest.raises(StewartError) as err:
+            launch_check.check(**dict(good, **{key: bad}))
+        assert '\n' not in str(err.value) and bad in str(err.value)

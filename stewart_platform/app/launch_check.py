@@ -20,13 +20,16 @@ from stewart_platform.ros.topics import resolve_topic
 def value(module, name, text):
     """The launch argument ``text`` for parameter ``name`` of the node in ``module``, checked.
 
-    :param module: the node's module, e.g. ``'stewart_sim.plant_node'`` (its ``PARAMS``).
+    :param module: the node's module, e.g. ``'stewart_sim.plant_node'`` (its ``PARAMS``, and
+        the plant's ``BRIDGE_PARAMS``).
     :param name: the parameter.
     :param text: the argument as launch substitutes it (always text).
     :returns: ``text`` unchanged (launch converts it, as it does every parameter value).
     :raises ParameterError: the value is not one the node accepts.
     """
-    spec = next((p for p in importlib.import_module(module).PARAMS if p.name == name), None)
+    mod = importlib.import_module(module)
+    specs = tuple(mod.PARAMS) + tuple(getattr(mod, 'BRIDGE_PARAMS', ()))
+    spec = next((p for p in specs if p.name == name), None)
     if spec is None:
         raise ParameterError(f'{module} has no parameter {name}', name=name)
     convert = {'float': float, 'int': int, 'bool': lambda t: {'true': True, 'false': False}[t],
@@ -67,6 +70,9 @@ def namespace(text):
 ARGUMENTS = {
     'mode': ('stewart_sim.plant_node', 'mode'),
     'max_samples': ('stewart_sim.plant_node', 'max_samples'),
+    'unit_address': ('stewart_sim.plant_node', 'unit_address'),
+    'unit_port': ('stewart_sim.plant_node', 'unit_port'),
+    'autostart': ('stewart_sim.plant_node', 'autostart'),
     'law': ('stewart_control.controller_node', 'law'),
     'amplitude': ('stewart_control.trajectory_node', 'amplitude'),
     'frequency_hz': ('stewart_control.trajectory_node', 'frequency_hz'),
