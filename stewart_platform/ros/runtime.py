@@ -130,19 +130,110 @@ def peek_parameter(node_name, name, default=None):
         probe.destroy_node()
 
 
-def run_node(node_class, name, args=None, until=None, companions=()):
-    """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down.
+class StopRequest:
+    """SIGINT and SIGTERM of a node process, handled once (:func:`run_node`).
+
+    rclpy's own handlers are not installed (``SignalHandlerOptions.NO``): they shut the context
+    down from a thread and chain to Python's SIGINT handler, whose ``KeyboardInterrupt`` then
+    lands wherever the main thread is, also in the teardown (the traceback seen under ``ros2
+    launch``), and SIGTERM was not a ``KeyboardInterrupt`` at all. Here the first signal marks
+    the stop, sets both signals to ``SIG_IGN`` (a second Ctrl-C, or launch's SIGTERM after its
+    SIGINT, does nothing) and raises ``KeyboardInterrupt`` once, unless the teardown has begun
+    (then it only ignores the rest): a start-up, a blocking transition (the bridge's engage) or
+    the spin loop ends at once, and the teardown runs to its end.
+    """
+
+    SIGNALS = ('SIGINT', 'SIGTERM')
+
+    def __init__(self):
+        self.signum = None
+        self.tearing_down = False
+        self._previous = {}
+
+    def install(self):
+        """Handle SIGINT and SIGTERM (main thread only); returns self."""
+        import signal
+        for name in self.SIGNALS:
+            sig = getattr(signal, name)
+            self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        import signal
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        for sig in self._previous:
+            signal.signal(sig, signal.SIG_IGN)
+        if first and not self.tearing_down:
+            raise KeyboardInterrupt
+
+    def requested(self):
+        """Whether a signal asked for the stop."""
+        return self.signum is not None
+
+    def restore(self):
+        """The handlers from before :meth:`install` (a node run inside another program)."""
+        import signal
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
+
+    def teardown(self):
+        """The teardown begins: signals are ignored from now on."""
+        import signal
+        self.tearing_down = True
+        for sig in self._previous:
+            signal.signal(sig, signal.SIG_IGN)
+
+
+def leave_process(status):
+    """End the process now with ``status`` (``os._exit``), skipping the interpreter's
+    finalisation.
+
+    Why: measured under load (``bench/bench_exit.py``, ``docs/measurements.md``), a node's
+    ``main()`` returned within a fraction of a second of SIGINT, and the interpreter then took
+    seconds to finalise the module graph (numba, llvmlite, scipy, rclpy: tens of thousands of
+    objects deallocated and collected); ``ros2 launch`` escalated to SIGTERM and SIGKILL.
+    ``os._exit`` skips ``atexit`` handlers, object finalisers and buffered output, so the caller
+    must first have closed and flushed everything it owns: :func:`run_node` has destroyed the
+    nodes (the bridge's valves disabled, its link closed), shut the context down (rclpy's
+    logging flushed and closed by ``rclpy.try_shutdown``) and destroyed it (the DDS
+    participant); the recorder has closed its bag (``metadata.yaml`` written). This function
+    flushes Python's ``logging`` handlers, ``sys.stdout`` and ``sys.stderr``, then exits.
+    """
+    import logging
+    import os
+    import sys
+    try:
+        logging.shutdown()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):   # a closed pipe: nothing more can be written
+                pass
+        os._exit(status)
+
+
+def run_node(node_class, name, args=None, until=None, companions=(), exit_process=None):
+    """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down, exit.
 
     Jazzy has no ``with rclpy.init()``: ``try/except (KeyboardInterrupt,
     ExternalShutdownException)/finally: rclpy.try_shutdown()``, as in ros2/demos.
+
+    Signals (:class:`StopRequest`): SIGINT and SIGTERM both stop the node, once; a second one
+    during the teardown is ignored (no traceback). Exit: the nodes destroyed, the context shut
+    down and destroyed, output flushed, then :func:`leave_process` (``os._exit``) when
+    ``exit_process``: the interpreter's finalisation of the module graph is skipped; it took
+    seconds under load (``bench/bench_exit.py``). A node owns no file of its own: rclpy's log
+    files are flushed and closed by ``rclpy.try_shutdown``.
 
     Real-time levers (:mod:`stewart_platform.realtime`): ``STEWART_RT_PRIORITY`` (``SCHED_FIFO``
     for every thread of the process, set once the node is built: a start-up at a real-time
     priority would hold a core for seconds) and ``STEWART_RT_MLOCK``; a malformed value is exit
     status 2, a lever the OS refuses one line on stderr and the node runs on.
     Once the node is built, :func:`~stewart_platform.realtime.freeze_heap` moves the objects of
-    the imports (numba, scipy, rclpy) out of the collector: the loop's collections stay short,
-    and the exit no longer walks them (measured: teardown after ``main()`` 1.0 s -> 0.2 s idle).
+    the imports (numba, scipy, rclpy) out of the collector: the loop's collections stay short.
 
     :param node_class: the node's class, or a factory (called without arguments after init).
     :param name: executable name, for the one-line error.
@@ -150,6 +241,9 @@ def run_node(node_class, name, args=None, until=None, companions=()):
         ``max_samples``).
     :param companions: more node classes built after it and spun on the same executor (a
         composed process: the plant and the controller in one).
+    :param exit_process: end the process with the status (:func:`leave_process`) instead of
+        returning it; default: when ``args`` is ``None`` (the executable's ``main()``, reading
+        ``sys.argv``). With explicit ``args`` (a node run inside another program) it returns.
     :returns: exit status: 0; 2 on a bad parameter (one line on stderr); 1 when the node ended
         itself on a failure (its ``failed`` text, one line on stderr).
     """
@@ -157,45 +251,69 @@ def run_node(node_class, name, args=None, until=None, companions=()):
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from stewart_platform import realtime
     from stewart_platform.ros.params import ParameterError
 
+    if exit_process is None:
+        exit_process = args is None
+
     def log(text):
         print(f'{name}: {text}', file=sys.stderr, flush=True)
+
+    def done(status):
+        if exit_process:
+            leave_process(status)
+        if stop is not None:
+            stop.restore()
+        return status
+
+    stop = None
 
     try:
         realtime.check_environment()
     except ValueError as exc:
         log(f'error: {exc}')
-        return 2
-    rclpy.init(args=args)
-    node = None
-    others = []
+        return done(2)
+    stop = StopRequest().install()
+    nodes = []
     status = 0
-    try:
-        node = node_class()
-        for companion in companions:
-            others.append(companion())
-        realtime.freeze_heap()
-        # after the start-up (imports, compilation, discovery threads): every thread of the
-        # process, and those created later inherit it
-        realtime.apply_from_environment(log=log)
-        spin_node(node, node.executor_kind,
-                  until=None if until is None else (lambda: until(node)), companions=others)
-        if getattr(node, 'done', False) and getattr(node, 'failed', ''):
-            log(f'error: {node.failed}')
-            status = 1
-    except ParameterError as exc:
-        print(f'{name}: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for n in reversed([node] + others):
-            if n is not None:
-                n.destroy_node()
+
+    def teardown():
+        stop.teardown()
+        while nodes:
+            nodes.pop().destroy_node()
         rclpy.try_shutdown()
+        if exit_process:
+            rclpy.get_default_context().destroy()    # the DDS participant, before os._exit
         sys.stdout.flush()
         sys.stderr.flush()
-    return status
+
+    try:
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            node = node_class()
+            nodes.append(node)
+            for companion in companions:
+                nodes.append(companion())
+            realtime.freeze_heap()
+            # after the start-up (imports, compilation, discovery threads): every thread of
+            # the process, and those created later inherit it
+            realtime.apply_from_environment(log=log)
+            spin_node(node, node.executor_kind,
+                      until=None if until is None else (lambda: until(node)),
+                      companions=nodes[1:])
+            if getattr(node, 'done', False) and getattr(node, 'failed', ''):
+                log(f'error: {node.failed}')
+                status = 1
+        except ParameterError as exc:
+            print(f'{name}: error: {exc}', file=sys.stderr)
+            status = 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            teardown()
+    except KeyboardInterrupt:       # landed at the very start of the teardown: run it again
+        teardown()
+    return done(status)

@@ -347,6 +347,7 @@ class Recorder:
             self.node.destroy_node()
             self.node = None
         self._rclpy.try_shutdown(context=self.context)
+        self.context.destroy()          # the DDS participant (the process may os._exit next)
 
     def close(self):
         """Close the bag (``metadata.yaml``) and the node; a bag that cannot be finished (the
@@ -419,11 +420,20 @@ def command(args):
 
 def main(argv=None):
     """Standalone entry point (``python -m stewart_platform.app.bag.record``): one line
-    ``stewart bag record: error: ...`` and status 2 on bad input.
+    ``stewart bag record: error: ...`` and status 2 on bad input. Without ``argv`` (the
+    process's main) the process ends with the status once the bag is closed
+    (:func:`~stewart_platform.ros.runtime.leave_process`).
     """
-    return standalone_main(PROG, 'python -m stewart_platform.app.bag.record',
-                           'Record topics into a rosbag2 bag (see stewart bag record).',
-                           configure_parser, command, argv)
+    status = standalone_main(PROG, 'python -m stewart_platform.app.bag.record',
+                             'Record topics into a rosbag2 bag (see stewart bag record).',
+                             configure_parser, command, argv)
+    if argv is None:
+        # the process's own main: the bag is closed (record() closed it, metadata.yaml
+        # written) and the summary printed; skip the interpreter's finalisation (seconds
+        # under load, see stewart_platform.ros.runtime.leave_process)
+        from stewart_platform.ros.runtime import leave_process
+        leave_process(status)
+    return status
 
 
 if __name__ == '__main__':
