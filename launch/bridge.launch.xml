@@ -32,7 +32,7 @@
 
   <!-- every argument checked by the nodes' own parameter schema before anything starts -->
   <let name="arguments_checked"
-       value="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['check']).check(preset='$(var preset)', namespace='$(var namespace)', unit_address='$(var unit_address)', unit_port='$(var unit_port)', law='$(var law)', autostart='$(var autostart)', trajectory='$(var trajectory)', amplitude='$(var amplitude)', frequency_hz='$(var frequency_hz)', max_samples='$(var max_samples)')&quot;)"/>
+       value="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['check_in_child']).check_in_child(preset='$(var preset)', namespace='$(var namespace)', unit_address='$(var unit_address)', unit_port='$(var unit_port)', law='$(var law)', autostart='$(var autostart)', trajectory='$(var trajectory)', amplitude='$(var amplitude)', frequency_hz='$(var frequency_hz)', max_samples='$(var max_samples)')&quot;)"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <set_remap from="/clock"

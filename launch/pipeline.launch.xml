@@ -27,7 +27,7 @@
   <!-- every argument checked by the nodes' own parameter schema before anything starts: a bad
        value ends the launch with the node's one-line error and exit status 1 -->
   <let name="arguments_checked"
-       value="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['check']).check(preset='$(var preset)', namespace='$(var namespace)', mode='$(var mode)', law='$(var law)', trajectory='$(var trajectory)', amplitude='$(var amplitude)', frequency_hz='$(var frequency_hz)', max_samples='$(var max_samples)', view='$(var view)')&quot;)"/>
+       value="$(eval &quot;__import__('stewart_platform.app.launch_check', fromlist=['check_in_child']).check_in_child(preset='$(var preset)', namespace='$(var namespace)', mode='$(var mode)', law='$(var law)', trajectory='$(var trajectory)', amplitude='$(var amplitude)', frequency_hz='$(var frequency_hz)', max_samples='$(var max_samples)', view='$(var view)')&quot;)"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <set_remap from="/clock"

@@ -183,3 +183,17 @@ def test_the_bridge_arguments_are_checked_by_the_nodes_schema():
         with pytest.raises(StewartError) as err:
             launch_check.check(**dict(good, **{key: bad}))
         assert '\n' not in str(err.value) and bad in str(err.value)
+
+
+def test_the_launch_files_check_in_a_child_process():
+    """The launch process does not import the node modules (its own exit stays fast): the
+    check runs in a child, and a bad argument still raises the node's one line.
+    """
+    from stewart_platform.app import launch_check
+    from stewart_platform.errors import StewartError
+    for name in ('pipeline.launch.xml', 'bridge.launch.xml'):
+        assert '.check_in_child(' in (ROOT / 'launch' / name).read_text()
+    with pytest.raises(StewartError) as err:
+        launch_check.check_in_child(mode='fast', unit_port='5600')
+    assert str(err.value).startswith('parameter mode') and "'fast'" in str(err.value)
+    assert launch_check.check_in_child(unit_port='5600', law='p') == 'ok'

@@ -107,3 +107,45 @@ def clock_topic(text):
     """The ``/clock`` of a platform in namespace ``text`` (``/clock`` without one)."""
     from stewart_platform.ros.topics import clock_topic as clock
     return clock(namespace(text))
+
+
+def check_in_child(**arguments):
+    """:func:`check` in a child process (what the launch files call); returns ``'ok'``.
+
+    ``ros2 launch`` evaluates the check in its own process: :func:`check` imports the node
+    modules (numba, scipy, rclpy) there, and the interpreter's finalisation of them made launch's
+    own exit after Ctrl-C take seconds under load. The child pays that instead, at start.
+
+    :raises ParameterError: the child's one line (the first bad argument).
+    """
+    import subprocess
+    import sys
+    cmd = [sys.executable, '-m', 'stewart_platform.app.launch_check',
+           *(f'{key}={text}' for key, text in arguments.items())]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = [line for line in done.stderr.splitlines() if line.strip()]
+        raise ParameterError(lines[-1] if lines else f'launch check failed ({done.returncode})')
+    return 'ok'
+
+
+def main(argv=None):
+    """``python -m stewart_platform.app.launch_check KEY=VALUE ...``: :func:`check`; one line
+    on stderr and status 1 for a bad argument.
+    """
+    import sys
+
+    from stewart_platform.errors import StewartError
+    pairs = [a.partition('=') for a in (sys.argv[1:] if argv is None else argv)]
+    try:
+        check(**{key: text for key, _, text in pairs})
+    except (StewartError, KeyError) as exc:
+        print(exc if not isinstance(exc, KeyError) else f'unknown launch argument {exc}',
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    import sys as _sys
+    _sys.exit(main())
