@@ -58,12 +58,19 @@ class Child:
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      text=True, env=env, start_new_session=True)
         self.lines = []
+        self.ended = None
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
+        self.waiter = threading.Thread(target=self._wait, daemon=True)
+        self.waiter.start()
 
     def _read(self):
         for line in self.proc.stdout:
             self.lines.append(line.rstrip('\n'))
+
+    def _wait(self):
+        self.proc.wait()
+        self.ended = time.monotonic()      # when the process ended, each on its own thread
 
 
 def wait_spinning(names, timeout_s):
@@ -127,7 +134,8 @@ def one_round(k, tmp, up_timeout_s):
                 status = child.proc.wait(timeout=60.0)
             except subprocess.TimeoutExpired:
                 status = None
-            results[label] = (time.monotonic() - sent[label], status)
+            child.waiter.join(timeout=5.0)
+            results[label] = ((child.ended or time.monotonic()) - sent[label], status)
         for label, child in children.items():
             child.thread.join(timeout=5.0)
             s, status = results[label]

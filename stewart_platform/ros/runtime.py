@@ -94,10 +94,11 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None, com
                             ticker.remaining() > 0.5 * ticker.period_s:
                         gc.collect(0)
             except RuntimeError:
-                # a SIGINT that lands while the EventsExecutor converts a message raises
-                # 'Unable to convert call argument' (the KeyboardInterrupt, swallowed by
-                # pybind11) just before rclpy's handler shuts the context down: that is the
-                # shutdown; anything else is re-raised
+                # a SIGINT that lands while an executor converts a message raises 'Unable to
+                # convert call argument' (the KeyboardInterrupt of StopRequest, or of rclpy's
+                # handler, swallowed by pybind11): that is the stop; anything else is re-raised
+                if _ACTIVE_STOP is not None and _ACTIVE_STOP.requested():
+                    break
                 end = time.monotonic() + 1.0
                 while ctx.ok() and time.monotonic() < end:
                     time.sleep(0.01)
@@ -128,6 +129,10 @@ def peek_parameter(node_name, name, default=None):
         return default if override is None else override.value
     finally:
         probe.destroy_node()
+
+
+#: The :class:`StopRequest` of the running :func:`run_node` (``None`` outside it).
+_ACTIVE_STOP = None
 
 
 class StopRequest:
@@ -263,10 +268,12 @@ def run_node(node_class, name, args=None, until=None, companions=(), exit_proces
         print(f'{name}: {text}', file=sys.stderr, flush=True)
 
     def done(status):
+        global _ACTIVE_STOP
         if exit_process:
             leave_process(status)
         if stop is not None:
             stop.restore()
+        _ACTIVE_STOP = None
         return status
 
     stop = None
@@ -276,7 +283,8 @@ def run_node(node_class, name, args=None, until=None, companions=(), exit_proces
     except ValueError as exc:
         log(f'error: {exc}')
         return done(2)
-    stop = StopRequest().install()
+    global _ACTIVE_STOP
+    stop = _ACTIVE_STOP = StopRequest().install()
     nodes = []
     status = 0
 
