@@ -139,6 +139,8 @@ def one_round(k, tmp, up_timeout_s):
         for label, child in children.items():
             child.thread.join(timeout=5.0)
             s, status = results[label]
+            if any('Traceback' in x for x in child.lines):
+                print(f'{label}: traceback:\n' + '\n'.join(child.lines[-20:]), flush=True)
             results[label] = (s, status, any('Traceback' in x for x in child.lines),
                               label in {lb for lb, n in names.items() if n in missing})
         return results
