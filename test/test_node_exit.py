@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -63,31 +64,10 @@ def _start(repo_root, tmp_path):
 
 
 def _wait_spinning(names):
-    """Wait until each node answers ``list_parameters`` (its executor spins)."""
-    import rclpy
-    from rcl_interfaces.srv import ListParameters
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('exit_probe', context=ctx)
-    try:
-        clients = {n: node.create_client(ListParameters, f'{n}/list_parameters')
-                   for n in names}
-        pending, futures = set(names), {}
-        end = time.monotonic() + UP_TIMEOUT_S
-        exe = rclpy.executors.SingleThreadedExecutor(context=ctx)
-        exe.add_node(node)
-        while pending and time.monotonic() < end:
-            for n in list(pending):
-                if n in futures and futures[n].done():
-                    pending.discard(n)
-                elif n not in futures and clients[n].service_is_ready():
-                    futures[n] = clients[n].call_async(ListParameters.Request())
-            exe.spin_once(timeout_sec=0.05)
-        exe.shutdown()
-        return pending
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    """Wait until each node answers ``list_parameters`` (the benchmark's own wait)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'bench'))
+    from bench_exit import wait_spinning
+    return wait_spinning(names, UP_TIMEOUT_S)
 
 
 def test_every_node_process_exits_cleanly_on_sigint_and_sigterm(repo_root, tmp_path,
