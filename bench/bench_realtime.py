@@ -145,8 +145,11 @@ def main(argv=None):
 
     print(f'\nLockstep, {final_s:g} s of sim time')
     out['lockstep'] = {}
-    lockstep_cases = [('separate processes (today)', {}),
-                      ('composed + SCHED_FIFO', {'compose': True,
+    # the deterministic recipe (sync: the trajectory at the plant rate, sync_setpoints): the
+    # tracking every realtime case is compared with (without it the trajectory node's poses
+    # race the lockstep plant and the error measures that race)
+    lockstep_cases = [('separate processes (today)', {'sync': True}),
+                      ('composed + SCHED_FIFO', {'sync': True, 'compose': True,
                                                  'realtime_priority': PRIORITY})]
     for i, (name, options) in enumerate(lockstep_cases):
         fig, _ = bench_ros.run_case(platform, preset_file, f'{tag}_ls{i}', mode='lockstep',
