@@ -203,6 +203,7 @@ class ControllerNode(Node):
         self.command = np.zeros(6)
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self._cmd_msg = ros_io.leg_vector_msg(np.zeros(6))
 
         self.pub_command = self.create_publisher(Float64MultiArray, 'valve_command', qos.LOOP)

@@ -131,6 +131,7 @@ class CueingNode(Node):
         self.odometry = vehicle_motion.OdometryToImu()
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self.next_n = None
         self.last_clock_ns = None
         self.last_t_ns = None
@@ -199,6 +200,7 @@ class CueingNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('vehicle_odom', exc)
             return
+        self.counts['odometry'] += 1
         t = stamp_ns * 1e-9 if stamp_ns else self._now_s()
         res = self.odometry.update(t, quat, v, w)
         if res is not None:
@@ -218,7 +220,10 @@ class CueingNode(Node):
         self._step(self.get_clock().now().nanoseconds)
 
     def _on_clock(self, msg):
-        t_ns = ros_io.stamp_to_ns(msg.clock)
+        try:
+            t_ns = ros_io.read_clock(msg)
+        except ros_io.MessageError:
+            return                      # counted once, by runtime.guard_clock
         if self.last_clock_ns is not None and t_ns < self.last_clock_ns:
             self.get_logger().warning('cueing_node: /clock jumped back; parking and starting '
                                       'again')

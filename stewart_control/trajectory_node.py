@@ -127,6 +127,8 @@ class TrajectoryNode(Node):
         self.last_pose = None
         self.last_tau = None
         self.counts = collections.Counter()
+        self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self._msg = PoseStamped()
         self.pub_pose = self.create_publisher(PoseStamped, 'pose_command', qos.POSE_COMMAND)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
@@ -155,7 +157,10 @@ class TrajectoryNode(Node):
         self._publish(now)
 
     def _on_clock(self, msg):
-        t_ns = ros_io.stamp_to_ns(msg.clock)
+        try:
+            t_ns = ros_io.read_clock(msg)
+        except ros_io.MessageError:
+            return                      # counted once, by runtime.guard_clock
         if self.last_tick_ns is not None and t_ns < self.last_tick_ns:
             self.get_logger().warning('trajectory_node: /clock jumped back; restarting the '
                                       'trajectory')
@@ -187,6 +192,7 @@ class TrajectoryNode(Node):
         if self.last_pose is not None:
             values['last pose'] = self.last_pose
         values.update(dict(self.counts))
+        values.update(self.rejects.values())
         status = ros_io.diagnostic_status(f'{self.get_name()}: trajectory', level, text, values)
         self.pub_diag.publish(ros_io.diagnostic_array([status],
                                                       self.get_clock().now().nanoseconds))

@@ -249,6 +249,7 @@ class PlantNode(Node):
         self._resync_pending = False
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self._foreign = 0                  # publishers on valve_command while more than one
         self._event_wall = -math.inf       # the last timeout or refusal (diagnostics)
         self._event_text = ''
@@ -673,6 +674,7 @@ class BridgePlantNode(LifecycleNode):
         self.failed = ''                       # autostart: the failure ending the process
         self.counts = {'commands': 0, 'setpoints': 0, 'foreign publishers': 0}
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self._foreign = 0
         self._tick_walls = collections.deque(maxlen=2000)
         self._state_msg = ros_io.leg_state_msg(np.zeros((6, 3)))

@@ -72,6 +72,7 @@ class VizNode(Node):
         self._dirty = False
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self.pub_markers = self.create_publisher(MarkerArray, 'platform_markers', qos.DISPLAY)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
         self.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, qos.LATEST)
@@ -85,6 +86,8 @@ class VizNode(Node):
             self.leg_state = ros_io.read_leg_state(msg, allow_nonfinite=True)
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_state', exc)
+            return
+        self.counts['leg states'] += 1
 
     def _on_pose(self, msg):
         try:
@@ -92,6 +95,7 @@ class VizNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject(self.params['pose_topic'], exc)
             return
+        self.counts['poses'] += 1
         self._dirty = True
 
     def _on_timer(self):
@@ -113,7 +117,8 @@ class VizNode(Node):
         level, text = ros_io.OK, 'drawing the platform'
         if self.pose is None:
             level, text = ros_io.WARN, f'no {self.params["pose_topic"]} yet'
-        values = {'scenes': self.counts['scenes'], 'pose_topic': self.params['pose_topic'],
+        values = {'scenes': self.counts['scenes'], 'poses': self.counts['poses'],
+                  'leg states': self.counts['leg states'], 'pose_topic': self.params['pose_topic'],
                   'color_by': self.params['color_by'], 'leg_state': self.leg_state is not None}
         values.update(self.rejects.values())
         status = ros_io.diagnostic_status(f'{self.get_name()}: view', level, text, values)

@@ -71,6 +71,14 @@ class MessageError(StewartError, ValueError):
         self.reason = reason
 
 
+def _clip(text, n=64):
+    """``text`` cut to ``n`` characters for a message (a 20,000-character frame_id is garbage,
+    not a log line).
+    """
+    text = str(text)
+    return text if len(text) <= n else f'{text[:n]}... ({len(text)} characters)'
+
+
 # -- Float64MultiArray ----------------------------------------------------------------------
 
 def _shape(dims):
@@ -127,7 +135,7 @@ def from_array_msg(msg, dims, *, allow_nonfinite=False, allow_empty_layout=True)
     if got or not allow_empty_layout:
         if len(got) != len(dims) or any(
                 (d.label, d.size, d.stride) != tuple(want) for d, want in zip(got, dims)):
-            have = [(d.label, d.size, d.stride) for d in got]
+            have = [(_clip(d.label, 16), d.size, d.stride) for d in got[:4]]
             raise MessageError(f'layout {have} is not {list(dims)}', 'layout')
     arr = np.array(data, dtype=np.float64).reshape(shape)
     if not allow_nonfinite and not np.all(np.isfinite(arr)):
@@ -171,6 +179,24 @@ def read_feedforward(msg):
 def stamp_to_ns(stamp):
     """Integer nanoseconds of a ``builtin_interfaces/Time``."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def read_stamp(stamp):
+    """Integer nanoseconds (>= 0) of an incoming ``builtin_interfaces/Time``.
+
+    :raises MessageError: reason ``'stamp'``: a negative ``sec`` (a time before the epoch, or
+        an unsigned value wrapped into the signed field) or ``nanosec`` not below 1e9 (not a
+        normalised time).
+    """
+    if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
+        raise MessageError(f'stamp sec = {stamp.sec}, nanosec = {stamp.nanosec} is not a time '
+                           '(sec >= 0, 0 <= nanosec < 1e9)', 'stamp')
+    return stamp_to_ns(stamp)
+
+
+def read_clock(msg):
+    """Integer nanoseconds of a ``rosgraph_msgs/Clock`` (checked as :func:`read_stamp`)."""
+    return read_stamp(msg.clock)
 
 
 def ns_to_stamp(ns, msg=None):
@@ -235,17 +261,18 @@ def read_pose(msg, frame_id=BASE_FRAME, *, tolerance=QUATERNION_TOLERANCE):
 
     :param frame_id: the required ``header.frame_id``.
     :param tolerance: largest ``|norm(q) - 1|`` accepted (then normalised).
-    :raises MessageError: reason ``'frame'``, ``'nonfinite'`` or ``'quaternion'``.
+    :raises MessageError: reason ``'frame'``, ``'nonfinite'``, ``'quaternion'`` or ``'stamp'``.
     """
     if msg.header.frame_id != frame_id:
-        raise MessageError(f'frame_id {msg.header.frame_id!r} is not {frame_id!r}', 'frame')
+        raise MessageError(f'frame_id {_clip(msg.header.frame_id)!r} is not {frame_id!r}',
+                           'frame')
     p, o = msg.pose.position, msg.pose.orientation
     position = np.array([p.x, p.y, p.z], dtype=np.float64)
     quat = np.array([o.x, o.y, o.z, o.w], dtype=np.float64)
     if not (np.all(np.isfinite(position)) and np.all(np.isfinite(quat))):
         raise MessageError(f'non-finite pose: position {position.tolist()}, orientation '
                            f'{quat.tolist()}', 'nonfinite')
-    return normalised_pose(position, quat, tolerance), stamp_to_ns(msg.header.stamp)
+    return normalised_pose(position, quat, tolerance), read_stamp(msg.header.stamp)
 
 
 # -- markers ------------------------------------------------------------------------------
@@ -317,11 +344,12 @@ def _set_vector3(v, values):
 
 def _read_pair(msg, frame_id, a, b, what):
     if msg.header.frame_id != frame_id:
-        raise MessageError(f'frame_id {msg.header.frame_id!r} is not {frame_id!r}', 'frame')
+        raise MessageError(f'frame_id {_clip(msg.header.frame_id)!r} is not {frame_id!r}',
+                           'frame')
     out = np.concatenate([_vector3(a), _vector3(b)])
     if not np.all(np.isfinite(out)):
         raise MessageError(f'non-finite {what} {out.tolist()}', 'nonfinite')
-    return out, stamp_to_ns(msg.header.stamp)
+    return out, read_stamp(msg.header.stamp)
 
 
 def read_twist(msg, frame_id=BASE_FRAME):
@@ -373,8 +401,8 @@ def read_imu(msg, frame_ids):
     """
     frame = msg.header.frame_id
     if not frame or (frame_ids and frame not in frame_ids):
-        raise MessageError(f"frame_id {frame!r} is not one of {sorted(frame_ids)} (the rider's "
-                           'head frame: x forward, y left, z up)', 'frame')
+        raise MessageError(f'frame_id {_clip(frame)!r} is not one of {sorted(frame_ids)} '
+                           "(the rider's head frame: x forward, y left, z up)", 'frame')
     if msg.linear_acceleration_covariance[0] == -1.0 or \
             msg.angular_velocity_covariance[0] == -1.0:
         raise MessageError('linear_acceleration or angular_velocity not provided '
@@ -384,7 +412,7 @@ def read_imu(msg, frame_ids):
     if not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))):
         raise MessageError(f'non-finite vehicle motion: specific force {f.tolist()}, angular '
                            f'velocity {w.tolist()}', 'nonfinite')
-    return f, w, stamp_to_ns(msg.header.stamp)
+    return f, w, read_stamp(msg.header.stamp)
 
 
 def imu_msg(specific_force, angular_velocity, stamp_ns, frame_id, msg=None):
@@ -411,7 +439,8 @@ def read_odometry(msg, frame_ids):
     """
     child = msg.child_frame_id
     if not child or (frame_ids and child not in frame_ids) or not msg.header.frame_id:
-        raise MessageError(f'child_frame_id {child!r} (in {msg.header.frame_id!r}) is not one of '
+        raise MessageError(f'child_frame_id {_clip(child)!r} (in {_clip(msg.header.frame_id)!r}) '
+                           'is not one of '
                            f'{sorted(frame_ids)}', 'frame')
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     pos = np.array([p.x, p.y, p.z], dtype=np.float64)
@@ -423,7 +452,7 @@ def read_odometry(msg, frame_ids):
     norm = math.sqrt(float(quat @ quat))
     if not abs(norm - 1.0) <= 0.01:
         raise MessageError(f'quaternion norm {norm:.6g} is not within 0.01 of 1', 'quaternion')
-    return pos, quat / norm, v, w, stamp_to_ns(msg.header.stamp)
+    return pos, quat / norm, v, w, read_stamp(msg.header.stamp)
 
 
 # -- diagnostics ----------------------------------------------------------------------------

@@ -11,6 +11,8 @@ import time
 
 from rclpy.executors import SingleThreadedExecutor
 
+from stewart_platform.ros import messages as ros_io
+
 EXECUTORS = ('single', 'events')
 #: Default spin timeout [s]: bounds how late a shutdown (SIGINT / SIGTERM) is noticed.
 SPIN_TIMEOUT_S = 0.1
@@ -111,6 +113,37 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None, com
             exe.remove_node(n)
         if isinstance(executor, str):
             exe.shutdown(timeout_sec=1.0)
+
+
+def guard_clock(node, rejects):
+    """Check every ``/clock`` message before rclpy's time source of ``node`` takes it.
+
+    rclpy's ``TimeSource.clock_callback`` raises ``ValueError`` out of the executor for a clock
+    with a negative ``sec`` (one rogue publisher on ``/clock`` ends every node under
+    ``use_sim_time``) and takes an unnormalised ``nanosec >= 1e9`` as it is. Such a message is
+    rejected here instead (:func:`stewart_platform.ros.messages.read_clock`, reason
+    ``'stamp'``), counted once in ``rejects`` (topic ``/clock``) and the node's time stays
+    where it was. Applies to the clock subscription the time source has now and to the one it
+    creates when ``use_sim_time`` is turned on later. (rclpy has no public hook for this: the
+    wrapper goes on the node's ``_time_source``.)
+
+    :param node: an rclpy node; :param rejects: its :class:`~stewart_platform.ros.messages
+        .RejectLog`.
+    """
+    source = node._time_source
+    take = type(source).clock_callback.__get__(source)
+
+    def on_clock(msg):
+        try:
+            ros_io.read_clock(msg)
+        except ros_io.MessageError as exc:
+            rejects.reject('/clock', exc)
+            return
+        take(msg)
+
+    source.clock_callback = on_clock
+    if source._clock_sub is not None:
+        source._clock_sub.callback = on_clock
 
 
 def peek_parameter(node_name, name, default=None):
