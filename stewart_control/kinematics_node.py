@@ -63,7 +63,11 @@ the playout's derivatives; with ``'none'`` backward differences of successive ac
 (zero for the first and after a gap longer than ``LIMITER_MAX_DT_S``). A
 ``pose_command_velocity`` (twist of {p} in {b}, stamped like its pose) gives the playout its
 tangent at that pose; a ``pose_command_acceleration`` replaces the playout's acceleration in
-the feed-forward between the previous pose and that one.
+the feed-forward between the previous pose and that one. Either is refused (``range``) when its
+leg rates ``J(q) nu`` (``J(q) nu_dot``) at the last accepted pose exceed
+``max_leg_velocity_mps`` (``max_leg_acceleration_mps2``; the parameter's largest allowed value
+when the limit is 0): one finite but absurd velocity would otherwise bend the playout out to
+the stroke ends (1e3 m/s: poses 1.4 m off), 1e308 makes its acceleration non-finite.
 
 Forward kinematics, per ``leg_state`` (``estimate_pose``): Newton-Raphson warm-started from the
 previous converged estimate (:func:`stewart_platform.kinematics.forward_kinematics`); a
@@ -169,6 +173,12 @@ PARAMS = (
 )
 
 
+#: Leg-rate ceilings of the feed-forward check when a setpoint limit is off (0): the limits'
+#: largest allowed values.
+LEG_RATE_CEILINGS = {p.name: p.high for p in PARAMS
+                     if p.name in ('max_leg_velocity_mps', 'max_leg_acceleration_mps2')}
+
+
 class KinematicsNode(Node):
     """The kinematics node (see the module docstring).
 
@@ -213,9 +223,11 @@ class KinematicsNode(Node):
         self._prev_pose = None
         self._prev_rate = np.zeros(6)
         self.fk = None                  # last FKResult
+        self.last_pose = self.home      # the last accepted pose (the feed-forward check)
         self.estimate = None            # last converged pose
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
+        runtime.guard_clock(self, self.rejects)
         self._ff_params = pack_params(self.platform, prm['payload_mass_kg'])
         self._sp_msg = ros_io.leg_vector_msg(np.zeros(6))
         self._ff_msg = ros_io.feedforward_msg(np.zeros(6), np.zeros(6))
@@ -363,6 +375,7 @@ class KinematicsNode(Node):
             self._reject('pose_command', exc)
             return
         self.counts['poses'] += 1
+        self.last_pose = pose
         self.stamp_kind = kind
         self._just_reset = False
         self.last_pose_ns = self._now_ns()
@@ -400,9 +413,21 @@ class KinematicsNode(Node):
         self.counts['setpoints'] += 1
         self._publish_setpoint(setpoint)
 
+    def _check_rates(self, vector, name, what, unit):
+        """Refuse a feed-forward whose leg rates ``J(q) vector`` at the last accepted pose
+        exceed the setpoint limit ``name`` (its largest allowed value when the limit is off).
+        """
+        limit = self.params[name] or LEG_RATE_CEILINGS[name]
+        rates = jacobian(self.geometry, self.last_pose) @ vector
+        worst = float(np.max(np.abs(rates)))
+        if not worst <= limit:
+            raise ros_io.MessageError(f'{what} gives a leg {what} of {worst:.6g} {unit}, above '
+                                      f'{name} = {limit:g} {unit}', 'range')
+
     def _on_velocity(self, msg):
         try:
             twist, stamp_ns = ros_io.read_twist(msg, self.frame_id)
+            self._check_rates(twist, 'max_leg_velocity_mps', 'velocity', 'm/s')
         except ros_io.MessageError as exc:
             self.rejects.reject('pose_command_velocity', exc)
             return
@@ -425,6 +450,7 @@ class KinematicsNode(Node):
     def _on_acceleration(self, msg):
         try:
             accel, stamp_ns = ros_io.read_accel(msg, self.frame_id)
+            self._check_rates(accel, 'max_leg_acceleration_mps2', 'acceleration', 'm/s^2')
         except ros_io.MessageError as exc:
             self.rejects.reject('pose_command_acceleration', exc)
             return
@@ -436,7 +462,11 @@ class KinematicsNode(Node):
 
     # -- the control ticks ---------------------------------------------------------------------
     def _on_clock(self, msg):
-        self._tick(ros_io.stamp_to_ns(msg.clock))
+        try:
+            t_ns = ros_io.read_clock(msg)
+        except ros_io.MessageError:
+            return                      # counted once, by runtime.guard_clock
+        self._tick(t_ns)
 
     def _tick(self, t_ns):
         if self.last_tick_ns is not None:

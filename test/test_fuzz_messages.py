@@ -419,6 +419,66 @@ def test_kinematics_one_setpoint_per_pose_survives_garbage():
     assert sum(fz.garbage.values()) > 40 and len(fz.kinds) > 12, fz.kinds
 
 
+# == kinematics_node: the per-tick playout ticked by /clock ===================================
+
+def test_kinematics_playout_refuses_absurd_feedforward_rates(n_poses=8):
+    """Finite but absurd pose_command_velocity / _acceleration (1e3 m/s bent the playout 1.4 m
+    off the poses; 1e308 made the feed-forward non-finite) are refused; the platform stays put.
+    """
+    rig = Rig()
+    try:
+        node = rig.add(KinematicsNode, use_sim_time=True, publish_feedforward=True,
+                       pose_wait_s=0.0, diagnostics_period_s=0.1)
+        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', qos.POSE_COMMAND),
+                'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
+                                                       qos.POSE_COMMAND),
+                'pose_command_acceleration': rig.publisher(
+                    AccelStamped, 'pose_command_acceleration', qos.POSE_COMMAND),
+                '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
+        sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP,
+                         ros_io.read_leg_vector)
+        ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
+                         ros_io.read_feedforward)
+        diags = rig.record(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
+        rig.wait_matched(*pubs.values(), node.pub_setpoint, node.pub_ff)
+        c = node.counts
+        fz = Fuzz(rig, node, pubs, {
+            'pose_command': lambda: rejected(node, 'pose_command') + c['poses'],
+            'pose_command_velocity': lambda: rejected(node, 'pose_command_velocity') +
+            c['velocities'],
+            'pose_command_acceleration': lambda: rejected(node, 'pose_command_acceleration') +
+            c['accelerations']})
+        rng = random.Random(SEEDS['playout'])
+        frame = node.frame_id
+        pubs['/clock'].publish(clock_msg(T0))
+        assert rig.spin_until(lambda: node.get_clock().now().nanoseconds == T0)
+        for j in range(n_poses):
+            stamp = T0 + (j + 1) * 10 * MS
+            for _ in range(rng.randint(1, 3)):
+                value = rng.choice([1e3, -1e3, 1e308, -1e308, 1e154, 50.0])
+                vec = np.zeros(6)
+                vec[rng.randrange(6)] = value
+                if rng.random() < 0.5:
+                    fz.send('pose_command_velocity', ros_io.twist_msg(vec, stamp, frame), True,
+                            'range')
+                else:
+                    vec *= 1e3                           # beyond 50 m/s^2 of leg acceleration
+                    fz.send('pose_command_acceleration', ros_io.accel_msg(vec, stamp, frame),
+                            True, 'range')
+            fz.send('pose_command_velocity', ros_io.twist_msg(np.zeros(6), stamp, frame))
+            fz.send('pose_command', ros_io.pose_msg(HOME, stamp, frame))
+            for i in range(10):
+                t_ns = stamp - 9 * MS + i * MS
+                pubs['/clock'].publish(clock_msg(t_ns))
+                assert rig.spin_until(lambda: node.last_tick_ns == t_ns)
+        fz.check_rejected(diags, 'inverse kinematics')
+        assert len(sps) > 5 * n_poses and in_stroke(sps) and np.all(np.isfinite(ffs))
+        assert np.allclose(np.array(sps), leg_lengths(GEO, ros_io.roundtrip_pose(HOME)),
+                           rtol=0.0, atol=1e-12)             # the platform stays at home
+    finally:
+        rig.close()
+
+
 # == controller_node ==========================================================================
 
 def _controller(garbage, n_valid=40):
