@@ -13,6 +13,8 @@ processes stop where they would):
 * mutated bags: single bit flips anywhere in an mcap file, bags cut short, corrupt
   ``metadata.yaml``; sqlite3 bags cut and flipped.
 
+Structured random messages on every node's subscriptions: ``test_fuzz_messages.py``.
+
 What every case must do: exit with status 0, 1 or 2 only (never hang, never a traceback,
 never an internal error); status 2 with exactly one line ``stewart: error: ...``. A bag is
 refused, or reported (incomplete, or with a warning), or gives exactly the result of the
