@@ -92,6 +92,14 @@ FRAMES = ['', 'world', 'stewart_base ', 'Stewart_base', '/stewart_base', 'stewar
 LABELS = ['', 'leg', 'field', 'legs', 'LEG', 'l\u00e9g', '\u2603' * 100, 'leg\n']
 SIZES = [0, 1, 2, 3, 6, 12, 18, 2 ** 31, 2 ** 32 - 1]
 HUGE = 100_000
+#: The probe's publisher on the inputs that take either reliability (AnyQos): BEST_EFFORT, so
+#: only the node's BEST_EFFORT reader matches and each message is delivered once. (With a
+#: RELIABLE publisher both readers get it and AnyQos drops the second copy within 0.5 s of wall
+#: time; on a loaded machine a RELIABLE copy retransmitted later than that was handled twice,
+#: which the exact counts here would take for a bug.) A lost sample is sent again (Fuzz).
+INPUT = qos.best_effort(10)
+AS_INPUT = ('pose_command', 'pose_command_velocity', 'pose_command_acceleration',
+            'vehicle_imu', 'vehicle_odom')
 #: Stamps (sec, nanosec) no node may take: the epoch's far future, negative (a wrapped
 #: unsigned value), unnormalised, far in the past.
 BAD_STAMPS = [(2 ** 31 - 1, 0), (2 ** 31 - 1, 999_999_999), (-1, 999_999_999), (-2 ** 31, 0),
@@ -244,7 +252,7 @@ class Fuzz:
             self.garbage[topic] += 1
             self.kinds[(topic, kind)] += 1
         done = self.rig.spin_until(lambda: count() > before and (until is None or until()),
-                                   timeout if topic not in self.best_effort else 1.0)
+                                   timeout if topic not in self.best_effort else 2.0)
         if not done and topic in self.best_effort and count() == before:
             self.lost += 1                 # a lost sample: sent once more
             self.pubs[topic].publish(msg)
@@ -327,11 +335,11 @@ def _kinematics_none(garbage, n_valid=40):
     try:
         node = rig.add(KinematicsNode, use_sim_time=True, interpolation='none',
                        publish_feedforward=True, diagnostics_period_s=0.1)
-        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', qos.POSE_COMMAND),
+        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', INPUT),
                 'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
-                                                       qos.POSE_COMMAND),
+                                                       INPUT),
                 'pose_command_acceleration': rig.publisher(
-                    AccelStamped, 'pose_command_acceleration', qos.POSE_COMMAND),
+                    AccelStamped, 'pose_command_acceleration', INPUT),
                 'leg_state': rig.publisher(Float64MultiArray, 'leg_state', qos.LOOP),
                 '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
         sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP,
@@ -350,7 +358,7 @@ def _kinematics_none(garbage, n_valid=40):
             c['accelerations'],
             'leg_state': lambda: rejected(node, 'leg_state') + c['fk solves'],
             '/clock': lambda: rejected(node, '/clock') + (node.get_clock().now().nanoseconds
-                                                         == T0)})
+                                                         == T0)}, AS_INPUT)
         pubs['/clock'].publish(clock_msg(T0))
         assert rig.spin_until(lambda: node.get_clock().now().nanoseconds == T0)
         fz.sent['/clock'] = 0
@@ -429,11 +437,11 @@ def test_kinematics_playout_refuses_absurd_feedforward_rates(n_poses=8):
     try:
         node = rig.add(KinematicsNode, use_sim_time=True, publish_feedforward=True,
                        pose_wait_s=0.0, diagnostics_period_s=0.1)
-        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', qos.POSE_COMMAND),
+        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', INPUT),
                 'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
-                                                       qos.POSE_COMMAND),
+                                                       INPUT),
                 'pose_command_acceleration': rig.publisher(
-                    AccelStamped, 'pose_command_acceleration', qos.POSE_COMMAND),
+                    AccelStamped, 'pose_command_acceleration', INPUT),
                 '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
         sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP,
                          ros_io.read_leg_vector)
@@ -447,7 +455,7 @@ def test_kinematics_playout_refuses_absurd_feedforward_rates(n_poses=8):
             'pose_command_velocity': lambda: rejected(node, 'pose_command_velocity') +
             c['velocities'],
             'pose_command_acceleration': lambda: rejected(node, 'pose_command_acceleration') +
-            c['accelerations']})
+            c['accelerations']}, AS_INPUT)
         rng = random.Random(SEEDS['playout'])
         frame = node.frame_id
         pubs['/clock'].publish(clock_msg(T0))
@@ -675,7 +683,7 @@ def _cueing(source, garbage, n_valid=30):
         frames = 'head' if source == 'imu' else 'base_link'
         node = rig.add(CueingNode, source=source, input_frames=frames, auto_enable=True,
                        fade_in_s=0.0, fade_out_s=0.0, use_sim_time=True, diagnostics_period_s=0.1)
-        pubs = {topic: rig.publisher(Imu if source == 'imu' else Odometry, topic, qos.POSE),
+        pubs = {topic: rig.publisher(Imu if source == 'imu' else Odometry, topic, INPUT),
                 '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
         poses = rig.record(PoseStamped, 'pose_command', qos.POSE_COMMAND,
                            lambda m: ros_io.read_pose(m)[0])
@@ -684,7 +692,7 @@ def _cueing(source, garbage, n_valid=30):
         accepted = 'inputs' if source == 'imu' else 'odometry'
         fz = Fuzz(rig, node, pubs, {
             topic: lambda: rejected(node, topic) + node.counts[accepted],
-            '/clock': lambda: rejected(node, '/clock')})
+            '/clock': lambda: rejected(node, '/clock')}, AS_INPUT)
         seed = SEEDS[source]
         rng = random.Random(seed)
         period = node.period_ns
