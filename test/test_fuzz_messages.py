@@ -38,7 +38,9 @@ sent to a fresh node. A last phase per node sends well-formed but absurd values 
 and rates, NaN sensor readings, clock jumps, stamp storms) and checks only the safety contract
 and that valid input is still accepted afterwards.
 
-Seeds: :data:`SEEDS` (one per node set-up); the run sends about 3,400 messages in about 30 s.
+Seeds: :data:`SEEDS` (one per node set-up). Measured: 922 messages counted on the nodes'
+subscriptions (310 of them malformed, 45 kinds), plus the clock ticks and the absurd phases;
+7.6 s for the seven tests at a load average of about 8 on 2 cores, 45 s at about 20.
 """
 
 import collections
