@@ -206,7 +206,12 @@ def test_a_pose_stamped_far_in_the_future_does_not_lock_the_stream_out(rig, inte
         for k in range(6, 30):                            # the playout reaches the last pose
             s.tick(5 * S + k * MS)
     want = leg_lengths(GEO, ros_io.roundtrip_pose(_pose(0.005)))
-    assert np.allclose(s.sps[-1], want, atol=1e-12)       # the stream went on
+    if interpolation == 'none':
+        assert np.allclose(s.sps[-1], want, atol=1e-12)   # the stream went on
+    else:
+        # the playout passes through the last knot bit for bit, then (the stream stopped) goes
+        # on along its tangent for one interval and holds (PosePlayout)
+        assert any(np.allclose(sp, want, atol=1e-12) for sp in s.sps[-25:])
     assert s.node.rejects.total == 1
 
 
