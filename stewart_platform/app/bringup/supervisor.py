@@ -161,7 +161,9 @@ class Bringup:
                 self._spawn(name)
             m = self.monitor
             chain = [('pose_command', True), ('pose_command', False),
-                     ('leg_length_setpoint', True), ('leg_length_setpoint', False)]
+                     ('leg_length_setpoint', True)]
+            if not cfg.compose:     # composed, the controller starts with the plant
+                chain.append(('leg_length_setpoint', False))
             while not all(m.count(topic, pub) >= 1 for topic, pub in chain):
                 self._check_alive(self.node_names[:-1] + self._extra_names())
                 if self.stop_requested:
