@@ -10,7 +10,7 @@ ModalPressureFeedbackLaw` adds pressure feedback per oil-spring mode (``g_j - 1`
 paper's pressure term, projected on the mode's leg-space shape), here ``g_sway = 2.5`` on the two
 sway modes and 1 elsewhere, so the heave loop is the paper's.
 
-Measured on the platform (exact legs, the nominal 5 um underlapped valve, K_v = 40 1/s): the
+Measured on the platform (exact legs, the preset's valve, K_v = 40 1/s): the
 stepped-sine responses of heave and x (:func:`stewart_sim.experiments.bandwidth.
 frequency_response`, 1 mm, on :data:`FREQS_HZ`) of both laws, their -3 dB and peaks; the paper's
 x-sine (1 Hz, 0.05 m; :mod:`stewart_sim.experiments.x_sine`) of both laws (x error amplitude,
@@ -122,7 +122,7 @@ def run(platform, out_dir, args=None):
                                               / pf['x_sine']['x_error_amplitude_m'] - 1.0),
         'both_locally_stable': bool(pf['stability']['stable'] and modal['stability']['stable']),
     }
-    _plot_bode(out / FILES['bode_plot'], curves, dense)
+    _plot_bode(out / FILES['bode_plot'], curves, dense, platform.actuator.underlap)
     series = {name: _x_sine_series(platform, name) for name in LAWS}
     _plot_x_sine(out / FILES['x_sine_plot'], series, cases)
     summary = {'experiment': NAME, 'kv': kv, 'modal_gains': dict(MODAL_GAINS),
@@ -132,7 +132,7 @@ def run(platform, out_dir, args=None):
     return report.json_safe(summary)
 
 
-def _plot_bode(path, curves, dense):
+def _plot_bode(path, curves, dense, underlap_m):
     fig = report.new_figure((11.0, 7.5))
     for col, axis_name in enumerate(('z', 'x')):
         ax = fig.add_subplot(1, 2, col + 1)
@@ -156,8 +156,8 @@ def _plot_bode(path, curves, dense):
             else 'horizontal x'
         ax.set_title(f'{what}, 1 mm stepped sines, K_v = 40 1/s', fontsize=9)
         ax.legend(fontsize=6, loc='lower left')
-    fig.suptitle('Platform (exact legs, 5 um underlap): modal pressure feedback damps the sway '
-                 'mode; red dash-dot: +3 dB', fontsize=10)
+    fig.suptitle(f'Platform (exact legs, valve lap {1e6 * underlap_m:.3g} um): modal pressure '
+                 'feedback damps the sway mode; red dash-dot: +3 dB', fontsize=10)
     fig.tight_layout()
     report.save_figure(fig, path)
 
