@@ -9,7 +9,7 @@ linear analysis where it applies:
 
 * **stability limit** (probe ``kv_limit``: the largest K_v whose equilibrium is small-signal
   stable, bisected on the nonlinear plant) against the bulk-modulus mismatch ``beta_law /
-  beta``, for a critically lapped valve and the nominal 5 um underlap; the analysis is the
+  beta``, for a critically lapped valve and the preset's valve; the analysis is the
   smallest ``K_v,max`` over the oil-spring modes with ``g_p = beta / beta_law``
   (:func:`stewart_sim.sweep.platform_kv_limit`; inside the lap with its doubled flow gain). The
   audit's claim: with a critically lapped valve, ``beta_law`` about 30 % high makes the sway
@@ -52,7 +52,7 @@ SPECS = {
                     'probes': ['kv_limit'], 'fixed': {'valve.underlap_m': 0.0},
                     'grid': {'law.bulk_modulus_ratio': list(RATIOS)},
                     'options': {'kv_resolution': 0.05}},
-    'kv_limit_nominal': {'description': 'largest stable K_v against beta_law / beta, U = 5 um',
+    'kv_limit_nominal': {'description': 'largest K_v stable against beta_law / beta, preset valve',
                          'probes': ['kv_limit'],
                          'grid': {'law.bulk_modulus_ratio': list(RATIOS)},
                          'options': {'kv_resolution': 0.05}},
@@ -152,7 +152,7 @@ def _plot_stability(path, stability):
     fig = report.new_figure((9.0, 5.5))
     ax = fig.add_subplot(1, 1, 1)
     labels = {'kv_limit_u0': 'critically lapped (U = 0)',
-              'kv_limit_nominal': 'nominal valve (U = 5 um; analysis inside the lap)'}
+              'kv_limit_nominal': "the preset's valve (analysis inside the lap)"}
     for i, (name, rows) in enumerate(stability.items()):
         c = f'C{i}'
         r = np.array([row['ratio'] for row in rows])
