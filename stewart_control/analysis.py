@@ -414,6 +414,18 @@ def cartesian_response(platform, law, kv, freqs, axis, payload_mass=0.0, mass_mo
     :param mass_model: see :func:`oil_spring_modes` (default ``'exact'``, as the plant).
     :param kwargs: see :func:`discrete_loop`.
     """
+    return modal_sum(platform, axis, freqs, lambda j, m_j: closed_loop_response(
+        platform, law, kv, freqs, m_j, **kwargs), payload_mass, mass_model)
+
+
+def modal_sum(platform, axis, freqs, loop, payload_mass=0.0, mass_model='exact'):
+    """``e^T J^-1 (sum_j phi_j H_j phi_j^T) J e`` along ``axis`` (complex, per frequency) for
+    the leg-space modes of ``M_l = J^-T M J^-1`` (:func:`cartesian_response`).
+
+    :param loop: ``loop(j, m_j)``: the single-leg loop ``H_j`` of mode ``j`` (modes in
+        ascending modal mass ``m_j`` [kg], as ``numpy.linalg.eigh`` orders them), complex per
+        frequency of ``freqs`` [Hz].
+    """
     m_mat, jac = mode_mass_matrix(platform, mass_model=mass_model, payload_mass=payload_mass)
     jinv = np.linalg.inv(jac)
     m_leg = jinv.T @ m_mat @ jinv
@@ -425,8 +437,7 @@ def cartesian_response(platform, law, kv, freqs, axis, payload_mass=0.0, mass_mo
     for j in range(6):
         w = (e @ jinv @ phi[:, j]) * (phi[:, j] @ d)
         if abs(w) > 1e-12:
-            out = out + w * np.atleast_1d(
-                closed_loop_response(platform, law, kv, freqs, float(m_j[j]), **kwargs))
+            out = out + w * np.atleast_1d(loop(j, float(m_j[j])))
     return out
 
 

@@ -17,7 +17,6 @@ import numpy as np
 
 from stewart_control import analysis
 from stewart_control.laws import MODAL_GAINS
-from stewart_platform.dynamics import mode_mass_matrix
 
 
 def modal_gain_vector(names, modal_gains=None):
@@ -35,24 +34,12 @@ def modal_response(platform, kv, freqs, axis, modal_gains=None, payload_mass=0.0
     :param modal_gains: ``g_j`` by mode name (see :func:`modal_gain_vector`).
     :param kwargs: see :func:`stewart_control.analysis.discrete_loop` (``underlap_gain``, ...).
     """
-    m_mat, jac = mode_mass_matrix(platform, mass_model='exact', payload_mass=payload_mass)
-    jinv = np.linalg.inv(jac)
-    m_leg = jinv.T @ m_mat @ jinv
-    m_j, phi = np.linalg.eigh(0.5 * (m_leg + m_leg.T))
     names = [m.name for m in analysis.oil_spring_modes(platform, payload_mass, 'exact')]
     # eigh orders by modal mass (ascending), the modes by frequency (descending mass)
     g = modal_gain_vector(names[::-1], modal_gains)
-    e = np.zeros(6)
-    e[int(axis)] = 1.0
-    d = jac @ e
-    out = np.zeros(np.shape(np.atleast_1d(freqs)), dtype=complex)
-    for j in range(6):
-        w = (e @ jinv @ phi[:, j]) * (phi[:, j] @ d)
-        if abs(w) > 1e-12:
-            out = out + w * np.atleast_1d(analysis.closed_loop_response(
-                platform, 'pressure_feedback', kv, freqs, float(m_j[j]),
-                pressure_gain=float(g[j]), **kwargs))
-    return out
+    return analysis.modal_sum(platform, axis, freqs, lambda j, m_j: analysis.closed_loop_response(
+        platform, 'pressure_feedback', kv, freqs, m_j, pressure_gain=float(g[j]), **kwargs),
+        payload_mass)
 
 
 def modal_bandwidth(platform, kv, axis, modal_gains=None, payload_mass=0.0, f_min=0.5,

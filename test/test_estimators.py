@@ -130,8 +130,9 @@ def test_modal_analysis_reduces_to_the_link_space_analysis():
 
 
 def test_modal_law_damps_the_sway_resonance_on_the_plant():
-    """X at the sway peak (16 Hz, 1 mm): the paper's law rings above +9 dB, the modal law is
-    at least 8 dB lower; heave at 9 Hz is the same law for both (equal to 1e-9).
+    """X at the sway peak (16 Hz, 1 mm): the paper's law rings above +5 dB (+5.6 dB with the
+    revised preset of issue 12; +10.5 dB with the old 5 um underlap), the modal law is at least
+    8 dB lower; heave at 9 Hz is the same law for both (equal to 1e-6).
     """
     plant = Plant(PLATFORM)
     opts = dict(bw.DEFAULTS, settle_s=0.6, measure_s=0.2)
@@ -140,6 +141,6 @@ def test_modal_law_damps_the_sway_resonance_on_the_plant():
         h[name, 'x'] = bw.sine_run(plant, make_law(name, PLATFORM), 16.0, 1e-3, 0, opts)['h']
         h[name, 'z'] = bw.sine_run(plant, make_law(name, PLATFORM), 9.0, 1e-3, 2, opts)['h']
     db = {k: 20 * np.log10(abs(v)) for k, v in h.items()}
-    assert db['pressure_feedback', 'x'] > 9.0
+    assert db['pressure_feedback', 'x'] > 5.0
     assert db['modal_pressure_feedback', 'x'] < db['pressure_feedback', 'x'] - 8.0
     assert abs(h['modal_pressure_feedback', 'z'] / h['pressure_feedback', 'z'] - 1.0) < 1e-6
