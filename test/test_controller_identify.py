@@ -40,6 +40,8 @@ def rig():
 
 
 def _node(rig, **params):
+    # no fade-in on engaging (issue 15 item 1's guard): the commands are the offline law's
+    params.setdefault('engage_time_s', 0.0)
     node = rig.add(ControllerNode, use_sim_time=True, diagnostics_period_s=0.1, **params)
     pubs = {t: rig.publisher(Float64MultiArray, t, qos.LOOP)
             for t in ('leg_state', 'leg_length_setpoint')}
