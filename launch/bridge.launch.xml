@@ -55,6 +55,8 @@
       <param from="$(var preset)"/>
       <param name="law" value="$(var law)"/>
       <param name="executor" value="events"/>
+      <!-- the bridge engages (its ramp to home, then the handover): no second fade-in here -->
+      <param name="engage_time_s" value="0.0"/>
     </node>
     <!-- the plant is the hardware: when it ends (max_samples, an autostart failure), all end -->
     <node pkg="stewart_platform" exec="plant_node" name="plant_node" output="screen"

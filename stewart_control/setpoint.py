@@ -336,7 +336,9 @@ class SetpointGuard:
       measured leg jumped more than :data:`MEASURED_JUMP_M` between two samples: a stopped and
       continued process, whose clock may lag its first samples; a restarted plant), and the
       setpoint is more than ``engage_threshold_m`` from where the law's setpoint is (the held
-      lengths; the measured ones after a resume), the law's setpoint fades from there to the
+      lengths; the measured ones after a resume, or when the held lengths are more than
+      ``engage_threshold_m`` from the measured ones: the platform was moved meanwhile by
+      someone else, counted ``stale holds``), the law's setpoint fades from there to the
       setpoint over ``engage_s`` (a smoothstep ``3 w^2 - 2 w^3`` of the elapsed samples), then
       tracks it exactly (counted ``engages``, ``resumes``). After a resume the law's command is
       faded in the same way (:attr:`command_weight`): the valves were at their safe state
@@ -365,7 +367,7 @@ class SetpointGuard:
         self.period_s = float(period_s)
         self.limiter = RateLimiter()
         self.counts = {'clipped': 0, 'rate limited': 0, 'limited samples': 0, 'engages': 0,
-                       'resumes': 0}
+                       'resumes': 0, 'stale holds': 0}
         self.engaging = False
         self.limiting = False
         self.command_weight = 1.0        # factor of the law's command (a resume fades it in)
@@ -457,6 +459,12 @@ class SetpointGuard:
         else:
             if transition == 'tracking' or resumed:
                 start = measured if (resumed or self.out is None) else self.out
+                if not resumed and np.all(np.isfinite(measured)) and \
+                        float(np.max(np.abs(start - measured))) > self.engage_threshold:
+                    # the held lengths are stale: the platform was moved meanwhile by someone
+                    # whose commands won (a hardware bridge's engage ramp): fade from where it is
+                    start = measured
+                    self.counts['stale holds'] += 1
                 self.engaging = False
                 if float(np.max(np.abs(l_d - start))) > self.engage_threshold and \
                         self.engage_s > 0.0:

@@ -344,9 +344,12 @@ class Manager:
 
 
 def controller(namespace, *params, priority=PLANT_PRIORITY):
-    """Start the controller node (wall clock, EventsExecutor) in ``namespace``."""
+    """Start the controller node (wall clock, EventsExecutor) in ``namespace``, without its own
+    fade-in (``engage_time_s`` 0): with the bridge the host engages (its ramp to home and the
+    handover), as ``launch/bridge.launch.xml`` sets it.
+    """
     cmd = [sys.executable, '-m', 'stewart_control.controller_node', '--ros-args', '-r',
-           f'__ns:={namespace}', '-p', 'executor:=events']
+           f'__ns:={namespace}', '-p', 'executor:=events', '-p', 'engage_time_s:=0.0']
     for p in params:
         cmd += ['-p', p]
     return Proc(cmd, env=node_env(priority))

@@ -418,3 +418,25 @@ def test_guard_ramps_back_in_after_a_gap_or_a_clock_jump():
         assert g.counts['resumes'] == 1 and g.counts['engages'] == 1
         assert np.max(np.abs(out[0] - (home - 0.03))) < 1e-4  # starts where the legs are
         assert np.array_equal(out[-1], home)
+
+
+def test_guard_engages_from_where_the_platform_is_when_the_hold_is_stale():
+    """A hardware bridge moves the platform from its rest pose to home (its engage ramp) while
+    the controller holds and its commands are ignored; the first setpoints then start the fade
+    from the measured lengths, not from the lengths held at rest (before: the law's setpoint
+    jumped back 15 mm to the rest pose and the legs followed it).
+    """
+    home = leg_lengths(GEO, HOME)
+    rest = home - 0.015
+    g = _guard(engage_s=0.2)
+    gate = SetpointGate(0.05, guard=g)
+    # a stale setpoint long ago: the gate holds the lengths measured at rest
+    _run_gate(gate, np.array([rest] * 10), rest)
+    for k in range(200):                                     # stale, then moved by the bridge
+        y = _y(rest + (home - rest) * min(1.0, k / 100))
+        gate.on_sample(y, 0.0)
+        held = gate.inputs(y, (10 + 60 + k) * MS)[0].copy()
+    assert np.max(np.abs(held - rest)) < 1e-9                # held at rest all along
+    out = _run_gate(gate, np.array([home] * 50), home, t0_ns=(10 + 60 + 200) * MS)
+    assert np.max(np.abs(out - home)) < 1e-9                 # no step back to the rest pose
+    assert g.counts.get('stale holds') == 1
