@@ -116,14 +116,19 @@ def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
         assert 'Traceback' not in (tmp_path / f'{name}.log').read_text()
 
 
-def test_a_node_that_fails_to_start_gives_one_line_and_status_1():
+def test_a_bad_node_parameter_is_refused_before_any_node_starts():
+    """Issue 15 item 15: a --param value the node would refuse is checked against what the node
+    declares before anything starts (before: the plant process started, refused it and exited
+    1, ``plant_node exited``): one line naming it, status 2, no node process.
+    """
     ns = _namespace()
     cmd, env = _command('--duration', 1, '--namespace', ns, '--param', 'plant_node:legs:=bogus')
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=120)
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('stewart: error: plant_node exited')
-    assert 'legs' in lines[0]
+    assert len(lines) == 1 and lines[0].startswith(
+        'stewart: error: --param plant_node:legs:=bogus')
+    assert "'bogus' is not allowed" in lines[0]
     assert _no_node_left(ns)
 
 

@@ -24,7 +24,7 @@ def _spec(**doc):
 @pytest.mark.parametrize('doc, match', [
     ({'grid': {'fluid.bulk_modulus': [1e9]}}, r"unknown field 'fluid.bulk_modulus'"),
     ({'grid': {'fluid.bulk_modulus_pa': [-1.0]}},
-     r'fluid.bulk_modulus_pa = -1.0 is out of range; allowed \(0, 1e\+11\] Pa'),
+     r'fluid.bulk_modulus_pa = -1.0 is out of range; allowed \[1e\+07, 1e\+11\] Pa'),
     ({'grid': {'sensor.pressure_noise_pa': [-5.0]}},
      r'sensor.pressure_noise_pa = -5.0 is out of range; allowed \[0, 1e\+07\] Pa'),
     ({'grid': {'law': ['pid']}}, r'parameter law = .pid. is not allowed'),
@@ -116,17 +116,21 @@ def _run(base, probes, **point):
 
 
 def test_the_audit_claim_bulk_modulus_30_percent_high_destabilises_the_sway_modes(base):
-    """Critically lapped valve, K_v = 40: the law's beta 1.3 x the true one is unstable, 0.7 x
-    is not; the linear analysis puts the limit between 1.25 (K_v,max 41.9) and 1.3 (36.9).
+    """K_v = 40: the law's beta 1.3 x the true one is unstable, 0.7 x is not. With the revised
+    preset of issue 12 the claim holds for the preset's valve (the small-signal loop inside its
+    lap, flow gain x 2.04): the linear analysis puts the limit between 1.25 (K_v,max 40.9) and
+    1.3 (35.5). (With a critically lapped valve the leakage of the revised preset damps the
+    loop: its limit at 1.3 is 71 1/s; the audit's arithmetic had no leakage.)
     """
-    u0 = {'valve.underlap_m': 0.0, 'law.kv_per_s': 40.0}
-    high = _run(base, ['stability'], **u0, **{'law.bulk_modulus_ratio': 1.3})
-    low = _run(base, ['stability'], **u0, **{'law.bulk_modulus_ratio': 0.7})
+    kv = {'law.kv_per_s': 40.0}
+    high = _run(base, ['stability'], **kv, **{'law.bulk_modulus_ratio': 1.3})
+    low = _run(base, ['stability'], **kv, **{'law.bulk_modulus_ratio': 0.7})
     assert not high['stable'] and high['decay_rate_per_s'] > 0.0
     assert low['stable'] and low['decay_rate_per_s'] < -5.0
+    assert sweep.platform_kv_limit(base, 1.3) < 40.0 < sweep.platform_kv_limit(base, 1.25)
+    assert sweep.platform_kv_limit(base, 0.7) > 100.0
     pl0 = base.replace(valve__underlap_m=0.0)
-    assert sweep.platform_kv_limit(pl0, 1.3) < 40.0 < sweep.platform_kv_limit(pl0, 1.25)
-    assert sweep.platform_kv_limit(pl0, 0.7) > 150.0
+    assert sweep.platform_kv_limit(pl0, 1.3) > 40.0
 
 
 def test_static_offset_follows_eq_39(base):

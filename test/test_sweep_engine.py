@@ -198,7 +198,7 @@ def test_table_keeps_whole_rows_and_refuses_another_spec(tmp_path):
 @pytest.mark.parametrize('doc, extra, match', [
     ({'grid': {'fluid.bulk_modulus': [7e8]}}, [], "unknown field 'fluid.bulk_modulus'"),
     ({'grid': {'valve.natural_frequency_hz': [70.0, -3.0]}}, [],
-     r'valve.natural_frequency_hz = -3.0 is out of range; allowed \(0, 10000\] Hz'),
+     r'valve.natural_frequency_hz = -3.0 is out of range; allowed \[0.1, 10000\] Hz'),
     ({'grid': {'payload_kg': []}}, [], 'payload_kg: the grid is empty'),
     ({'grid': {'payload_kg': [0.0]}}, ['--scheduler', 'tcp://127.0.0.1:9', '--connect-timeout',
                                        '1'], "cannot reach the Dask scheduler 'tcp://127.0.0"),
