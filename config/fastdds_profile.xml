@@ -20,9 +20,11 @@
           <discovery_config>
             <!-- a process killed with SIGKILL never says goodbye: its readers stay matched
                  (and cost every writer that still serves them) until this lease ends; the
-                 default is 20 s -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
-            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+                 default is 20 s. Not shorter than 5 s: a participant that is late with its
+                 announcements for a lease (a loaded 2-core machine in a 60 s lockstep run
+                 with the recorder) is dropped with its matches, and samples are lost -->
+            <leaseDuration><sec>5</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
         <userTransports>

@@ -15,7 +15,6 @@ Processes inherit the per-run ``ROS_DOMAIN_ID`` of conftest.py and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``; every run has a namespace of its own.
 """
 
-import itertools
 import os
 import signal
 import time
@@ -25,10 +24,12 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from pipeline_rig import run_config, spin_until  # noqa: E402
+
 from stewart_control.gain_limits import stable_kp_max  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
 from stewart_platform.app import bringup  # noqa: E402
-from stewart_platform.preset import config_dir, load_preset  # noqa: E402
+from stewart_platform.preset import load_preset  # noqa: E402
 from stewart_sim.closed_loop import run_closed_loop  # noqa: E402
 from stewart_sim.plant import Plant  # noqa: E402
 
@@ -37,15 +38,10 @@ from stewart_sim.plant import Plant  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
 
 PLATFORM = load_preset()
-_RUN = itertools.count()
 
 
 def _config(**kwargs):
-    options = dict(preset_file=str(config_dir() / 'ubc_1997.yaml'), mode='lockstep',
-                   namespace=f'fault{os.getpid()}_{next(_RUN)}', executor='events', axis='x',
-                   amplitude=0.05, frequency_hz=1.0)
-    options.update(kwargs)
-    return bringup.RunConfig(**options)
+    return run_config('fault', **kwargs)
 
 
 def _commands_bounded(b):
@@ -93,13 +89,7 @@ def _diag(b):
     return b.monitor.plant_diag
 
 
-def _spin_until(b, condition, timeout):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            return False
-        b.monitor.executor.spin_once(timeout_sec=0.01)
-    return True
+_spin_until = spin_until
 
 
 def test_controller_killed_mid_motion_gives_the_safe_state_and_a_restart_resumes():

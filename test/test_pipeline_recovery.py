@@ -16,7 +16,6 @@ Processes inherit the per-run ``ROS_DOMAIN_ID`` of conftest.py and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``; each run has a namespace of its own.
 """
 
-import itertools
 import os
 import signal
 import subprocess
@@ -28,6 +27,8 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from pipeline_rig import run_config, spin_until  # noqa: E402
+
 from stewart_platform.app import bringup  # noqa: E402
 from stewart_platform.preset import config_dir, load_preset  # noqa: E402
 
@@ -35,7 +36,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=1)]
 
 PLATFORM = load_preset()
 GEO = PLATFORM.geometry
-_RUN = itertools.count()
 
 ROGUE = r"""
 import sys, time
@@ -64,20 +64,10 @@ rclpy.try_shutdown()
 
 
 def _config(**kwargs):
-    options = dict(preset_file=str(config_dir() / 'ubc_1997.yaml'), mode='lockstep',
-                   namespace=f'rec{os.getpid()}_{next(_RUN)}', executor='events', axis='x',
-                   amplitude=0.05, frequency_hz=1.0, start_timeout_s=90.0)
-    options.update(kwargs)
-    return bringup.RunConfig(**options)
+    return run_config('rec', **dict(dict(start_timeout_s=90.0), **kwargs))
 
 
-def _spin_until(b, condition, timeout):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            return False
-        b.monitor.executor.spin_once(timeout_sec=0.01)
-    return True
+_spin_until = spin_until
 
 
 def test_setpoints_outside_the_stroke_are_refused_by_the_controller(tmp_path):

@@ -5,40 +5,29 @@ item 12), a second valve_command publisher (item 2), and the plant's diagnostics
 past event from a present fault (item 16).
 """
 
-import itertools
 import os
 import signal
-import time
 
 import numpy as np
 import pytest
 
 pytest.importorskip('rclpy')
 
+from pipeline_rig import run_config, spin_until  # noqa: E402
+
 from stewart_platform.app import bringup  # noqa: E402
-from stewart_platform.preset import config_dir, load_preset  # noqa: E402
+from stewart_platform.preset import load_preset  # noqa: E402
 
 pytestmark = [pytest.mark.ros]
 
 PLATFORM = load_preset()
-_RUN = itertools.count()
 
 
 def _config(**kwargs):
-    options = dict(preset_file=str(config_dir() / 'ubc_1997.yaml'), mode='realtime',
-                   namespace=f'rtrec{os.getpid()}_{next(_RUN)}', executor='events', axis='x',
-                   amplitude=0.02, frequency_hz=1.0)
-    options.update(kwargs)
-    return bringup.RunConfig(**options)
+    return run_config('rtrec', **dict(dict(mode='realtime', amplitude=0.02), **kwargs))
 
 
-def _spin_until(b, condition, timeout):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            return False
-        b.monitor.executor.spin_once(timeout_sec=0.01)
-    return True
+_spin_until = spin_until
 
 
 def _diag(b):
