@@ -189,8 +189,13 @@ def test_calibration_from_the_preset_removes_the_rigs_sensor_offsets():
         proc.terminate()
         proc.wait(timeout=30)
     lsb = 0.62 / (2 ** 20 - 1)
-    np.testing.assert_allclose(y_raw[:, 0] - true, offsets_l, atol=1e-4)   # creeping 0.2 mm/s
-    np.testing.assert_allclose(y_cal[:, 0], true, atol=1e-4 + lsb)
+    # The rig's platform creeps (about 0.2 mm/s at rest, the same on every leg in heave) for as
+    # long as a loaded machine takes to start it: compare the two reads with each other (a few
+    # tenths of a second apart), and the calibrated one with the rest pose up to that creep.
+    np.testing.assert_allclose(y_raw[:, 0] - y_cal[:, 0], offsets_l, atol=2e-4)
+    creep = y_cal[:, 0] - true
+    assert np.ptp(creep) < 2e-4 + 2 * lsb, creep
+    assert np.all(np.abs(creep) < 5e-3), creep
     assert np.all(np.abs(y_cal[:, 2] - (y_raw[:, 2] - 2e5)) < 2e3)
 
 

@@ -14,10 +14,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
-import psutil
 import pytest
 import yaml
+
+# Not model tests: the oldest-deps venv (make test-oldest) has neither pandas nor psutil.
+pd = pytest.importorskip('pandas')
+psutil = pytest.importorskip('psutil')
 
 from stewart_sim import sweep
 

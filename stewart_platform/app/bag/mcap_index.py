@@ -74,8 +74,10 @@ def decompress(data, compression, size):
         return data
     try:
         if compression == 'zstd':
-            import zstandard
-            out = zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
+            # backports.zstd: rosbags' own zstd (both dependency sets have it).  One byte
+            # more than declared is enough to see a chunk that is too long.
+            from backports import zstd
+            out = zstd.ZstdDecompressor().decompress(bytes(data), max_length=size + 1)
         elif compression == 'lz4':
             import lz4.frame
             out = lz4.frame.decompress(bytes(data))
