@@ -212,7 +212,9 @@ class ControllerNode(Node):
                                  qos.LOOP)
         self.create_subscription(Float64MultiArray, 'leg_force_feedforward',
                                  self._on_feedforward, qos.LOOP)
-        self.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, qos.LOOP)
+        self.sub_state = self.create_subscription(Float64MultiArray, 'leg_state',
+                                                  self._on_leg_state, qos.LOOP)
+        self._command_sinks = []            # composed: the plant in this process (link_plant)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.sync:
             self.create_timer(min(0.01, prm['sync_timeout_s'] / 4.0), self._on_sync_timer,
@@ -329,6 +331,24 @@ class ControllerNode(Node):
         if np.any(self.law.fault):
             self.counts['faulted samples'] += 1
         self.pub_command.publish(ros_io.leg_vector_msg(u, self._cmd_msg))
+        for sink in self._command_sinks:
+            sink(self._cmd_msg)
+
+    def link_plant(self, take_command):
+        """Answer a plant in this process directly (a composed process; the plant's
+        :meth:`~stewart_sim.plant_node.PlantNode.link_controller`): ``leg_state`` comes through
+        :meth:`take_leg_state` instead of the DDS subscription (dropped: a second copy of every
+        sample), and each ``valve_command`` also goes to ``take_command(msg)``. Both topics are
+        still published for the rest of the graph (monitors, a recorder).
+        """
+        if self.sub_state is not None:
+            self.destroy_subscription(self.sub_state)
+            self.sub_state = None
+        self._command_sinks.append(take_command)
+
+    def take_leg_state(self, msg):
+        """A ``leg_state`` message from the plant in this process (checked as from DDS)."""
+        self._on_leg_state(msg)
 
     # -- diagnostics --------------------------------------------------------------------------
     def _publish_diag(self):

@@ -269,6 +269,11 @@ class PlantNode(Node):
             if prm['publish_joint_states'] else None
         self.sub_command = self.create_subscription(Float64MultiArray, 'valve_command',
                                                     self._on_command, qos.LOOP)
+        # the in-process link of a composed process (link_controller): leg_state handed to the
+        # controller, its valve_command taken back, without DDS in between
+        self._state_sinks = []
+        self._local_command = None
+        self._local_wake = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # realtime starts at once unless a subscriber count is asked for (then it waits at the
         # same start gate as lockstep)
@@ -322,6 +327,53 @@ class PlantNode(Node):
                 self.pub_pose.publish(ros_io.pose_msg_from_quaternion(
                     pose[0], pose[1], t_ns, self.frame_id, self._pose_msg))
         self._published_wall = time.monotonic()
+        for sink in self._state_sinks:      # composed: the controller answers in this thread
+            sink(self._state_msg)
+
+    # -- the in-process link (composed) -------------------------------------------------------
+    def link_controller(self, on_state):
+        """Take commands from a controller in this process directly, not over DDS.
+
+        Each published ``leg_state`` goes to ``on_state(msg)`` as well (after the sample's
+        other topics); the controller gives its ``valve_command`` back through the returned
+        ``take_command(msg)``. The DDS ``valve_command`` subscription is dropped (a second
+        copy of every command), but the publishers on the topic are still counted on each
+        command: a foreign publisher refuses the commands and gives the safe state as before.
+        Realtime: the command is the tick's fresh command at once. Lockstep: it is applied in
+        the executor's next turn (a zero-period timer), so other callbacks (setpoints, timers)
+        run between two samples and the chain does not recurse.
+
+        :returns: ``take_command(msg)``, for the controller.
+        """
+        if self.sub_command is not None:
+            self.destroy_subscription(self.sub_command)
+            self.sub_command = None
+        self._state_sinks.append(on_state)
+        # a zero-period timer, reset per command (the EventsExecutor has no guard conditions)
+        self._local_wake = self.create_timer(0.0, self._on_local_command,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME),
+                                             autostart=False)
+        return self._take_local_command
+
+    def _take_local_command(self, msg):
+        if self.mode == 'realtime':
+            self._on_command(msg)
+            return
+        # lockstep: a copy (the controller reuses its message), applied in the next turn
+        self._local_command = Float64MultiArray(layout=msg.layout, data=msg.data)
+        self._local_wake.reset()
+
+    def _on_local_command(self):
+        self._local_wake.cancel()
+        msg, self._local_command = self._local_command, None
+        if msg is not None:
+            self._on_command(msg)
+
+    def _command_publishers(self):
+        """Publishers on ``valve_command`` (the in-process controller's included)."""
+        if self.sub_command is not None:
+            return self.sub_command.get_publisher_count()
+        return self.count_publishers(self.resolve_topic_name('valve_command'))
 
     def _advance(self, u_k):
         """Apply the delayed command, step one period, publish the next sample (or finish)."""
@@ -379,7 +431,7 @@ class PlantNode(Node):
 
     def _check_publishers(self):
         """More than one publisher on valve_command: refuse, go to the safe state, say so."""
-        n = self.sub_command.get_publisher_count()
+        n = self._command_publishers()
         if n <= 1:
             if self._foreign:
                 self._foreign = 0
@@ -450,9 +502,10 @@ class PlantNode(Node):
     def _start_matched(self):
         """Lockstep start: every endpoint the parameters ask for is matched."""
         prm = self.params
-        if prm['wait_for_controller'] and self.sub_command.get_publisher_count() == 0:
+        if prm['wait_for_controller'] and self._command_publishers() == 0:
             return False
-        if self.pub_state.get_subscription_count() < prm['wait_for_subscribers']:
+        if self.pub_state.get_subscription_count() + len(self._state_sinks) < \
+                prm['wait_for_subscribers']:
             return False
         return self.pub_clock.get_subscription_count() >= prm['wait_for_clock_subscribers']
 

@@ -90,6 +90,49 @@ def test_realtime_mode_reports_the_plant_period_statistics():
     assert _no_node_left(ns)
 
 
+def _composed_run(tmp_path, **options):
+    from stewart_platform.app import bringup
+    from stewart_platform.preset import config_dir, load_preset
+    cfg = bringup.RunConfig(preset_file=str(config_dir() / 'ubc_1997.yaml'),
+                            namespace=_namespace(), log_dir=str(tmp_path), **options)
+    res = bringup.run(cfg, load_preset())
+    assert res.exit_codes and set(res.exit_codes.values()) == {0}, res.exit_codes
+    return res
+
+
+def test_composed_process_takes_its_parameters_under_a_namespace_and_links_in_process(
+        tmp_path):
+    """The plant and the controller in one process (``compose``) under the run's namespace: the
+    parameters reach both nodes (a ``-p plant_node:mode:=...`` rule did not: the plant ran in
+    lockstep with its defaults), and the in-process link answers every realtime tick, so no
+    tick applies a held command.
+    """
+    res = _composed_run(tmp_path, mode='realtime', duration_s=1.0, compose=True, tick='spin',
+                        extra_params={'controller_node': [('kp_per_m2', '20.0')]})
+    diag = res.plant_diag
+    assert diag['mode'] == 'realtime' and int(diag['steps']) == 1000, diag
+    assert int(float(diag['tick periods (run)'])) == 999          # ticked by the spin loop
+    assert int(float(diag.get('late commands', 0))) == 0, diag
+    assert int(diag['commands']) >= 999
+    log = (tmp_path / 'plant_node.log').read_text()
+    assert 'kp = 20 1/m^2' in log, log
+    fig = res.figures()           # tracking in real time depends on the load: see bench/
+    assert 0.0 < fig['command_abs_max'] <= 1.0
+
+
+def test_composed_lockstep_is_the_separate_processes_lockstep(tmp_path):
+    """Lockstep with ``sync`` is deterministic: the composed process (commands handed back in
+    the executor's next turn) gives the figures of the four separate processes, to the bit.
+    """
+    runs = [_composed_run(tmp_path / name, mode='lockstep', duration_s=0.5, sync=True,
+                          compose=compose).figures()
+            for name, compose in (('separate', False), ('composed', True))]
+    assert runs[0]['samples'] == runs[1]['samples'] == 500
+    assert runs[0]['commands'] == runs[1]['commands'] == 500
+    assert runs[1]['x_error_amplitude_m'] == runs[0]['x_error_amplitude_m'] > 0.0
+    assert runs[1]['leg_rms_error_m'] == runs[0]['leg_rms_error_m']
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
     ns = _namespace()

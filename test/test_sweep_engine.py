@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 import yaml
 
+from stewart_sim import sweep
+
 # Not model tests: the oldest-deps venv (make test-oldest) has neither pandas nor psutil.
 pd = pytest.importorskip('pandas')
 psutil = pytest.importorskip('psutil')
-
-from stewart_sim import sweep
 
 REPO = Path(__file__).resolve().parent.parent
 #: Short runs: 1.5 s of x-sine (one period after 0.5 s) and 0.4 s of stability each.

@@ -253,7 +253,8 @@ def leave_process(status):
         os._exit(status)
 
 
-def run_node(node_class, name, args=None, until=None, companions=(), exit_process=None):
+def run_node(node_class, name, args=None, until=None, companions=(), exit_process=None,
+             setup=None):
     """The ``main()`` of every node: init, build, spin (:func:`spin_node`), shut down, exit.
 
     Jazzy has no ``with rclpy.init()``: ``try/except (KeyboardInterrupt,
@@ -279,6 +280,8 @@ def run_node(node_class, name, args=None, until=None, companions=(), exit_proces
         ``max_samples``).
     :param companions: more node classes built after it and spun on the same executor (a
         composed process: the plant and the controller in one).
+    :param setup: optional ``setup(nodes)`` called once every node is built, before the spin
+        (a composed process links its nodes).
     :param exit_process: end the process with the status (:func:`leave_process`) instead of
         returning it; default: when ``args`` is ``None`` (the executable's ``main()``, reading
         ``sys.argv``). With explicit ``args`` (a node run inside another program) it returns.
@@ -338,6 +341,8 @@ def run_node(node_class, name, args=None, until=None, companions=(), exit_proces
             nodes.append(node)
             for companion in companions:
                 nodes.append(companion())
+            if setup is not None:
+                setup(nodes)
             realtime.freeze_heap()
             # after the start-up (imports, compilation, discovery threads): every thread of
             # the process, and those created later inherit it

@@ -147,24 +147,52 @@ def node_priority(cfg, name):
     return max(1, int(cfg.realtime_priority) - 10)
 
 
-def node_command(cfg, name, period_s):
+def node_command(cfg, name, period_s, params_file=None):
     """The command line of node ``name`` for ``cfg``.
 
     :param period_s: the preset's control period [s].
+    :param params_file: with ``compose``, the file :func:`composed_params_text` was written to
+        (the composed process's own parameters; required for its command line).
     """
     if name == 'trajectory_node' and cfg.replay:
         return player_command(cfg)
     if name == 'plant_node' and cfg.compose:
-        args = [sys.executable, '-m', COMPOSED] + ros_args(cfg)
-        for node in ('controller_node', 'plant_node'):
-            for key, value in _node_params(cfg, node, period_s):
-                args += ['-p', f'{node}:{key}:={value}']
-        return args
+        if params_file is None:
+            raise ValueError('the composed process needs its parameter file (params_file)')
+        return [sys.executable, '-m', COMPOSED] + ros_args(cfg) + ['--params-file',
+                                                                   str(params_file)]
     module = dict(NODES)[name]
     args = [sys.executable, '-m', module] + ros_args(cfg)
     for key, value in _node_params(cfg, name, period_s):
         args += ['-p', f'{key}:={value}']
     return args
+
+
+def composed_params_text(cfg, period_s):
+    """The parameter file (YAML text) of the composed plant + controller process.
+
+    Each node's own parameters go under ``/**/<node name>``: a command-line rule ``-p
+    plant_node:mode:=realtime`` is matched against the node's fully qualified name, so under a
+    namespace (``/run/plant_node``) it reaches neither node and the plant silently ran with its
+    defaults (lockstep) -- the wildcard key matches in any namespace. Each value is written as
+    its command-line text, so rcl types it as it types a ``-p`` value.
+
+    :raises StewartError: for a value that is not one YAML scalar or flow sequence.
+    """
+    import yaml
+    lines = []
+    for node in ('controller_node', 'plant_node'):
+        params = _node_params(cfg, node, period_s)
+        lines += [f'/**/{node}:', '  ros__parameters:']
+        lines += [f'    {key}: {value}' for key, value in params]
+        try:
+            got = yaml.safe_load('\n'.join(f'{k}: {v}' for k, v in params)) or {}
+        except yaml.YAMLError:
+            got = None
+        if not isinstance(got, dict) or sorted(got) != sorted(k for k, _ in params):
+            raise StewartError(f'a parameter value of {node} is not one YAML value: '
+                               f'{", ".join(f"{k}:={v}" for k, v in params)}')
+    return '\n'.join(lines) + '\n'
 
 
 def _node_params(cfg, name, period_s):

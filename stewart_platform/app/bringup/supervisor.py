@@ -15,6 +15,7 @@ from stewart_platform.app.bringup.commands import (
     RECORDER,
     RECORDER_DRAIN_S,
     NodeFailedError,
+    composed_params_text,
     max_samples,
     node_command,
     node_names,
@@ -67,6 +68,7 @@ class Bringup:
         self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self._tmp = None
+        self._params_tmp = None         # the composed process's parameter file (compose)
         use_fastdds_profile(self.env)
         if cfg.log_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix='stewart_run_')
@@ -85,8 +87,14 @@ class Bringup:
     # -- processes ----------------------------------------------------------------------------
     def _spawn(self, name):
         log = open(self.log_dir / f'{name}.log', 'wb')
+        params_file = None
+        if name == 'plant_node' and self.cfg.compose:
+            if self._params_tmp is None:
+                self._params_tmp = tempfile.TemporaryDirectory(prefix='stewart_params_')
+            params_file = Path(self._params_tmp.name) / 'composed.yaml'
+            params_file.write_text(composed_params_text(self.cfg, self.period_s))
         command = recorder_command(self.cfg) if name == RECORDER else \
-            node_command(self.cfg, name, self.period_s)
+            node_command(self.cfg, name, self.period_s, params_file)
         env = self.env
         priority = node_priority(self.cfg, name)
         if priority:
@@ -291,9 +299,10 @@ class Bringup:
 
     def close(self):
         """Remove the temporary log directory."""
-        if self._tmp is not None:
-            self._tmp.cleanup()
-            self._tmp = None
+        for tmp in (self._tmp, self._params_tmp):
+            if tmp is not None:
+                tmp.cleanup()
+        self._tmp = self._params_tmp = None
 
     # -- results ------------------------------------------------------------------------------
     def result(self):
