@@ -19,7 +19,9 @@ in the same run:
   manual``; every process freezes its start-up heap anyway), the controller and the plant
   composed into one process (``compose``), fewer wake-ups of the other nodes (``/clock`` and
   ``platform_pose`` every 10th sample, no FK estimate in the kinematics node);
-* lockstep with the levers that apply to it (composed, ``SCHED_FIFO``) against the ping-pong.
+* lockstep with the levers that apply to it (composed, ``SCHED_FIFO``) against the ping-pong:
+  without ``sync``, so that the loop is the plant <-> controller round trip the ping-pong
+  stands for (the best of those cases is judged).
 
 Targets (issue 9), judged on the final set-up: missed deadlines (tick periods > 1.5 T_s) at most
 0.01 % of the ticks, held commands (ticks without a fresh command) at most 0.1 %, p99 tick
@@ -112,6 +114,161 @@ def run_realtime(platform, preset_file, tag, duration, options):
     return out
 
 
+def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
+               monitor_priority=PRIORITY - 30, timeouts=None):
+    """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
+
+    Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
+    plant node with ``backend:=bridge`` and ``autostart:=true`` (engage: the ramp from the
+    rig's rest pose to home, then the bumpless handover), the controller (``engage_time_s 0``:
+    the bridge owns the engage), the kinematics node (its FK estimate of the measured lengths is
+    the pose: a bridge to hardware has no other) and the trajectory node (``time_origin:
+    zero`` on the wall clock, so the desired x at a stamp is the sine at that time); the plant
+    (started once the others listen) at ``PRIORITY - 5``, the controller at ``PRIORITY - 10``,
+    trajectory and kinematics at ``PRIORITY - 20``. Measured
+    from one second after the handover for ``duration_s``; the tick figures are the rig's (its
+    ``--stats``: periods, missed deadlines, ticks without a new command while enabled).
+    ``log_dir``: keep each process's output there (default: a temporary directory).
+    ``monitor_priority``: ``SCHED_FIFO`` of this process's threads once its monitor runs.
+    ``timeouts``: ``(sensor, command, rig watchdog)`` [s] (default: the bridge's and the rig's
+    own, 0.02, 0.05 and 0.1 s; the bridge tests use 0.1, 0.2 and 0.3 s).
+    """
+    import re
+    import signal
+    import subprocess
+    import tempfile
+    import time
+
+    import numpy as np
+
+    from stewart_platform.app.bringup import RunConfig, ros_args
+    from stewart_platform.app.bringup.figures import pose_source
+    from stewart_platform.app.bringup.monitor import Monitor
+    from stewart_platform.ros.dds import use_fastdds_profile
+    from stewart_sim.metrics import half_peak_to_peak
+    cfg = RunConfig(preset_file=str(preset_file), namespace=tag, executor='events')
+    tmp = tempfile.TemporaryDirectory(prefix='bench_bridge_')
+    work = Path(log_dir or tmp.name)
+    work.mkdir(parents=True, exist_ok=True)
+    procs = {}
+
+    base_env = dict(os.environ)
+    use_fastdds_profile(base_env)       # the project's DDS profile, as stewart run's processes
+
+    def spawn(name, cmd, priority):
+        env = dict(base_env, STEWART_RT_PRIORITY=str(priority)) if priority else base_env
+        with open(work / f'{name}.log', 'wb') as log:
+            procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log,
+                                           stderr=subprocess.STDOUT, env=env,
+                                           start_new_session=True)
+
+    def tail(name):
+        lines = (work / f'{name}.log').read_text(errors='replace').strip().splitlines()
+        return lines[-1] if lines else ''
+
+    py = sys.executable
+    monitor = None
+    out = {'failed': None}
+    try:
+        rig_extra, plant_extra = [], []
+        if timeouts:
+            sensor_s, command_s, watchdog_s = timeouts
+            rig_extra = ['--watchdog', f'{watchdog_s:g}']
+            plant_extra = ['-p', f'sensor_timeout_s:={float(sensor_s)!r}',
+                           '-p', f'command_timeout_s:={float(command_s)!r}']
+        spawn('rig', [py, '-m', 'stewart_platform.app.cli', 'rig', '--port', '0',
+                      '--realtime-priority', str(PRIORITY), '--stats', str(work / 'rig.json'),
+                      '--duration', f'{duration_s + start_timeout_s + 30.0:g}', *rig_extra], 0)
+        end = time.monotonic() + 60.0
+        port = None
+        while port is None and time.monotonic() < end and procs['rig'].poll() is None:
+            m = re.search(r'listening on [\d.]+:(\d+) ', (work / 'rig.log').read_text())
+            port = int(m.group(1)) if m else time.sleep(0.1)
+        if port is None:
+            raise RuntimeError(f'the rig did not start: {tail("rig")}')
+        base = ros_args(cfg)
+        spawn('trajectory_node', [py, '-m', 'stewart_control.trajectory_node', *base,
+                                  '-p', 'generator:=sine', '-p', 'axis:=x',
+                                  '-p', 'amplitude:=0.05', '-p', 'frequency_hz:=1.0',
+                                  '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
+              PRIORITY - 20)
+        spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base],
+              PRIORITY - 20)
+        spawn('controller_node', [py, '-m', 'stewart_control.controller_node', *base,
+                                  '-p', 'engage_time_s:=0.0'], PRIORITY - 10)
+        monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate')
+        if monitor_priority:
+            # a reader starved by the real-time processes stalled the bridge's publishing
+            # receive thread past the unit's watchdog (docs/measurements.md, real time)
+            from stewart_platform.realtime import set_realtime
+            set_realtime(monitor_priority, all_threads=True)
+        # the engage after the others' start-up (imports, compilation, discovery: seconds of
+        # both cores), as an operator activates a rig once its nodes run
+        end = time.monotonic() + start_timeout_s
+        while monitor.count('leg_state', False) < 2 or monitor.count('pose_command', True) < 1:
+            monitor.spin_for(0.1)
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead or time.monotonic() > end:
+                raise RuntimeError(f'{dead[0]} exited: {tail(dead[0])}' if dead else
+                                   f'the nodes did not start within {start_timeout_s:g} s')
+        spawn('plant_node', [py, '-m', 'stewart_sim.plant_node', *base,
+                             '-p', 'backend:=bridge', '-p', f'unit_port:={port}',
+                             '-p', 'autostart:=true',
+                             '-p', f'realtime_priority:={PRIORITY - 5}', *plant_extra],
+              PRIORITY - 5)
+        while monitor.plant_diag.get('bridge state') != 'active':
+            monitor.spin_for(0.1)
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead or time.monotonic() > end:
+                why = f'{dead[0]} exited: {tail(dead[0])}' if dead else \
+                    f'no handover within {start_timeout_s:g} s: ' \
+                    f'{monitor.plant_diag.get("message", "no plant diagnostics")}'
+                raise RuntimeError(why)
+        t_handover = time.time()
+        monitor.spin_for(duration_s + 1.0)
+        diag = dict(monitor.plant_diag)
+    except RuntimeError as exc:
+        out['failed'] = str(exc)
+        diag = {}
+    finally:
+        for name in ('trajectory_node', 'kinematics_node', 'controller_node', 'plant_node',
+                     'rig'):
+            proc = procs.get(name)
+            if proc is not None and proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        if monitor is not None:
+            monitor.close()
+    try:
+        rig = json.loads((work / 'rig.json').read_text())
+    except (OSError, ValueError):
+        rig = {}
+    tmp.cleanup()
+    if out['failed']:
+        return {**out, 'ticks': 0, 'missed_fraction': float('nan'),
+                'held_fraction': float('nan'), 'p99_run_s': float('nan'),
+                'x_error_amplitude_m': float('nan')}
+    pose = np.array(monitor.pose, dtype=float).reshape(-1, 4)
+    t = pose[:, 0] * 1e-9
+    keep = (t >= t_handover + 1.0) & (t <= t_handover + 1.0 + duration_s)
+    src = pose_source(cfg, platform)
+    x_d = np.array([src.pose_at(ts)[0] for ts in t[keep]])
+    ticks = int(rig.get('ticks', 0)) or 1
+    return {'ticks': ticks, 'missed': int(rig.get('missed deadlines', 0)),
+            'missed_fraction': int(rig.get('missed deadlines', 0)) / ticks,
+            'held': int(rig.get('held_ticks', 0)),
+            'held_fraction': int(rig.get('held_ticks', 0)) / ticks,
+            'p99_run_s': float(rig.get('period p99 [s]', 'nan')),
+            'x_error_amplitude_m': half_peak_to_peak(x_d - pose[keep, 1]),
+            'samples_seen': int(keep.sum()), 'rig': rig,
+            'round_trip': {k: v for k, v in diag.items() if 'round trip' in k}}
+
+
 def _verdict(ok):
     return 'met' if ok else 'MISSED'
 
@@ -145,12 +302,16 @@ def main(argv=None):
 
     print(f'\nLockstep, {final_s:g} s of sim time')
     out['lockstep'] = {}
-    # the deterministic recipe (sync: the trajectory at the plant rate, sync_setpoints): the
-    # tracking every realtime case is compared with (without it the trajectory node's poses
-    # race the lockstep plant and the error measures that race)
-    lockstep_cases = [('separate processes (today)', {'sync': True}),
-                      ('composed + SCHED_FIFO', {'sync': True, 'compose': True,
-                                                 'realtime_priority': PRIORITY})]
+    # 'sync' is the deterministic recipe (the trajectory at the plant rate, sync_setpoints):
+    # the tracking every realtime case is compared with. Without it the trajectory node's
+    # poses race the lockstep plant (its x error measures that race, not the loop) and the
+    # loop is the plant <-> controller round trip alone: the issue's 0.82 ms against the
+    # ping-pong, the case the lockstep ratio is judged on.
+    lockstep_cases = [('separate processes, sync', {'sync': True}),
+                      ('separate processes (the loop)', {}),
+                      ('composed (the loop)', {'compose': True}),
+                      ('composed + SCHED_FIFO (the loop)', {'compose': True,
+                                                            'realtime_priority': PRIORITY})]
     for i, (name, options) in enumerate(lockstep_cases):
         fig, _ = bench_ros.run_case(platform, preset_file, f'{tag}_ls{i}', mode='lockstep',
                                     duration_s=final_s if i == 0 else min(final_s, 10.0),
@@ -162,7 +323,7 @@ def main(argv=None):
         print(f'  {name:34s} {1e3 * fig["wall_per_sample_s"]:.3f} ms per sample, '
               f'x {ratio:.2f} ping-pong, x error amplitude '
               f'{1e3 * fig["x_error_amplitude_m"]:.3f} mm')
-    x_ref = out['lockstep']['separate processes (today)']['x_error_amplitude_m']
+    x_ref = out['lockstep']['separate processes, sync']['x_error_amplitude_m']
 
     head = (f'  {"set-up":34s} {"ticks":>7s} {"missed":>8s} {"held":>8s} {"p99 [ms]":>9s} '
             f'{"x err [mm]":>10s} {"vs lockstep":>11s}')
@@ -185,13 +346,23 @@ def main(argv=None):
         out['levers'][name] = r
         row(name, r)
 
+    print(f"\nBridge + virtual rig (wall clock, {final_s:g} s after the handover; the rig's "
+          'ticks)')
+    print(head)
+    r = run_bridge(platform, preset_file, f'{tag}_br', final_s)
+    out['bridge'] = r
+    row('bridge + rig', r)
+    if r.get('round_trip'):
+        print('  bridge round trip: ' + ', '.join(f'{k} {v}' for k, v in r['round_trip'].items()))
+
     final_name, final_options = LEVERS[-1]
     print(f'\nFinal set-up ({final_name[2:]}, every lever), {final_s:g} s')
     print(head)
     r = run_realtime(platform, preset_file, f'{tag}_final', final_s, final_options)
     out['final'] = r
     row('all levers', r)
-    ls = out['lockstep']['composed + SCHED_FIFO']
+    ls = min((v for k, v in out['lockstep'].items() if '(the loop)' in k),
+             key=lambda v: v['ratio_vs_ping_pong'])
     targets = [('missed deadlines <= 0.01 %', r['missed_fraction'] <= MISSED_MAX),
                ('held commands <= 0.1 %', r['held_fraction'] <= HELD_MAX),
                ('p99 tick period <= 1.1 ms', r['p99_run_s'] <= P99_MAX_S),

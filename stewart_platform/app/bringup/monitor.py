@@ -15,13 +15,16 @@ class Monitor:
     :param namespace: the platform's namespace (``''``: none).
     :param executor: ``'single'`` or ``'events'``.
     :param raw: the run's result keeps the ``leg_state`` wire bytes too.
+    :param pose_topic: the pose recorded (``platform_pose``: the simulator's true pose;
+        ``platform_pose_estimate``: the kinematics node's FK of the measured lengths, all a
+        bridge to hardware has).
 
     ``leg_state``, ``joint_states`` (its stamped companion: the sample times) and
     ``valve_command`` are kept as the bytes on the wire (``raw=True`` subscriptions) and decoded
     after the run: the monitor costs the loop little CPU.
     """
 
-    def __init__(self, namespace='', executor='events', raw=False):
+    def __init__(self, namespace='', executor='events', raw=False, pose_topic='platform_pose'):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -59,7 +62,7 @@ class Monitor:
                                  raw=True)
         node.create_subscription(JointState, 'joint_states', self.joint_states.append, deep,
                                  raw=True)
-        node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, deep)
+        node.create_subscription(PoseStamped, pose_topic, self._on_pose, deep)
         node.create_subscription(Float64MultiArray, 'valve_command',
                                  self.valve_command.append, deep, raw=True)
         node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.DIAGNOSTICS)
