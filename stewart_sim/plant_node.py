@@ -841,7 +841,8 @@ class BridgePlantNode(LifecycleNode):
 
     def on_activate(self, state):
         """Engage: the ramp from the measured rest pose to home (blocks until done)."""
-        ok, text = self.host.activate()
+        with runtime.interruptible():          # a Ctrl-C ends the engage at once
+            ok, text = self.host.activate()
         if not ok:
             self.failed = f'activate failed: {text}'
             self.get_logger().error(f'plant_node: activate failed: {text}')
@@ -853,7 +854,8 @@ class BridgePlantNode(LifecycleNode):
 
     def on_deactivate(self, state):
         """Park, then the valves disabled."""
-        ok, text = self.host.deactivate()
+        with runtime.interruptible():
+            ok, text = self.host.deactivate()
         if ok:
             self.get_logger().info(f'plant_node: {text}')
         else:

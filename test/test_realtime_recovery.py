@@ -59,3 +59,33 @@ def test_realtime_controller_restarted_after_sigkill_reaches_the_plant():
     finally:
         b.shutdown()
         b.close()
+
+
+def test_composed_plant_refuses_commands_while_a_foreign_publisher_is_on_valve_command():
+    """The composed process takes its controller's commands in-process, not from DDS: a second
+    ``valve_command`` publisher must still be noticed (counted on every command), refuse the
+    commands with the safe state, and say so; once it is gone, the commands drive the plant
+    again.
+    """
+    from std_msgs.msg import Float64MultiArray
+
+    from stewart_platform.ros import messages as ros_io
+    from stewart_platform.ros import qos
+    b = bringup.Bringup(_config(compose=True, tick='spin', extra_params={'plant_node': [
+        ('diagnostics_period_s', '0.1')]}), PLATFORM)
+    try:
+        assert b.start()
+        m = b.monitor
+        assert _spin_until(b, lambda: int(_diag(b).get('commands', 0)) > 300, 60.0)
+        assert _diag(b).get('safe state') == 'False' and 'publishers' not in _diag(b)['message']
+        pub = m.node.create_publisher(Float64MultiArray, 'valve_command', qos.LOOP)
+        assert _spin_until(b, lambda: _diag(b).get('safe state') == 'True', 20.0), _diag(b)
+        assert '2 publishers on valve_command' in _diag(b)['message']
+        assert int(_diag(b).get('refusals', 0)) >= 1
+        pub.publish(ros_io.leg_vector_msg(np.full(6, 0.5)))      # never applied
+        m.node.destroy_publisher(pub)
+        assert _spin_until(b, lambda: _diag(b).get('safe state') == 'False', 20.0), _diag(b)
+        n = int(_diag(b)['commands'])
+        assert _spin_until(b, lambda: int(_diag(b)['commands']) > n + 300, 30.0)
+    finally:
+        b.shutdown()

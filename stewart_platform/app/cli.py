@@ -465,7 +465,10 @@ def cmd_run(args):
         frequency_hz=args.frequency, sync=args.sync or args.sync_every is not None,
         sync_every=args.sync_every or 1, trajectory_rate_hz=args.trajectory_rate,
         extra_params=extra, log_dir=args.log_dir, record=args.record,
-        record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay)
+        record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay,
+        compose=args.compose, realtime_priority=args.realtime_priority, tick=args.tick)
+    if args.tick != 'timer' and args.mode != 'realtime':
+        raise CommandError(f'--tick {args.tick} goes with --mode realtime')
     if args.record is None and (args.storage is not None or args.force):
         raise CommandError('--storage and --force go with --record BAG')
     if args.record is not None:
@@ -774,6 +777,16 @@ def build_parser(argv=None):
     run.add_argument('--trajectory-rate', type=bounded_float(0.1, 1e4, 'Hz'),
                      default=100.0, metavar='HZ',
                      help='pose_command rate without --sync [Hz] (default 100)')
+    run.add_argument('--compose', action='store_true',
+                     help='the plant and the controller in one process, linked in-process (in '
+                          'realtime every command is computed in the tick it answers)')
+    run.add_argument('--tick', choices=('timer', 'spin'), default='timer',
+                     help="the realtime plant's tick: an rclpy timer, or sleep-then-spin in its "
+                          'spin loop (default timer)')
+    run.add_argument('--realtime-priority', type=bounded_int(0, 99), default=0, metavar='P',
+                     help='SCHED_FIFO priority P for the plant and the controller, P - 10 for '
+                          'the other nodes (default 0: off; needs root or CAP_SYS_NICE, else '
+                          'each node says so and runs on)')
     run.add_argument('--param', action='append', type=_node_param, metavar='NODE:NAME:=VALUE',
                      help='extra parameter of one node (repeatable), e.g. '
                           'controller_node:kp_per_m2:=40.0')

@@ -69,8 +69,12 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None, com
     ticking = next((n for n in nodes if getattr(n, 'tick_period_s', None)), None)
     ticker = None
     gc_was = gc.isenabled()
+    stop = _ACTIVE_STOP
+    if stop is not None:
+        stop.quiet = True
     try:
-        while ctx.ok() and not (until is not None and until()):
+        while ctx.ok() and not (until is not None and until()) and \
+                not (stop is not None and stop.requested()):
             try:
                 if ticking is None or not ticking.ticking():
                     if ticker is not None:
@@ -108,6 +112,8 @@ def spin_node(node, executor='single', timeout_s=SPIN_TIMEOUT_S, until=None, com
                     raise
                 break
     finally:
+        if stop is not None:
+            stop.quiet = False
         if gc_was:
             gc.enable()
         for n in nodes:
@@ -168,6 +174,28 @@ def peek_parameter(node_name, name, default=None):
 _ACTIVE_STOP = None
 
 
+class interruptible:    # noqa: N801 -- used as a context manager, like contextlib's
+    """Blocking work inside a callback (the bridge's engage, its park): a SIGINT or SIGTERM
+    of :func:`run_node` raises ``KeyboardInterrupt`` here at once instead of waiting for the
+    work to end (see :class:`StopRequest`). A no-op outside :func:`run_node`.
+    """
+
+    def __enter__(self):
+        stop = _ACTIVE_STOP
+        if stop is not None:
+            stop.interruptible += 1
+            if stop.requested() and not stop.tearing_down:
+                stop.interruptible -= 1
+                raise KeyboardInterrupt
+        return self
+
+    def __exit__(self, *exc):
+        stop = _ACTIVE_STOP
+        if stop is not None:
+            stop.interruptible = max(0, stop.interruptible - 1)
+        return False
+
+
 class StopRequest:
     """SIGINT and SIGTERM of a node process, handled once (:func:`run_node`).
 
@@ -179,6 +207,12 @@ class StopRequest:
     SIGINT, does nothing) and raises ``KeyboardInterrupt`` once, unless the teardown has begun
     (then it only ignores the rest): a start-up, a blocking transition (the bridge's engage) or
     the spin loop ends at once, and the teardown runs to its end.
+
+    While :func:`spin_node` spins (``quiet``) the signal only marks the stop and the loop ends
+    at its next turn (at most its spin timeout, 0.1 s, later): a ``KeyboardInterrupt`` raised in
+    a callback made the EventsExecutor log a FATAL "Exception in 'timers' callback" with the
+    handler's frame on every Ctrl-C of a busy node. Blocking work inside a callback (the bridge's
+    engage and park) runs in :func:`interruptible`, where the signal raises as before.
     """
 
     SIGNALS = ('SIGINT', 'SIGTERM')
@@ -186,6 +220,8 @@ class StopRequest:
     def __init__(self):
         self.signum = None
         self.tearing_down = False
+        self.quiet = False              # in spin_node's loop: mark the stop, raise nothing
+        self.interruptible = 0          # blocking work inside a callback (interruptible())
         self._previous = {}
 
     def install(self):
@@ -203,7 +239,7 @@ class StopRequest:
             self.signum = signum
         for sig in self._previous:
             signal.signal(sig, signal.SIG_IGN)
-        if first and not self.tearing_down:
+        if first and not self.tearing_down and not (self.quiet and not self.interruptible):
             raise KeyboardInterrupt
 
     def requested(self):
