@@ -153,6 +153,9 @@ BAD_INPUTS = {
                            '--duration-s', 'abc'], "'abc'"),
     'trajectory leaves stroke': (['experiment', 'leg-dynamics', '--out', '{tmp}',
                                   '--duration-s', '0.5'], 'leg'),
+    'spin tick in lockstep': (['run', '--tick', 'spin', '--duration', '1'], '--tick spin'),
+    'priority out of range': (['run', '--realtime-priority', '100'], '100'),
+    'priority not a number': (['run', '--realtime-priority', 'high'], "'high'"),
 }
 
 
