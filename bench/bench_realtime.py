@@ -115,7 +115,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
-               monitor_priority=PRIORITY - 30, timeouts=None):
+               monitor_priority=0, timeouts=None):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the

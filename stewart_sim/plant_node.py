@@ -602,6 +602,10 @@ class PlantNode(Node):
 
 # == the bridge backend: a lifecycle node ===================================================
 
+#: Samples the bridge node queues for its publisher thread (a second at 1 kHz); beyond them the
+#: oldest is dropped and counted (``unpublished samples``).
+OUTBOX_SAMPLES = 1000
+
 #: Parameters of the bridge backend (besides the plant's ``backend``, ``mode``,
 #: ``command_timeout_s``, ``max_samples``, ``linger_s``, ``publish_clock``).
 BRIDGE_PARAMS = (
@@ -762,6 +766,17 @@ class BridgePlantNode(LifecycleNode):
         self._safety_thread = threading.Thread(target=self._spin_safety, name='bridge-safety',
                                                daemon=True)
         self._safety_thread.start()
+        # the samples are published from a thread of their own, never from the receive
+        # thread: a DDS write can block (measured: 335 ms for one leg_state with a slow reader
+        # in the graph), and the receive thread is the valve loop (the unit's watchdog tripped
+        # during the engage)
+        self._outbox = collections.deque(maxlen=OUTBOX_SAMPLES)
+        self._outbox_ready = threading.Event()
+        self._outbox_run = True
+        self.counts['unpublished samples'] = 0
+        self._outbox_thread = threading.Thread(target=self._publish_samples, name='bridge-pub',
+                                               daemon=True)
+        self._outbox_thread.start()
         # the receive thread must get the GIL within a fraction of a period, not after the
         # default 5 ms switch interval of a thread that computes
         sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
@@ -899,9 +914,11 @@ class BridgePlantNode(LifecycleNode):
     def destroy_node(self):
         """Valves disabled, the link closed, the helper stopped, the node destroyed."""
         self._close_host()
-        self._safety_run = False
-        if self._safety_thread.is_alive():
-            self._safety_thread.join(timeout=1.0)
+        self._safety_run = self._outbox_run = False
+        self._outbox_ready.set()
+        for thread in (self._safety_thread, self._outbox_thread):
+            if thread.is_alive():
+                thread.join(timeout=1.0)
         self._safety_exe.remove_node(self.safety)
         self._safety_exe.shutdown(timeout_sec=0.5)
         self.safety.destroy_node()
@@ -909,26 +926,40 @@ class BridgePlantNode(LifecycleNode):
 
     # -- data ------------------------------------------------------------------------------
     def _on_sample(self, sample):
-        """A sensor packet (receive thread): publish leg_state, joint_states (and /clock)."""
-        y = sample.leg_state
-        try:
-            self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
-            stamp = self.get_clock().now().nanoseconds
-            forces = leg_forces(self.platform, y, sample.supply)
-            self.pub_joint.publish(ros_io.joint_state_msg(y, forces, stamp, '',
-                                                          self._joint_msg))
-            if self.pub_clock is not None:
-                ros_io.ns_to_stamp(sample.stamp_ns, self._clock_msg.clock)
-                self.pub_clock.publish(self._clock_msg)
-        except RCLError:
-            if self.context.ok():
-                raise
-            return                               # shutting down: the context is gone
+        """A sensor packet (receive thread): queued for the publisher thread, never published
+        here (see ``_publish_samples``); the oldest queued sample goes if the queue is full.
+        """
+        if len(self._outbox) == self._outbox.maxlen:
+            self.counts['unpublished samples'] += 1
+        self._outbox.append((sample, self.get_clock().now().nanoseconds))
+        self._outbox_ready.set()
         self._tick_walls.append(sample.wall)
         max_samples = self.params['max_samples']
         host = self.host
         if max_samples and host is not None and host.counts['samples'] >= max_samples:
             self.done = True
+
+    def _publish_samples(self):
+        """The publisher thread: leg_state, joint_states (and /clock) of each queued sample."""
+        outbox = self._outbox
+        while self._outbox_run:
+            self._outbox_ready.wait(0.1)
+            self._outbox_ready.clear()
+            while outbox and self._outbox_run:
+                sample, stamp = outbox.popleft()
+                y = sample.leg_state
+                try:
+                    self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
+                    forces = leg_forces(self.platform, y, sample.supply)
+                    self.pub_joint.publish(ros_io.joint_state_msg(y, forces, stamp, '',
+                                                                  self._joint_msg))
+                    if self.pub_clock is not None:
+                        ros_io.ns_to_stamp(sample.stamp_ns, self._clock_msg.clock)
+                        self.pub_clock.publish(self._clock_msg)
+                except RCLError:
+                    if self.context.ok():
+                        raise
+                    return                           # shutting down: the context is gone
 
     def _on_setpoint(self, msg):
         try:
