@@ -218,6 +218,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
               PRIORITY - 5)
         while monitor.plant_diag.get('bridge state') != 'active':
             monitor.spin_for(0.1)
+            if monitor.plant_diag.get('bridge state') in ('safe', 'e-stop'):
+                raise RuntimeError('the safe state before the measurement began: '
+                                   f'{monitor.plant_diag.get("message", "")}')
             dead = [n for n, p in procs.items() if p.poll() is not None]
             if dead or time.monotonic() > end:
                 why = f'{dead[0]} exited: {tail(dead[0])}' if dead else \
