@@ -348,6 +348,7 @@ class PlantNode(Node):
         if self.sub_command is not None:
             self.destroy_subscription(self.sub_command)
             self.sub_command = None
+        self._command_topic = self.resolve_topic_name('valve_command')
         self._state_sinks.append(on_state)
         # a zero-period timer, reset per command (the EventsExecutor has no guard conditions)
         self._local_wake = self.create_timer(0.0, self._on_local_command,
@@ -373,7 +374,7 @@ class PlantNode(Node):
         """Publishers on ``valve_command`` (the in-process controller's included)."""
         if self.sub_command is not None:
             return self.sub_command.get_publisher_count()
-        return self.count_publishers(self.resolve_topic_name('valve_command'))
+        return self.count_publishers(self._command_topic)
 
     def _advance(self, u_k):
         """Apply the delayed command, step one period, publish the next sample (or finish)."""
