@@ -115,7 +115,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
-               monitor_priority=0, timeouts=None):
+               monitor_priority=0, timeouts=None, controller_params=()):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -132,6 +132,7 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     ``monitor_priority``: ``SCHED_FIFO`` of this process's threads once its monitor runs.
     ``timeouts``: ``(sensor, command, rig watchdog)`` [s] (default: the bridge's and the rig's
     own, 0.02, 0.05 and 0.1 s; the bridge tests use 0.1, 0.2 and 0.3 s).
+    ``controller_params``: more ``NAME:=VALUE`` of the controller (e.g. a lower gain).
     """
     import re
     import signal
@@ -195,7 +196,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
         spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base],
               PRIORITY - 20)
         spawn('controller_node', [py, '-m', 'stewart_control.controller_node', *base,
-                                  '-p', 'engage_time_s:=0.0'], PRIORITY - 10)
+                                  '-p', 'engage_time_s:=0.0',
+                                  *[a for p in controller_params for a in ('-p', p)]],
+              PRIORITY - 10)
         monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate')
         if monitor_priority:
             # a reader starved by the real-time processes stalled the bridge's publishing
