@@ -332,35 +332,45 @@ def _range_lengths(rng, data):
 
 # == kinematics_node: one setpoint per pose ===================================================
 
+def _kinematics_fuzz(rig, node, leg_state):
+    """The kinematics node's input publishers, its output recorders and the fuzzer of its
+    inputs: ``(pubs, setpoints, feed-forwards, estimates or None, diagnostics, Fuzz)``. With
+    ``leg_state`` its FK input and ``/clock`` are fuzzed too (and the estimates recorded).
+    """
+    pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', INPUT),
+            'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
+                                                   INPUT),
+            'pose_command_acceleration': rig.publisher(
+                AccelStamped, 'pose_command_acceleration', INPUT)}
+    if leg_state:
+        pubs['leg_state'] = rig.publisher(Float64MultiArray, 'leg_state', qos.LOOP)
+    pubs['/clock'] = rig.publisher(ClockMsg, '/clock', qos.CLOCK)
+    sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP, ros_io.read_leg_vector)
+    ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
+                     ros_io.read_feedforward)
+    est = rig.record(PoseStamped, 'platform_pose_estimate', qos.POSE) if leg_state else None
+    diags = rig.record(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
+    rig.wait_matched(*pubs.values(), node.pub_setpoint, node.pub_ff)
+    c = node.counts
+    counters = {
+        'pose_command': lambda: rejected(node, 'pose_command') + c['poses'],
+        'pose_command_velocity': lambda: rejected(node, 'pose_command_velocity') +
+        c['velocities'],
+        'pose_command_acceleration': lambda: rejected(node, 'pose_command_acceleration') +
+        c['accelerations']}
+    if leg_state:
+        counters['leg_state'] = lambda: rejected(node, 'leg_state') + c['fk solves']
+        counters['/clock'] = lambda: rejected(node, '/clock') + (
+            node.get_clock().now().nanoseconds == T0)
+    return pubs, sps, ffs, est, diags, Fuzz(rig, node, pubs, counters, AS_INPUT)
+
+
 def _kinematics_none(garbage, n_valid=40):
     rig = Rig()
     try:
         node = rig.add(KinematicsNode, use_sim_time=True, interpolation='none',
                        publish_feedforward=True, diagnostics_period_s=0.1)
-        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', INPUT),
-                'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
-                                                       INPUT),
-                'pose_command_acceleration': rig.publisher(
-                    AccelStamped, 'pose_command_acceleration', INPUT),
-                'leg_state': rig.publisher(Float64MultiArray, 'leg_state', qos.LOOP),
-                '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
-        sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP,
-                         ros_io.read_leg_vector)
-        ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
-                         ros_io.read_feedforward)
-        est = rig.record(PoseStamped, 'platform_pose_estimate', qos.POSE)
-        diags = rig.record(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
-        rig.wait_matched(*pubs.values(), node.pub_setpoint, node.pub_ff)
-        c = node.counts
-        fz = Fuzz(rig, node, pubs, {
-            'pose_command': lambda: rejected(node, 'pose_command') + c['poses'],
-            'pose_command_velocity': lambda: rejected(node, 'pose_command_velocity') +
-            c['velocities'],
-            'pose_command_acceleration': lambda: rejected(node, 'pose_command_acceleration') +
-            c['accelerations'],
-            'leg_state': lambda: rejected(node, 'leg_state') + c['fk solves'],
-            '/clock': lambda: rejected(node, '/clock') + (node.get_clock().now().nanoseconds
-                                                         == T0)}, AS_INPUT)
+        pubs, sps, ffs, est, diags, fz = _kinematics_fuzz(rig, node, leg_state=True)
         pubs['/clock'].publish(clock_msg(T0))
         assert rig.spin_until(lambda: node.get_clock().now().nanoseconds == T0)
         fz.sent['/clock'] = 0
@@ -439,25 +449,7 @@ def test_kinematics_playout_refuses_absurd_feedforward_rates(n_poses=8):
     try:
         node = rig.add(KinematicsNode, use_sim_time=True, publish_feedforward=True,
                        pose_wait_s=0.0, diagnostics_period_s=0.1)
-        pubs = {'pose_command': rig.publisher(PoseStamped, 'pose_command', INPUT),
-                'pose_command_velocity': rig.publisher(TwistStamped, 'pose_command_velocity',
-                                                       INPUT),
-                'pose_command_acceleration': rig.publisher(
-                    AccelStamped, 'pose_command_acceleration', INPUT),
-                '/clock': rig.publisher(ClockMsg, '/clock', qos.CLOCK)}
-        sps = rig.record(Float64MultiArray, 'leg_length_setpoint', qos.LOOP,
-                         ros_io.read_leg_vector)
-        ffs = rig.record(Float64MultiArray, 'leg_force_feedforward', qos.LOOP,
-                         ros_io.read_feedforward)
-        diags = rig.record(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
-        rig.wait_matched(*pubs.values(), node.pub_setpoint, node.pub_ff)
-        c = node.counts
-        fz = Fuzz(rig, node, pubs, {
-            'pose_command': lambda: rejected(node, 'pose_command') + c['poses'],
-            'pose_command_velocity': lambda: rejected(node, 'pose_command_velocity') +
-            c['velocities'],
-            'pose_command_acceleration': lambda: rejected(node, 'pose_command_acceleration') +
-            c['accelerations']}, AS_INPUT)
+        pubs, sps, ffs, _, diags, fz = _kinematics_fuzz(rig, node, leg_state=False)
         rng = random.Random(SEEDS['playout'])
         frame = node.frame_id
         pubs['/clock'].publish(clock_msg(T0))
