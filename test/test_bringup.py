@@ -120,19 +120,6 @@ def test_composed_process_takes_its_parameters_under_a_namespace_and_links_in_pr
     assert 0.0 < fig['command_abs_max'] <= 1.0
 
 
-def test_composed_lockstep_is_the_separate_processes_lockstep(tmp_path):
-    """Lockstep with ``sync`` is deterministic: the composed process (commands handed back in
-    the executor's next turn) gives the figures of the four separate processes, to the bit.
-    """
-    runs = [_composed_run(tmp_path / name, mode='lockstep', duration_s=0.5, sync=True,
-                          compose=compose).figures()
-            for name, compose in (('separate', False), ('composed', True))]
-    assert runs[0]['samples'] == runs[1]['samples'] == 500
-    assert runs[0]['commands'] == runs[1]['commands'] == 500
-    assert runs[1]['x_error_amplitude_m'] == runs[0]['x_error_amplitude_m'] > 0.0
-    assert runs[1]['leg_rms_error_m'] == runs[0]['leg_rms_error_m']
-
-
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
     ns = _namespace()

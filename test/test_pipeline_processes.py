@@ -94,6 +94,18 @@ def test_the_platform_follows_the_sine(runs, reference):
     assert np.all(swing > 0.5 * np.ptp(reference.setpoint, axis=0))
 
 
+def test_composed_plant_and_controller_equal_the_offline_loop(reference):
+    """The plant and the controller in one process, linked in-process (each command applied in
+    the executor's next turn): the same offline closed loop, bit for bit.
+    """
+    res = bringup.run(_config(compose=True), PLATFORM)
+    k_total = int(round(DURATION_S / PLATFORM.control.sample_period))
+    assert res.samples == res.commands == k_total
+    assert res.exit_codes and set(res.exit_codes.values()) == {0}
+    assert 'controller_node' not in res.exit_codes                # one process for both
+    assert np.array_equal(res.leg_state, reference.leg_state)
+
+
 def test_sync_every_10_equals_the_offline_loop_with_held_setpoints():
     """Poses at 100 Hz, the controller waiting on every 10th sample: still the offline closed
     loop bit for bit, with each grid sample's setpoint held for 10 samples.
