@@ -90,16 +90,6 @@ def test_realtime_mode_reports_the_plant_period_statistics():
     assert _no_node_left(ns)
 
 
-def _composed_run(tmp_path, **options):
-    from stewart_platform.app import bringup
-    from stewart_platform.preset import config_dir, load_preset
-    cfg = bringup.RunConfig(preset_file=str(config_dir() / 'ubc_1997.yaml'),
-                            namespace=_namespace(), log_dir=str(tmp_path), **options)
-    res = bringup.run(cfg, load_preset())
-    assert res.exit_codes and set(res.exit_codes.values()) == {0}, res.exit_codes
-    return res
-
-
 def test_composed_process_takes_its_parameters_under_a_namespace_and_links_in_process(
         tmp_path):
     """The plant and the controller in one process (``compose``) under the run's namespace: the
@@ -107,8 +97,15 @@ def test_composed_process_takes_its_parameters_under_a_namespace_and_links_in_pr
     lockstep with its defaults), and the in-process link answers every realtime tick, so no
     tick applies a held command.
     """
-    res = _composed_run(tmp_path, mode='realtime', duration_s=1.0, compose=True, tick='spin',
-                        extra_params={'controller_node': [('kp_per_m2', '20.0')]})
+    from pipeline_rig import run_config
+
+    from stewart_platform.app import bringup
+    from stewart_platform.preset import load_preset
+    res = bringup.run(run_config('composed', mode='realtime', duration_s=1.0, compose=True,
+                                 tick='spin', log_dir=str(tmp_path),
+                                 extra_params={'controller_node': [('kp_per_m2', '20.0')]}),
+                      load_preset())
+    assert res.exit_codes and set(res.exit_codes.values()) == {0}, res.exit_codes
     diag = res.plant_diag
     assert diag['mode'] == 'realtime' and int(diag['steps']) == 1000, diag
     assert int(float(diag['tick periods (run)'])) == 999          # ticked by the spin loop
