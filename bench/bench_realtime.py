@@ -100,22 +100,27 @@ def realtime_figures(fig, diag):
             'samples_seen': fig['samples']}
 
 
+def _failed(text):
+    """The figures of a case that failed: its reason, no numbers."""
+    return {'failed': text, 'ticks': 0, 'missed_fraction': float('nan'),
+            'held_fraction': float('nan'), 'p99_run_s': float('nan'),
+            'x_error_amplitude_m': float('nan')}
+
+
 def run_realtime(platform, preset_file, tag, duration, options):
     from stewart_platform.errors import StewartError
     try:
         fig, res = bench_ros.run_case(platform, preset_file, tag, mode='realtime',
                                       duration_s=duration, executor='events', **options)
     except StewartError as exc:                  # a case that failed is reported, not fatal
-        return {'failed': str(exc), 'ticks': 0, 'missed_fraction': float('nan'),
-                'held_fraction': float('nan'), 'p99_run_s': float('nan'),
-                'x_error_amplitude_m': float('nan'), 'exit_codes_ok': False}
+        return dict(_failed(str(exc)), exit_codes_ok=False)
     out = realtime_figures(fig, res.plant_diag)
     out['exit_codes_ok'] = fig['exit_codes_ok']
     return out
 
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
-               monitor_priority=0, timeouts=None, controller_params=()):
+               timeouts=None, controller_params=()):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -129,7 +134,6 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     from one second after the handover for ``duration_s``; the tick figures are the rig's (its
     ``--stats``: periods, missed deadlines, ticks without a new command while enabled).
     ``log_dir``: keep each process's output there (default: a temporary directory).
-    ``monitor_priority``: ``SCHED_FIFO`` of this process's threads once its monitor runs.
     ``timeouts``: ``(sensor, command, rig watchdog)`` [s] (default: the bridge's and the rig's
     own, 0.02, 0.05 and 0.1 s; the bridge tests use 0.1, 0.2 and 0.3 s).
     ``controller_params``: more ``NAME:=VALUE`` of the controller (e.g. a lower gain).
@@ -167,9 +171,17 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
         lines = (work / f'{name}.log').read_text(errors='replace').strip().splitlines()
         return lines[-1] if lines else ''
 
+    def running_until(deadline, why):
+        """Raise for a process that exited, or ``why()`` once past ``deadline``."""
+        dead = [n for n, p in procs.items() if p.poll() is not None]
+        if dead:
+            raise RuntimeError(f'{dead[0]} exited: {tail(dead[0])}')
+        if time.monotonic() > deadline:
+            raise RuntimeError(why())
+
     py = sys.executable
     monitor = None
-    out = {'failed': None}
+    failed = None
     try:
         rig_extra, plant_extra = [], []
         if timeouts:
@@ -200,20 +212,12 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   *[a for p in controller_params for a in ('-p', p)]],
               PRIORITY - 10)
         monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate')
-        if monitor_priority:
-            # a reader starved by the real-time processes stalled the bridge's publishing
-            # receive thread past the unit's watchdog (docs/measurements.md, real time)
-            from stewart_platform.realtime import set_realtime
-            set_realtime(monitor_priority, all_threads=True)
         # the engage after the others' start-up (imports, compilation, discovery: seconds of
         # both cores), as an operator activates a rig once its nodes run
         end = time.monotonic() + start_timeout_s
         while monitor.count('leg_state', False) < 2 or monitor.count('pose_command', True) < 1:
             monitor.spin_for(0.1)
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead or time.monotonic() > end:
-                raise RuntimeError(f'{dead[0]} exited: {tail(dead[0])}' if dead else
-                                   f'the nodes did not start within {start_timeout_s:g} s')
+            running_until(end, lambda: f'the nodes did not start within {start_timeout_s:g} s')
         spawn('plant_node', [py, '-m', 'stewart_sim.plant_node', *base,
                              '-p', 'backend:=bridge', '-p', f'unit_port:={port}',
                              '-p', 'autostart:=true',
@@ -224,17 +228,13 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             if monitor.plant_diag.get('bridge state') in ('safe', 'e-stop'):
                 raise RuntimeError('the safe state before the measurement began: '
                                    f'{monitor.plant_diag.get("message", "")}')
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead or time.monotonic() > end:
-                why = f'{dead[0]} exited: {tail(dead[0])}' if dead else \
-                    f'no handover within {start_timeout_s:g} s: ' \
-                    f'{monitor.plant_diag.get("message", "no plant diagnostics")}'
-                raise RuntimeError(why)
+            running_until(end, lambda: f'no handover within {start_timeout_s:g} s: '
+                          f'{monitor.plant_diag.get("message", "no plant diagnostics")}')
         t_handover = time.time()
         monitor.spin_for(duration_s + 1.0)
         diag = dict(monitor.plant_diag)
     except RuntimeError as exc:
-        out['failed'] = str(exc)
+        failed = str(exc)
         diag = {}
     finally:
         for name in ('trajectory_node', 'kinematics_node', 'controller_node', 'plant_node',
@@ -255,10 +255,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     except (OSError, ValueError):
         rig = {}
     tmp.cleanup()
-    if out['failed']:
-        return {**out, 'ticks': 0, 'missed_fraction': float('nan'),
-                'held_fraction': float('nan'), 'p99_run_s': float('nan'),
-                'x_error_amplitude_m': float('nan')}
+    if failed:
+        return _failed(failed)
     pose = np.array(monitor.pose, dtype=float).reshape(-1, 4)
     t = pose[:, 0] * 1e-9
     keep = (t >= t_handover + 1.0) & (t <= t_handover + 1.0 + duration_s)
