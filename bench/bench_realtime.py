@@ -120,23 +120,31 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
-               timeouts=None, controller_params=()):
+               timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
+               joint_states=True):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
     plant node with ``backend:=bridge`` and ``autostart:=true`` (engage: the ramp from the
-    rig's rest pose to home, then the bumpless handover), the controller (``engage_time_s 0``:
-    the bridge owns the engage), the kinematics node (its FK estimate of the measured lengths is
-    the pose: a bridge to hardware has no other) and the trajectory node (``time_origin:
-    zero`` on the wall clock, so the desired x at a stamp is the sine at that time); the plant
-    (started once the others listen) at ``PRIORITY - 5``, the controller at ``PRIORITY - 10``,
-    trajectory and kinematics at ``PRIORITY - 20``. Measured
+    rig's rest pose to home, then the bumpless handover), the controller (its default fade-in
+    ``engage_time_s``: a resume after a stale setpoint fades in, it does not jump), the
+    kinematics node (its FK estimate of the measured lengths is the pose: a bridge to hardware
+    has no other) and the trajectory node (``time_origin: zero`` on the wall clock, so the
+    desired x at a stamp is the sine at that time); the plant (started once the others listen)
+    at ``PRIORITY - 5``, the controller at ``PRIORITY - 10``, the kinematics and trajectory
+    nodes at ``PRIORITY - 20`` (the kinematics at ``PRIORITY - 10`` did worse: 1 of 2 tries
+    engaged). Measured
     from one second after the handover for ``duration_s``; the tick figures are the rig's (its
     ``--stats``: periods, missed deadlines, ticks without a new command while enabled).
     ``log_dir``: keep each process's output there (default: a temporary directory).
     ``timeouts``: ``(sensor, command, rig watchdog)`` [s] (default: the bridge's and the rig's
     own, 0.02, 0.05 and 0.1 s; the bridge tests use 0.1, 0.2 and 0.3 s).
     ``controller_params``: more ``NAME:=VALUE`` of the controller (e.g. a lower gain).
+    ``compose``: the bridge plant and the controller in one process
+    (:mod:`stewart_platform.app.bringup.composed`, linked in-process: each command computed
+    and sent in the bridge's receive thread) at ``PRIORITY - 5``, instead of two.
+    ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on every n-th
+    ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
     """
     import re
     import signal
@@ -187,8 +195,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
         if timeouts:
             sensor_s, command_s, watchdog_s = timeouts
             rig_extra = ['--watchdog', f'{watchdog_s:g}']
-            plant_extra = ['-p', f'sensor_timeout_s:={float(sensor_s)!r}',
-                           '-p', f'command_timeout_s:={float(command_s)!r}']
+            plant_extra = [f'sensor_timeout_s:={float(sensor_s)!r}',
+                           f'command_timeout_s:={float(command_s)!r}']
         spawn('rig', [py, '-m', 'stewart_platform.app.cli', 'rig', '--port', '0',
                       '--realtime-priority', str(PRIORITY), '--stats', str(work / 'rig.json'),
                       '--duration', f'{duration_s + start_timeout_s + 30.0:g}', *rig_extra], 0)
@@ -205,24 +213,41 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   '-p', 'amplitude:=0.05', '-p', 'frequency_hz:=1.0',
                                   '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
               PRIORITY - 20)
-        spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base],
+        spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base, '-p',
+                                  f'estimate_every_n:={int(estimate_every_n)}'],
               PRIORITY - 20)
-        spawn('controller_node', [py, '-m', 'stewart_control.controller_node', *base,
-                                  '-p', 'engage_time_s:=0.0',
-                                  *[a for p in controller_params for a in ('-p', p)]],
-              PRIORITY - 10)
-        monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate')
+        ctl_params = list(controller_params)
+        if not compose:
+            spawn('controller_node', [py, '-m', 'stewart_control.controller_node', *base,
+                                      *[a for p in ctl_params for a in ('-p', p)]],
+                  PRIORITY - 10)
+        # the pose and diagnostics only: three topics at 1 kHz into this ordinary-priority
+        # process starve under the real-time ones, and the kernel's fair server then runs it
+        # ahead of them (docs/realtime.md)
+        monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate', samples=False)
         # the engage after the others' start-up (imports, compilation, discovery: seconds of
         # both cores), as an operator activates a rig once its nodes run
         end = time.monotonic() + start_timeout_s
-        while monitor.count('leg_state', False) < 2 or monitor.count('pose_command', True) < 1:
+        readers = 1 if compose else 2          # kinematics (and the controller)
+        while monitor.count('leg_state', False) < readers or \
+                monitor.count('pose_command', True) < 1:
             monitor.spin_for(0.1)
             running_until(end, lambda: f'the nodes did not start within {start_timeout_s:g} s')
-        spawn('plant_node', [py, '-m', 'stewart_sim.plant_node', *base,
-                             '-p', 'backend:=bridge', '-p', f'unit_port:={port}',
-                             '-p', 'autostart:=true',
-                             '-p', f'realtime_priority:={PRIORITY - 5}', *plant_extra],
-              PRIORITY - 5)
+        plant_params = ['backend:=bridge', f'unit_port:={port}', 'autostart:=true',
+                        f'realtime_priority:={PRIORITY - 5}',
+                        f'publish_joint_states:={str(bool(joint_states)).lower()}', *plant_extra]
+        if compose:         # each node's parameters under its /** key (see composed_params_text)
+            text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
+                '    {}: {}\n'.format(*p.split(':=', 1)) for p in params)
+                for node, params in (('plant_node', plant_params),
+                                     ('controller_node', ctl_params)) if params)
+            (work / 'composed.yaml').write_text(text)
+            cmd = [py, '-m', 'stewart_platform.app.bringup.composed', *base, '--params-file',
+                   str(work / 'composed.yaml')]
+        else:
+            cmd = [py, '-m', 'stewart_sim.plant_node', *base,
+                   *[a for p in plant_params for a in ('-p', p)]]
+        spawn('plant_node', cmd, PRIORITY - 5)
         while monitor.plant_diag.get('bridge state') != 'active':
             monitor.spin_for(0.1)
             if monitor.plant_diag.get('bridge state') in ('safe', 'e-stop'):

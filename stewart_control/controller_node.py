@@ -70,8 +70,11 @@ Start::
         -p use_sim_time:=true -p sync_setpoints:=true
 """
 
+import array
 import collections
+import functools
 import sys
+import threading
 import time
 
 import numpy as np
@@ -150,6 +153,18 @@ GUARD_PARAMS = ('stroke_margin_m', 'max_setpoint_velocity_mps', 'max_setpoint_ac
                 'engage_time_s', 'engage_threshold_m', 'resume_gap_s')
 
 
+def _serialized(method):
+    """Run ``method`` under the node's lock: a composed bridge hands ``leg_state`` to the
+    controller from its receive thread while the executor delivers setpoints, timers and
+    parameter changes (uncontended otherwise: a fraction of a microsecond).
+    """
+    @functools.wraps(method)
+    def serialized(self, *args):
+        with self._lock:
+            return method(self, *args)
+    return serialized
+
+
 def _preset_kp(platform, law):
     ctl = platform.control
     return float(ctl.kp_p_only if law == 'p' else ctl.kp_pressure_feedback)
@@ -174,6 +189,7 @@ class ControllerNode(Node):
 
     def __init__(self, node_name='controller_node', **kwargs):
         super().__init__(node_name, **kwargs)
+        self._lock = threading.Lock()
         self.params = NodeParameters(self, PARAMS, _defaults, self._on_gains)
         prm = self.params
         self.platform = prm.platform
@@ -215,6 +231,7 @@ class ControllerNode(Node):
         self.sub_state = self.create_subscription(Float64MultiArray, 'leg_state',
                                                   self._on_leg_state, qos.LOOP)
         self._command_sinks = []            # composed: the plant in this process (link_plant)
+        self._publish_command = self.pub_command.publish
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.sync:
             self.create_timer(min(0.01, prm['sync_timeout_s'] / 4.0), self._on_sync_timer,
@@ -245,6 +262,7 @@ class ControllerNode(Node):
                             'allowed': f'[0, {self.kp_limit:.4g}] 1/m^2'}
                            if error is ParameterError else {}))
 
+    @_serialized
     def _on_gains(self, changed):
         if 'kp_per_m2' in changed:
             self._check_kp(changed['kp_per_m2'], ValueError)
@@ -265,12 +283,14 @@ class ControllerNode(Node):
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
 
+    @_serialized
     def _on_time_jump(self, jump):
         self.counts['time jumps'] += 1
         self.get_logger().warning('controller_node: the clock jumped back; the loop resumes '
                                   '(fade-in from the measured lengths)',
                                   throttle_duration_sec=1.0)
 
+    @_serialized
     def _on_setpoint(self, msg):
         try:
             sp = self.guard.check(ros_io.read_leg_vector(msg))
@@ -280,6 +300,7 @@ class ControllerNode(Node):
         self.counts['setpoints'] += 1
         self._answer_all(self.gate.on_setpoint(sp, self._now_ns()))
 
+    @_serialized
     def _on_feedforward(self, msg):
         try:
             ff = ros_io.read_feedforward(msg)
@@ -292,6 +313,7 @@ class ControllerNode(Node):
         self._answer_all(self.gate.on_feedforward(np.column_stack([p_ff, ldot]),
                                                   self._now_ns()))
 
+    @_serialized
     def _on_leg_state(self, msg):
         try:
             y = ros_io.read_leg_state(msg, allow_nonfinite=True)
@@ -301,6 +323,7 @@ class ControllerNode(Node):
         self.counts['samples'] += 1
         self._answer_all(self.gate.on_sample(y, time.monotonic()))
 
+    @_serialized
     def _on_sync_timer(self):
         due = self.gate.on_timer(time.monotonic())
         if due:
@@ -330,27 +353,40 @@ class ControllerNode(Node):
         self.command = u
         if np.any(self.law.fault):
             self.counts['faulted samples'] += 1
-        self.pub_command.publish(ros_io.leg_vector_msg(u, self._cmd_msg))
+        self._publish_command(ros_io.leg_vector_msg(u, self._cmd_msg))
         for sink in self._command_sinks:
             sink(self._cmd_msg)
 
-    def link_plant(self, take_command):
+    def link_plant(self, take_command, publish=None):
         """Answer a plant in this process directly (a composed process; the plant's
-        :meth:`~stewart_sim.plant_node.PlantNode.link_controller`): ``leg_state`` comes through
-        :meth:`take_leg_state` instead of the DDS subscription (dropped: a second copy of every
-        sample), and each ``valve_command`` also goes to ``take_command(msg)``. Both topics are
-        still published for the rest of the graph (monitors, a recorder).
+        ``link_controller``, :meth:`stewart_sim.plant_node.PlantNode.link_controller` or
+        :meth:`stewart_sim.plant_node.BridgePlantNode.link_controller`): ``leg_state`` comes
+        through :meth:`take_leg_state` instead of the DDS subscription (dropped: a second copy
+        of every sample), and each ``valve_command`` also goes to ``take_command(msg)``. Both
+        topics are still published for the rest of the graph (monitors, a recorder).
+
+        :param publish: optional ``publish(publisher, msg)`` that publishes ``valve_command``
+            later from another thread (the bridge's publisher thread: no DDS write in its valve
+            loop); the message is a copy. Default: published at once.
         """
         if self.sub_state is not None:
             self.destroy_subscription(self.sub_state)
             self.sub_state = None
         self._command_sinks.append(take_command)
+        if publish is not None:
+            pub = self.pub_command
+
+            def publish_later(msg):
+                publish(pub, Float64MultiArray(layout=msg.layout,
+                                               data=array.array('d', msg.data)))
+            self._publish_command = publish_later
 
     def take_leg_state(self, msg):
         """A ``leg_state`` message from the plant in this process (checked as from DDS)."""
         self._on_leg_state(msg)
 
     # -- diagnostics --------------------------------------------------------------------------
+    @_serialized
     def _publish_diag(self):
         level, text = ros_io.OK, 'tracking the setpoint'
         if self.counts['samples'] == 0:

@@ -72,7 +72,8 @@ the stroke ends (1e3 m/s: poses 1.4 m off), 1e308 makes its acceleration non-fin
 Forward kinematics, per ``leg_state`` (``estimate_pose``): Newton-Raphson warm-started from the
 previous converged estimate (:func:`stewart_platform.kinematics.forward_kinematics`); a
 converged estimate is published, stamped with the node's ROS time; iterations, residual,
-convergence and the Jacobian's condition number are on diagnostics.
+convergence and the Jacobian's condition number are on diagnostics. ``estimate_every_n`` = n
+solves it on every n-th ``leg_state`` only (the first, then every n-th accepted one).
 
 Start::
 
@@ -137,6 +138,9 @@ PARAMS = (
               description='extra mass at the platform centre of mass (feed-forward)'),
     Param('estimate_pose', 'bool', True, read_only=True,
               description='run forward kinematics on leg_state, publish platform_pose_estimate'),
+    Param('estimate_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+              description='forward kinematics on every n-th leg_state only (10: 100 Hz at a '
+                          '1 kHz plant; the CPU of a 1 kHz wall-clock loop)'),
     Param('fk_tol_m', 'float', FK_TOL, 'm', 0.0, 1e-3, low_open=True,
               description='forward kinematics tolerance on the leg-length residual'),
     Param('fk_max_iter', 'int', FK_MAX_ITER, '-', 1, 1000,
@@ -225,6 +229,7 @@ class KinematicsNode(Node):
         self.fk = None                  # last FKResult
         self.last_pose = self.home      # the last accepted pose (the feed-forward check)
         self.estimate = None            # last converged pose
+        self._states_seen = 0           # leg_state messages accepted (estimate_every_n)
         self.counts = collections.Counter()
         self.rejects = ros_io.RejectLog(self.get_logger())
         runtime.guard_clock(self, self.rejects)
@@ -572,10 +577,13 @@ class KinematicsNode(Node):
         self.measured = lengths
         if self.tick_source == 'leg_state':
             self._tick(self._now_ns())
-        if not self.params['estimate_pose']:
+        prm = self.params
+        if not prm['estimate_pose']:
+            return
+        self._states_seen += 1
+        if (self._states_seen - 1) % prm['estimate_every_n']:
             return
         guess = self.home if self.estimate is None else self.estimate
-        prm = self.params
         try:
             fk = forward_kinematics(self.geometry, lengths, guess=guess, tol=prm['fk_tol_m'],
                                     max_iter=prm['fk_max_iter'])

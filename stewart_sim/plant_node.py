@@ -105,7 +105,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rclpy._rclpy_pybind11 import RCLError
+from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -665,7 +665,8 @@ def _bridge_plant_params():
     (:class:`~stewart_sim.bridge.host.BridgeSettings`), so a run-time change would be accepted
     and never applied.
     """
-    keep = ('backend', 'mode', 'command_timeout_s', 'max_samples', 'linger_s', 'publish_clock')
+    keep = ('backend', 'mode', 'command_timeout_s', 'max_samples', 'linger_s', 'publish_clock',
+            'publish_joint_states')
     defaults = {'mode': 'realtime', 'publish_clock': False, 'command_timeout_s': 0.05}
     return tuple(dataclasses.replace(p, default=defaults[p.name],
                                      read_only=p.read_only or p.name == 'command_timeout_s')
@@ -745,11 +746,17 @@ class BridgePlantNode(LifecycleNode):
         self._joint_msg = ros_io.joint_state_msg(np.zeros((6, 3)), np.zeros(6), 0)
         self._clock_msg = ClockMsg()
         self.pub_state = self.create_publisher(Float64MultiArray, 'leg_state', qos.LOOP)
-        self.pub_joint = self.create_publisher(JointState, 'joint_states', qos.LOOP)
+        self.pub_joint = self.create_publisher(JointState, 'joint_states', qos.LOOP) \
+            if prm['publish_joint_states'] else None
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) \
             if prm['publish_clock'] else None
         self.sub_command = self.create_subscription(Float64MultiArray, 'valve_command',
                                                     self._on_command, qos.LOOP)
+        self._command_topic = self.resolve_topic_name('valve_command')
+        # the in-process link of a composed process (link_controller): each sample handed to
+        # the controller in the receive thread, its command taken back there
+        self._state_sinks = []
+        self._link_msg = ros_io.leg_state_msg(np.zeros((6, 3)))
         self.create_subscription(Float64MultiArray, 'leg_length_setpoint', self._on_setpoint,
                                  qos.LOOP)
         # the safety helper: e-stop and diagnostics on a thread of their own
@@ -772,6 +779,7 @@ class BridgePlantNode(LifecycleNode):
         # in the graph), and the receive thread is the valve loop (the unit's watchdog tripped
         # during the engage)
         self._outbox = collections.deque(maxlen=OUTBOX_SAMPLES)
+        self._later = collections.deque(maxlen=OUTBOX_SAMPLES)    # (publisher, msg)
         self._outbox_ready = threading.Event()
         self._outbox_run = True
         self.counts['unpublished samples'] = 0
@@ -806,7 +814,8 @@ class BridgePlantNode(LifecycleNode):
 
     def _watch_publishers(self):
         """More than one publisher on valve_command: refused, the safe state, said so."""
-        n = self.sub_command.get_publisher_count()
+        n = self.sub_command.get_publisher_count() if self.sub_command is not None else \
+            self.count_publishers(self._command_topic)
         if n > 1 and not self._foreign:
             self.counts['foreign publishers'] += 1
             self.get_logger().error(f'plant_node: {n} publishers on valve_command; commands '
@@ -925,38 +934,88 @@ class BridgePlantNode(LifecycleNode):
         self.safety.destroy_node()
         return super().destroy_node()
 
+    # -- the in-process link (composed) -------------------------------------------------------
+    def link_controller(self, on_state):
+        """Take commands from a controller in this process directly, not over DDS.
+
+        Each sensor sample goes to ``on_state(msg)`` (a ``leg_state`` message) in the receive
+        thread, right after the unit's packet: the controller computes its command there and
+        gives it back through the returned ``take_command(msg)``, which checks it as a DDS
+        ``valve_command`` and sends it to the unit at once, so the command of sample k leaves
+        before sample k + 1 arrives, with no process to wake and no DDS in between. The DDS
+        ``valve_command`` subscription is dropped (a second copy of every command); the
+        publishers on the topic are still watched: a foreign one refuses the commands and
+        gives the safe state as before. ``leg_state`` and ``joint_states`` are still published
+        for the graph (by the publisher thread; the controller's ``valve_command`` too, through
+        :meth:`publish_later`).
+
+        :returns: ``take_command(msg)``, for the controller.
+        """
+        if self.sub_command is not None:
+            self.destroy_subscription(self.sub_command)
+            self.sub_command = None
+        self._state_sinks.append(on_state)
+        return self._on_command
+
+    def publish_later(self, publisher, msg):
+        """Publish ``msg`` on ``publisher`` from the publisher thread (never in the receive
+        thread, which is the valve loop); the oldest waiting message goes if the queue is full
+        (counted in ``unpublished samples``).
+        """
+        if len(self._later) == self._later.maxlen:
+            self.counts['unpublished samples'] += 1
+        self._later.append((publisher, msg))
+        self._outbox_ready.set()
+
     # -- data ------------------------------------------------------------------------------
     def _on_sample(self, sample):
-        """A sensor packet (receive thread): queued for the publisher thread, never published
-        here (see ``_publish_samples``); the oldest queued sample goes if the queue is full.
+        """A sensor packet (receive thread): handed to a linked controller (its command sent
+        at once), queued for the publisher thread (never published here, see
+        ``_publish_samples``); the oldest queued sample goes if the queue is full.
         """
         if len(self._outbox) == self._outbox.maxlen:
             self.counts['unpublished samples'] += 1
         self._outbox.append((sample, self.get_clock().now().nanoseconds))
-        self._outbox_ready.set()
+        host = self.host
+        for sink in self._state_sinks:
+            try:
+                sink(ros_io.leg_state_msg(sample.leg_state, self._link_msg))
+            except Exception as exc:  # noqa: BLE001 - the valve loop outlives a controller bug
+                if host is not None:
+                    host.go_safe(f'the controller in this process failed: {exc!r}')
+        self._outbox_ready.set()        # after the command: the publisher waits for the GIL
         self._tick_walls.append(sample.wall)
         max_samples = self.params['max_samples']
-        host = self.host
         if max_samples and host is not None and host.counts['samples'] >= max_samples:
             self.done = True
 
     def _publish_samples(self):
-        """The publisher thread: leg_state, joint_states (and /clock) of each queued sample."""
-        outbox = self._outbox
+        """The publisher thread: leg_state, joint_states (and /clock) of each queued sample,
+        and the messages of :meth:`publish_later`.
+        """
+        outbox, later = self._outbox, self._later
         while self._outbox_run:
             self._outbox_ready.wait(0.1)
             self._outbox_ready.clear()
-            while outbox and self._outbox_run:
-                sample, stamp = outbox.popleft()
-                y = sample.leg_state
+            while (outbox or later) and self._outbox_run:
                 try:
+                    while later:
+                        publisher, msg = later.popleft()
+                        publisher.publish(msg)
+                    if not outbox:
+                        continue
+                    sample, stamp = outbox.popleft()
+                    y = sample.leg_state
                     self.pub_state.publish(ros_io.leg_state_msg(y, self._state_msg))
-                    forces = leg_forces(self.platform, y, sample.supply)
-                    self.pub_joint.publish(ros_io.joint_state_msg(y, forces, stamp, '',
-                                                                  self._joint_msg))
+                    if self.pub_joint is not None:
+                        forces = leg_forces(self.platform, y, sample.supply)
+                        self.pub_joint.publish(ros_io.joint_state_msg(y, forces, stamp, '',
+                                                                      self._joint_msg))
                     if self.pub_clock is not None:
                         ros_io.ns_to_stamp(sample.stamp_ns, self._clock_msg.clock)
                         self.pub_clock.publish(self._clock_msg)
+                except InvalidHandle:
+                    return      # shutting down: a publisher (the linked controller's) is gone
                 except RCLError:
                     if self.context.ok():
                         raise

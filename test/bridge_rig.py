@@ -19,6 +19,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -352,4 +353,22 @@ def controller(namespace, *params, priority=PLANT_PRIORITY):
            f'__ns:={namespace}', '-p', 'executor:=events', '-p', 'engage_time_s:=0.0']
     for p in params:
         cmd += ['-p', p]
+    return Proc(cmd, env=node_env(priority))
+
+
+def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
+             priority=PLANT_PRIORITY):
+    """Start the composed process (the bridge plant and the controller, linked in-process:
+    :mod:`stewart_platform.app.bringup.composed`) in ``namespace``; each node's parameters go
+    to a parameter file in ``params_dir`` under its ``/**/`` key, as ``stewart run`` writes it.
+    """
+    nodes = {'plant_node': ['backend: bridge', f'unit_port: {port}',
+                            'diagnostics_period_s: 0.1', *plant_params],
+             'controller_node': ['engage_time_s: 0.0', *controller_params]}
+    text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(f'    {p}\n' for p in params)
+                   for node, params in nodes.items())
+    path = Path(params_dir) / 'composed.yaml'
+    path.write_text(text)
+    cmd = [sys.executable, '-m', 'stewart_platform.app.bringup.composed', '--ros-args', '-r',
+           f'__ns:={namespace}', '-p', 'executor:=events', '--params-file', str(path)]
     return Proc(cmd, env=node_env(priority))

@@ -162,6 +162,62 @@ def test_lifecycle_engage_handover_timeout_estop_park_cleanup():
         print(rig.text()[-2000:])
 
 
+def test_composed_bridge_and_controller_are_linked_in_process(tmp_path):
+    """The bridge plant and the controller in one process: each command computed and sent in
+    the bridge's receive thread (no valve_command subscription), still published for the graph;
+    a foreign valve_command publisher still gives the safe state.
+    """
+    from std_msgs.msg import Float64MultiArray
+
+    from stewart_platform.ros import qos
+    rig, port = bridge_rig.rig('--rest-z', str(REST_Z), '--watchdog', str(WATCHDOG_S))
+    ns = bridge_rig.namespace()
+    proc = bridge_rig.composed(
+        ns, port, tmp_path, ('engage_speed_mps: 0.2', 'realtime_priority: 75',
+                             f'sensor_timeout_s: {SENSOR_TIMEOUT_S}',
+                             f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0'))
+    m = bridge_rig.Manager(ns)
+    seen = []
+    m.node.create_subscription(Float64MultiArray, 'valve_command', seen.append, qos.LOOP)
+    try:
+        assert m.transition('configure', timeout=120.0)[0]
+        ok, _ = m.transition('activate')
+        assert ok and m.lifecycle_state() == 'active'
+        # the controller answers every sample through the link, ignored until the handover;
+        # nobody in the plant's process subscribes valve_command, one publisher (the linked
+        # controller) is on it, and its commands reach the graph
+        assert m.wait_diag(lambda lv, msg, v: int(v.get('ignored commands', 0)) > 100, 30.0), \
+            m.last_diag()
+        assert m.node.count_publishers(f'{ns}/valve_command') == 1
+        assert m.spin_until(lambda: len(seen) > 50, 30.0)
+        subs = m.node.get_subscriptions_info_by_topic(f'{ns}/valve_command')
+        assert [s.node_name for s in subs] == ['manager']
+        for _ in range(30):
+            m.setpoint(HOME_L)
+            m.spin(0.02)
+        assert m.wait_diag(lambda lv, msg, v: v.get('bridge state') == 'active', 5.0), \
+            m.last_diag()[1]
+        before = int(m.last_diag()[2]['external commands'])
+        for _ in range(25):
+            m.setpoint(HOME_L)
+            m.spin(0.02)
+        values = m.last_diag()[2]
+        assert int(values['external commands']) - before > 200      # about 500 in 0.5 s
+        assert int(values['commands']) >= int(values['external commands'])
+        assert np.max(np.abs(_lengths(m) - HOME_L)) < 5e-3
+        # a second publisher on valve_command: refused, the safe state at once
+        m.command(np.zeros(6))
+        assert m.wait_diag(lambda lv, msg, v: lv == bridge_rig.ERROR and
+                           'publishers on valve_command' in msg, 10.0), m.last_diag()[1]
+        rig.wait_line(r': disabled$')
+        assert proc.stop() == 0
+    finally:
+        m.close()
+        proc.stop()
+        rig.stop()
+        print(proc.text()[-4000:])
+
+
 def test_a_unit_that_does_not_answer_is_one_clear_error_at_configure():
     import socket
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

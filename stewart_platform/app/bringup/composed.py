@@ -40,7 +40,7 @@ def main(args=None):
     from stewart_control.controller_node import ControllerNode
     from stewart_platform.ros import runtime
     from stewart_sim import plant_node
-    return runtime.run_node(plant_node.PlantNode, 'plant_controller', args,
+    return runtime.run_node(plant_node.make_plant_node, 'plant_controller', args,
                             until=plant_node.finished, companions=(ControllerNode,),
                             setup=link)
 
@@ -48,7 +48,8 @@ def main(args=None):
 def link(nodes):
     """Link the plant and the controller of ``nodes`` (``[plant, controller]``) in-process."""
     plant, controller = nodes
-    controller.link_plant(plant.link_controller(controller.take_leg_state))
+    controller.link_plant(plant.link_controller(controller.take_leg_state),
+                          publish=getattr(plant, 'publish_later', None))
 
 
 if __name__ == '__main__':

@@ -18,13 +18,17 @@ class Monitor:
     :param pose_topic: the pose recorded (``platform_pose``: the simulator's true pose;
         ``platform_pose_estimate``: the kinematics node's FK of the measured lengths, all a
         bridge to hardware has).
+    :param samples: record ``leg_state``, ``joint_states`` and ``valve_command`` (``False``: the
+        pose and diagnostics only; three topics at the loop rate are a steady load for an
+        ordinary-priority process, see docs/realtime.md).
 
     ``leg_state``, ``joint_states`` (its stamped companion: the sample times) and
     ``valve_command`` are kept as the bytes on the wire (``raw=True`` subscriptions) and decoded
     after the run: the monitor costs the loop little CPU.
     """
 
-    def __init__(self, namespace='', executor='events', raw=False, pose_topic='platform_pose'):
+    def __init__(self, namespace='', executor='events', raw=False, pose_topic='platform_pose',
+                 samples=True):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -58,13 +62,14 @@ class Monitor:
         node = self.node
         # a deep reader history: the monitor is not paced by the loop and may lag behind it
         deep = qos.DEEP_READER
-        node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
-                                 raw=True)
-        node.create_subscription(JointState, 'joint_states', self.joint_states.append, deep,
-                                 raw=True)
+        if samples:
+            node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
+                                     raw=True)
+            node.create_subscription(JointState, 'joint_states', self.joint_states.append,
+                                     deep, raw=True)
+            node.create_subscription(Float64MultiArray, 'valve_command',
+                                     self.valve_command.append, deep, raw=True)
         node.create_subscription(PoseStamped, pose_topic, self._on_pose, deep)
-        node.create_subscription(Float64MultiArray, 'valve_command',
-                                 self.valve_command.append, deep, raw=True)
         node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.DIAGNOSTICS)
 
     def topic(self, name):
