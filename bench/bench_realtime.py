@@ -381,6 +381,11 @@ def main(argv=None):
     r = run_bridge(platform, preset_file, f'{tag}_br', final_s)
     out['bridge'] = r
     row('bridge + rig', r)
+    # the best variant of docs/measurements.md: composed, the FK estimate at 100 Hz
+    r = run_bridge(platform, preset_file, f'{tag}_brc', final_s, compose=True,
+                   estimate_every_n=10)
+    out['bridge composed'] = r
+    row('bridge + rig, composed', r)
     if r.get('round_trip'):
         print('  bridge round trip: ' + ', '.join(f'{k} {v}' for k, v in r['round_trip'].items()))
 
