@@ -121,7 +121,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
                timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
-               joint_states=True):
+               joint_states=True, compose_kinematics=False):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -143,8 +143,10 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     ``compose``: the bridge plant and the controller in one process
     (:mod:`stewart_platform.app.bringup.composed`, linked in-process: each command computed
     and sent in the bridge's receive thread) at ``PRIORITY - 5``, instead of two.
-    ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on every n-th
-    ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
+    ``compose_kinematics`` (with ``compose``): the kinematics node in that process too
+    (``--kinematics``: its setpoint tick and FK estimate in the receive thread, before the
+    controller). ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on
+    every n-th ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
     """
     import re
     import signal
@@ -213,9 +215,12 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   '-p', 'amplitude:=0.05', '-p', 'frequency_hz:=1.0',
                                   '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
               PRIORITY - 20)
-        spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base, '-p',
-                                  f'estimate_every_n:={int(estimate_every_n)}'],
-              PRIORITY - 20)
+        kin_params = [f'estimate_every_n:={int(estimate_every_n)}']
+        compose_kinematics = compose and compose_kinematics
+        if not compose_kinematics:
+            spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base,
+                                      *[a for p in kin_params for a in ('-p', p)]],
+                  PRIORITY - 20)
         ctl_params = list(controller_params)
         if not compose:
             spawn('controller_node', [py, '-m', 'stewart_control.controller_node', *base,
@@ -223,12 +228,12 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                   PRIORITY - 10)
         # the pose and diagnostics only: three topics at 1 kHz into this ordinary-priority
         # process starve under the real-time ones, and the kernel's fair server then runs it
-        # ahead of them (docs/realtime.md)
+        # ahead of them (docs/bridge.md, real-time levers)
         monitor = Monitor(tag, 'events', pose_topic='platform_pose_estimate', samples=False)
         # the engage after the others' start-up (imports, compilation, discovery: seconds of
         # both cores), as an operator activates a rig once its nodes run
         end = time.monotonic() + start_timeout_s
-        readers = 1 if compose else 2          # kinematics (and the controller)
+        readers = (0 if compose_kinematics else 1) + (0 if compose else 1)  # kinematics, ctl
         while monitor.count('leg_state', False) < readers or \
                 monitor.count('pose_command', True) < 1:
             monitor.spin_for(0.1)
@@ -240,9 +245,11 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
                 '    {}: {}\n'.format(*p.split(':=', 1)) for p in params)
                 for node, params in (('plant_node', plant_params),
-                                     ('controller_node', ctl_params)) if params)
+                                     ('controller_node', ctl_params),
+                                     ('kinematics_node', kin_params)) if params)
             (work / 'composed.yaml').write_text(text)
-            cmd = [py, '-m', 'stewart_platform.app.bringup.composed', *base, '--params-file',
+            cmd = [py, '-m', 'stewart_platform.app.bringup.composed',
+                   *(['--kinematics'] if compose_kinematics else []), *base, '--params-file',
                    str(work / 'composed.yaml')]
         else:
             cmd = [py, '-m', 'stewart_sim.plant_node', *base,

@@ -72,7 +72,6 @@ Start::
 
 import array
 import collections
-import functools
 import sys
 import threading
 import time
@@ -153,18 +152,6 @@ GUARD_PARAMS = ('stroke_margin_m', 'max_setpoint_velocity_mps', 'max_setpoint_ac
                 'engage_time_s', 'engage_threshold_m', 'resume_gap_s')
 
 
-def _serialized(method):
-    """Run ``method`` under the node's lock: a composed bridge hands ``leg_state`` to the
-    controller from its receive thread while the executor delivers setpoints, timers and
-    parameter changes (uncontended otherwise: a fraction of a microsecond).
-    """
-    @functools.wraps(method)
-    def serialized(self, *args):
-        with self._lock:
-            return method(self, *args)
-    return serialized
-
-
 def _preset_kp(platform, law):
     ctl = platform.control
     return float(ctl.kp_p_only if law == 'p' else ctl.kp_pressure_feedback)
@@ -224,8 +211,8 @@ class ControllerNode(Node):
 
         self.pub_command = self.create_publisher(Float64MultiArray, 'valve_command', qos.LOOP)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.DIAGNOSTICS)
-        self.create_subscription(Float64MultiArray, 'leg_length_setpoint', self._on_setpoint,
-                                 qos.LOOP)
+        self.sub_setpoint = self.create_subscription(Float64MultiArray, 'leg_length_setpoint',
+                                                     self._on_setpoint, qos.LOOP)
         self.create_subscription(Float64MultiArray, 'leg_force_feedforward',
                                  self._on_feedforward, qos.LOOP)
         self.sub_state = self.create_subscription(Float64MultiArray, 'leg_state',
@@ -262,7 +249,7 @@ class ControllerNode(Node):
                             'allowed': f'[0, {self.kp_limit:.4g}] 1/m^2'}
                            if error is ParameterError else {}))
 
-    @_serialized
+    @runtime.serialized
     def _on_gains(self, changed):
         if 'kp_per_m2' in changed:
             self._check_kp(changed['kp_per_m2'], ValueError)
@@ -283,14 +270,14 @@ class ControllerNode(Node):
     def _now_ns(self):
         return self.get_clock().now().nanoseconds
 
-    @_serialized
+    @runtime.serialized
     def _on_time_jump(self, jump):
         self.counts['time jumps'] += 1
         self.get_logger().warning('controller_node: the clock jumped back; the loop resumes '
                                   '(fade-in from the measured lengths)',
                                   throttle_duration_sec=1.0)
 
-    @_serialized
+    @runtime.serialized
     def _on_setpoint(self, msg):
         try:
             sp = self.guard.check(ros_io.read_leg_vector(msg))
@@ -300,7 +287,7 @@ class ControllerNode(Node):
         self.counts['setpoints'] += 1
         self._answer_all(self.gate.on_setpoint(sp, self._now_ns()))
 
-    @_serialized
+    @runtime.serialized
     def _on_feedforward(self, msg):
         try:
             ff = ros_io.read_feedforward(msg)
@@ -313,7 +300,7 @@ class ControllerNode(Node):
         self._answer_all(self.gate.on_feedforward(np.column_stack([p_ff, ldot]),
                                                   self._now_ns()))
 
-    @_serialized
+    @runtime.serialized
     def _on_leg_state(self, msg):
         try:
             y = ros_io.read_leg_state(msg, allow_nonfinite=True)
@@ -323,7 +310,7 @@ class ControllerNode(Node):
         self.counts['samples'] += 1
         self._answer_all(self.gate.on_sample(y, time.monotonic()))
 
-    @_serialized
+    @runtime.serialized
     def _on_sync_timer(self):
         due = self.gate.on_timer(time.monotonic())
         if due:
@@ -381,12 +368,28 @@ class ControllerNode(Node):
                                                data=array.array('d', msg.data)))
             self._publish_command = publish_later
 
+    def link_kinematics(self):
+        """Take setpoints from a kinematics node in this process directly (a composed process;
+        :meth:`stewart_control.kinematics_node.KinematicsNode.link_setpoints`): the DDS
+        ``leg_length_setpoint`` subscription is dropped (a second copy of every setpoint).
+
+        :returns: ``take_setpoint(msg)``, for the kinematics node.
+        """
+        if self.sub_setpoint is not None:
+            self.destroy_subscription(self.sub_setpoint)
+            self.sub_setpoint = None
+        return self.take_setpoint
+
+    def take_setpoint(self, msg):
+        """A ``leg_length_setpoint`` message from the kinematics node in this process."""
+        self._on_setpoint(msg)
+
     def take_leg_state(self, msg):
         """A ``leg_state`` message from the plant in this process (checked as from DDS)."""
         self._on_leg_state(msg)
 
     # -- diagnostics --------------------------------------------------------------------------
-    @_serialized
+    @runtime.serialized
     def _publish_diag(self):
         level, text = ros_io.OK, 'tracking the setpoint'
         if self.counts['samples'] == 0:

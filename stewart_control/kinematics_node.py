@@ -82,6 +82,7 @@ Start::
 
 import collections
 import sys
+import threading
 import time
 
 import numpy as np
@@ -192,6 +193,7 @@ class KinematicsNode(Node):
 
     def __init__(self, node_name='kinematics_node', **kwargs):
         super().__init__(node_name, **kwargs)
+        self._lock = threading.Lock()
         self.params = NodeParameters(self, PARAMS)
         prm = self.params
         self.platform = prm.platform
@@ -237,6 +239,10 @@ class KinematicsNode(Node):
         self._sp_msg = ros_io.leg_vector_msg(np.zeros(6))
         self._ff_msg = ros_io.feedforward_msg(np.zeros(6), np.zeros(6))
         self._est_msg = PoseStamped()
+        # the in-process link of a composed process (link_plant, link_setpoints)
+        self._setpoint_sinks = []
+        self._publish_later = None
+        self.sub_state = None
         self._warm_up()
 
         self.pub_setpoint = self.create_publisher(Float64MultiArray, 'leg_length_setpoint',
@@ -262,8 +268,8 @@ class KinematicsNode(Node):
         if self.per_tick:
             self.tick_source = '/clock' if self.sim_time else 'leg_state'
         if prm['estimate_pose'] or self.tick_source == 'leg_state':
-            self.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state,
-                                     qos.LOOP)
+            self.sub_state = self.create_subscription(Float64MultiArray, 'leg_state',
+                                                      self._on_leg_state, qos.LOOP)
         if self.tick_source == '/clock':
             self.create_subscription(ClockMsg, '/clock', self._on_clock, qos.CLOCK)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -288,6 +294,7 @@ class KinematicsNode(Node):
         return self.get_clock().now().nanoseconds
 
     # -- time ----------------------------------------------------------------------------------
+    @runtime.serialized
     def _on_time_jump(self, jump):
         if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED,
                                  ClockChange.ROS_TIME_DEACTIVATED) or \
@@ -346,11 +353,51 @@ class KinematicsNode(Node):
         return np.column_stack([force, ldot])
 
     def _publish_setpoint(self, setpoint):
+        later = self._publish_later is not None      # a fresh message each: it is queued
         if self.pub_ff is not None and self.force_ff is not None:
-            self.pub_ff.publish(ros_io.feedforward_msg(self.force_ff[:, 0], self.force_ff[:, 1],
-                                                       self._ff_msg))
+            self._publish(self.pub_ff, ros_io.feedforward_msg(
+                self.force_ff[:, 0], self.force_ff[:, 1], None if later else self._ff_msg))
         self.setpoint = setpoint
-        self.pub_setpoint.publish(ros_io.leg_vector_msg(setpoint, self._sp_msg))
+        msg = ros_io.leg_vector_msg(setpoint, None if later else self._sp_msg)
+        self._publish(self.pub_setpoint, msg)
+        for sink in self._setpoint_sinks:       # composed: the controller, the bridge
+            sink(msg)
+
+    def _publish(self, publisher, msg):
+        """Publish at once, or through a composed plant's publisher thread (link_plant)."""
+        if self._publish_later is None:
+            publisher.publish(msg)
+        else:
+            self._publish_later(publisher, msg)
+
+    # -- the in-process link (composed) -------------------------------------------------------
+    def link_plant(self, publish=None):
+        """Take ``leg_state`` from a plant in this process directly (a composed process): the
+        plant hands each sample to :meth:`take_leg_state` (in its own thread: the bridge's
+        receive thread), before the controller, so the setpoint of a tick is there when the
+        controller answers that tick's sample. The DDS ``leg_state`` subscription is dropped.
+
+        :param publish: optional ``publish(publisher, msg)`` that publishes this node's topics
+            later from another thread (the bridge's publisher thread: no DDS write in the valve
+            loop). Default: published at once.
+        :returns: ``take_leg_state(msg)`` (``None`` when this node reads no ``leg_state``).
+        """
+        self._publish_later = publish
+        if self.sub_state is None:
+            return None
+        self.destroy_subscription(self.sub_state)
+        self.sub_state = None
+        return self.take_leg_state
+
+    def link_setpoints(self, take_setpoint):
+        """Hand each ``leg_length_setpoint`` to ``take_setpoint(msg)`` too (a controller or a
+        bridge in this process), in the thread that computed it; still published for the graph.
+        """
+        self._setpoint_sinks.append(take_setpoint)
+
+    def take_leg_state(self, msg):
+        """A ``leg_state`` message from the plant in this process (checked as from DDS)."""
+        self._on_leg_state(msg)
 
     def _hold(self):
         """'none': republish the last valid setpoint (and feed-forward) after a rejected pose."""
@@ -364,6 +411,7 @@ class KinematicsNode(Node):
         if not self.per_tick:
             self._hold()
 
+    @runtime.serialized
     def _on_pose(self, msg):
         prm = self.params
         try:
@@ -429,6 +477,7 @@ class KinematicsNode(Node):
             raise ros_io.MessageError(f'{what} gives a leg {what} of {worst:.6g} {unit}, above '
                                       f'{name} = {limit:g} {unit}', 'range')
 
+    @runtime.serialized
     def _on_velocity(self, msg):
         try:
             twist, stamp_ns = ros_io.read_twist(msg, self.frame_id)
@@ -452,6 +501,7 @@ class KinematicsNode(Node):
         while len(self._rates) > 64:
             self._rates.pop(next(iter(self._rates)))
 
+    @runtime.serialized
     def _on_acceleration(self, msg):
         try:
             accel, stamp_ns = ros_io.read_accel(msg, self.frame_id)
@@ -466,6 +516,7 @@ class KinematicsNode(Node):
                 self._accels.pop(next(iter(self._accels)))
 
     # -- the control ticks ---------------------------------------------------------------------
+    @runtime.serialized
     def _on_clock(self, msg):
         try:
             t_ns = ros_io.read_clock(msg)
@@ -518,6 +569,7 @@ class KinematicsNode(Node):
             return self.sub_pose.get_publisher_count() > 0 and not self._gave_up
         return not self._gave_up
 
+    @runtime.serialized
     def _on_wait_timer(self):
         if self.pending is None:
             self._wait_timer.cancel()
@@ -564,6 +616,7 @@ class KinematicsNode(Node):
         self._publish_setpoint(setpoint)
 
     # -- forward kinematics -------------------------------------------------------------------
+    @runtime.serialized
     def _on_leg_state(self, msg):
         try:
             y = ros_io.read_leg_state(msg, allow_nonfinite=True)
@@ -596,8 +649,9 @@ class KinematicsNode(Node):
             self.counts['fk failures'] += 1
             return
         self.estimate = np.array(fk.pose)
-        self.pub_estimate.publish(ros_io.pose_msg(
-            self.estimate, self._now_ns(), self.frame_id, self._est_msg))
+        self._publish(self.pub_estimate, ros_io.pose_msg(
+            self.estimate, self._now_ns(), self.frame_id,
+            None if self._publish_later is not None else self._est_msg))
 
     # -- diagnostics --------------------------------------------------------------------------
     def _input_values(self):
@@ -622,6 +676,7 @@ class KinematicsNode(Node):
                 values[key] = self.counts[key]
         return values
 
+    @runtime.serialized
     def _publish_diag(self):
         self._update_stream()
         name = self.get_name()

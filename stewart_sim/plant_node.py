@@ -349,12 +349,18 @@ class PlantNode(Node):
             self.destroy_subscription(self.sub_command)
             self.sub_command = None
         self._command_topic = self.resolve_topic_name('valve_command')
-        self._state_sinks.append(on_state)
+        self.link_state(on_state)
         # a zero-period timer, reset per command (the EventsExecutor has no guard conditions)
         self._local_wake = self.create_timer(0.0, self._on_local_command,
                                              clock=Clock(clock_type=ClockType.STEADY_TIME),
                                              autostart=False)
         return self._take_local_command
+
+    def link_state(self, on_state):
+        """Hand each published ``leg_state`` to ``on_state(msg)`` too, in the tick's thread and
+        in the order linked (a kinematics node in this process before the controller).
+        """
+        self._state_sinks.append(on_state)
 
     def _take_local_command(self, msg):
         if self.mode == 'realtime':
@@ -757,8 +763,8 @@ class BridgePlantNode(LifecycleNode):
         # the controller in the receive thread, its command taken back there
         self._state_sinks = []
         self._link_msg = ros_io.leg_state_msg(np.zeros((6, 3)))
-        self.create_subscription(Float64MultiArray, 'leg_length_setpoint', self._on_setpoint,
-                                 qos.LOOP)
+        self.sub_setpoint = self.create_subscription(Float64MultiArray, 'leg_length_setpoint',
+                                                     self._on_setpoint, qos.LOOP)
         # the safety helper: e-stop and diagnostics on a thread of their own
         self.safety = Node(f'{self.get_name()}_safety', namespace=self.get_namespace(),
                            context=self.context, start_parameter_services=False)
@@ -954,8 +960,26 @@ class BridgePlantNode(LifecycleNode):
         if self.sub_command is not None:
             self.destroy_subscription(self.sub_command)
             self.sub_command = None
-        self._state_sinks.append(on_state)
+        self.link_state(on_state)
         return self._on_command
+
+    def link_state(self, on_state):
+        """Hand each sample to ``on_state(msg)`` (a ``leg_state`` message) in the receive
+        thread too, in the order linked (a kinematics node in this process before the
+        controller).
+        """
+        self._state_sinks.append(on_state)
+
+    def link_kinematics(self):
+        """Take setpoints (for the handover) from a kinematics node in this process directly:
+        the DDS ``leg_length_setpoint`` subscription is dropped.
+
+        :returns: ``take_setpoint(msg)``, for the kinematics node.
+        """
+        if self.sub_setpoint is not None:
+            self.destroy_subscription(self.sub_setpoint)
+            self.sub_setpoint = None
+        return self._on_setpoint
 
     def publish_later(self, publisher, msg):
         """Publish ``msg`` on ``publisher`` from the publisher thread (never in the receive

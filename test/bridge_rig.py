@@ -357,10 +357,11 @@ def controller(namespace, *params, priority=PLANT_PRIORITY):
 
 
 def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
-             priority=PLANT_PRIORITY):
+             kinematics=False, priority=PLANT_PRIORITY):
     """Start the composed process (the bridge plant and the controller, linked in-process:
-    :mod:`stewart_platform.app.bringup.composed`) in ``namespace``; each node's parameters go
-    to a parameter file in ``params_dir`` under its ``/**/`` key, as ``stewart run`` writes it.
+    :mod:`stewart_platform.app.bringup.composed`; ``kinematics``: the kinematics node too) in
+    ``namespace``; each node's parameters go to a parameter file in ``params_dir`` under its
+    ``/**/`` key, as ``stewart run`` writes it.
     """
     nodes = {'plant_node': ['backend: bridge', f'unit_port: {port}',
                             'diagnostics_period_s: 0.1', *plant_params],
@@ -369,6 +370,7 @@ def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
                    for node, params in nodes.items())
     path = Path(params_dir) / 'composed.yaml'
     path.write_text(text)
-    cmd = [sys.executable, '-m', 'stewart_platform.app.bringup.composed', '--ros-args', '-r',
+    cmd = [sys.executable, '-m', 'stewart_platform.app.bringup.composed',
+           *(['--kinematics'] if kinematics else []), '--ros-args', '-r',
            f'__ns:={namespace}', '-p', 'executor:=events', '--params-file', str(path)]
     return Proc(cmd, env=node_env(priority))

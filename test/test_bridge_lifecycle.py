@@ -162,49 +162,73 @@ def test_lifecycle_engage_handover_timeout_estop_park_cleanup():
         print(rig.text()[-2000:])
 
 
-def test_composed_bridge_and_controller_are_linked_in_process(tmp_path):
-    """The bridge plant and the controller in one process: each command computed and sent in
-    the bridge's receive thread (no valve_command subscription), still published for the graph;
-    a foreign valve_command publisher still gives the safe state.
+@pytest.mark.parametrize('kinematics', [False, True], ids=['controller', 'and-kinematics'])
+def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
+    """The bridge plant and the controller (and the kinematics node) in one process: each
+    command computed and sent in the bridge's receive thread (no valve_command subscription;
+    with the kinematics node no leg_state or leg_length_setpoint subscription either: its
+    setpoint of each sample goes straight to the controller and to the bridge's handover), every
+    topic still published for the graph; a foreign valve_command publisher still gives the safe
+    state.
     """
+    from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import Float64MultiArray
 
+    from stewart_platform.ros import messages as ros_io
     from stewart_platform.ros import qos
     rig, port = bridge_rig.rig('--rest-z', str(REST_Z), '--watchdog', str(WATCHDOG_S))
     ns = bridge_rig.namespace()
     proc = bridge_rig.composed(
         ns, port, tmp_path, ('engage_speed_mps: 0.2', 'realtime_priority: 75',
                              f'sensor_timeout_s: {SENSOR_TIMEOUT_S}',
-                             f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0'))
+                             f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0'),
+        kinematics=kinematics)
     m = bridge_rig.Manager(ns)
-    seen = []
-    m.node.create_subscription(Float64MultiArray, 'valve_command', seen.append, qos.LOOP)
+    commands, setpoints = [], []
+    m.node.create_subscription(Float64MultiArray, 'valve_command', commands.append, qos.LOOP)
+    m.node.create_subscription(Float64MultiArray, 'leg_length_setpoint', setpoints.append,
+                               qos.LOOP)
+    pub_pose = m.node.create_publisher(PoseStamped, 'pose_command', qos.POSE)
+
+    def feed(n):
+        """``n`` turns of 20 ms: the home pose (stamped now) or the home lengths."""
+        for _ in range(n):
+            if kinematics:
+                pub_pose.publish(ros_io.pose_msg(GEO.home_pose, time.time_ns()))
+            else:
+                m.setpoint(HOME_L)
+            m.spin(0.02)
+
+    def readers(topic):
+        return sorted(s.node_name for s in m.node.get_subscriptions_info_by_topic(f'{ns}/{topic}'))
+
     try:
         assert m.transition('configure', timeout=120.0)[0]
         ok, _ = m.transition('activate')
         assert ok and m.lifecycle_state() == 'active'
         # the controller answers every sample through the link, ignored until the handover;
-        # nobody in the plant's process subscribes valve_command, one publisher (the linked
-        # controller) is on it, and its commands reach the graph
+        # one publisher (the linked controller) on valve_command, its commands reach the graph
         assert m.wait_diag(lambda lv, msg, v: int(v.get('ignored commands', 0)) > 100, 30.0), \
             m.last_diag()
         assert m.node.count_publishers(f'{ns}/valve_command') == 1
-        assert m.spin_until(lambda: len(seen) > 50, 30.0)
-        subs = m.node.get_subscriptions_info_by_topic(f'{ns}/valve_command')
-        assert [s.node_name for s in subs] == ['manager']
-        for _ in range(30):
-            m.setpoint(HOME_L)
-            m.spin(0.02)
+        assert m.spin_until(lambda: len(commands) > 50, 30.0)
+        assert readers('valve_command') == ['manager']
+        assert readers('leg_state') == ['manager_data']     # the linked nodes read none
+        assert readers('leg_length_setpoint') == (['manager'] if kinematics else
+                                                  ['controller_node', 'manager', 'plant_node'])
+        feed(30)
         assert m.wait_diag(lambda lv, msg, v: v.get('bridge state') == 'active', 5.0), \
             m.last_diag()[1]
         before = int(m.last_diag()[2]['external commands'])
-        for _ in range(25):
-            m.setpoint(HOME_L)
-            m.spin(0.02)
+        feed(25)
         values = m.last_diag()[2]
         assert int(values['external commands']) - before > 200      # about 500 in 0.5 s
         assert int(values['commands']) >= int(values['external commands'])
         assert np.max(np.abs(_lengths(m) - HOME_L)) < 5e-3
+        if kinematics:          # its setpoints (one per sample) reach the graph
+            assert len(setpoints) > 200
+            np.testing.assert_allclose(ros_io.read_leg_vector(setpoints[-1]), HOME_L,
+                                       atol=1e-6)
         # a second publisher on valve_command: refused, the safe state at once
         m.command(np.zeros(6))
         assert m.wait_diag(lambda lv, msg, v: lv == bridge_rig.ERROR and

@@ -153,6 +153,23 @@ def guard_clock(node, rejects):
         source._clock_sub.callback = on_clock
 
 
+def serialized(method):
+    """Run a node's ``method`` under its ``_lock`` (a :class:`threading.Lock` the node makes).
+
+    In a composed process the plant hands each sample to the controller and the kinematics
+    node from its own thread (the bridge's receive thread), while the executor delivers their
+    other callbacks (poses, setpoints, timers, parameter changes) meanwhile; uncontended the
+    lock costs a fraction of a microsecond.
+    """
+    import functools
+
+    @functools.wraps(method)
+    def run(self, *args):
+        with self._lock:
+            return method(self, *args)
+    return run
+
+
 def peek_parameter(node_name, name, default=None):
     """The value of parameter ``name`` that node ``node_name`` would get from the command line
     and parameter files (``--ros-args -p``, ``--params-file``), before the node is built;

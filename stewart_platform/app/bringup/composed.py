@@ -1,6 +1,6 @@
 # Copyright 2026 The stewart_platform authors
 # SPDX-License-Identifier: Apache-2.0
-r"""The plant and the controller composed into one process on one executor.
+r"""The plant and the controller (and the kinematics node) composed into one process.
 
 The node classes themselves (:class:`stewart_sim.plant_node.PlantNode`,
 :class:`stewart_control.controller_node.ControllerNode`), built in one process and spun by one
@@ -16,6 +16,19 @@ its ``valve_command`` back, through :meth:`PlantNode.link_controller
 for everyone else). Realtime: the command of sample k is computed inside tick k, so it is never
 late for tick k + 1. Measured in docs/measurements.md (real time).
 
+The plant is the one ``plant_node`` builds: with ``backend:=bridge`` the lifecycle bridge node
+(:class:`stewart_sim.plant_node.BridgePlantNode`), whose receive thread hands each sensor sample
+to the controller and sends the command it answers to the unit at once; the topics of the
+linked nodes are then published from the bridge's publisher thread, never from its valve loop.
+
+``--kinematics`` (before ``--ros-args``) composes the kinematics node too
+(:class:`stewart_control.kinematics_node.KinematicsNode`): each sample goes to it first (its
+setpoint tick, its FK estimate), its setpoint straight to the controller (and to a bridge for
+the handover), then the sample to the controller, all in the plant's thread; the DDS
+``leg_state`` and ``leg_length_setpoint`` subscriptions of the three are dropped. Its poses,
+timers and diagnostics run on the executor, serialised with the linked calls by a lock per node
+(:func:`stewart_platform.ros.runtime.serialized`).
+
 Parameters go to one node with the node-name prefix (``-p plant_node:mode:=realtime``,
 ``-p controller_node:law:=p``); unprefixed ones (the preset file, ``executor``) reach both::
 
@@ -25,7 +38,8 @@ Parameters go to one node with the node-name prefix (``-p plant_node:mode:=realt
 
 Under a namespace (``-r __ns:=/sim``) a prefixed ``-p`` rule reaches neither node (rcl matches
 it against the full name, ``/sim/plant_node``): give a parameter file whose keys are
-``/**/plant_node`` and ``/**/controller_node`` instead, as ``stewart run`` does
+``/**/plant_node``, ``/**/controller_node`` (and ``/**/kinematics_node``) instead, as ``stewart
+run`` does
 (:func:`stewart_platform.app.bringup.commands.composed_params_text`).
 
 The exit status is the plant's (its ``max_samples``, its errors); a bad parameter of either
@@ -36,20 +50,42 @@ import sys
 
 
 def main(args=None):
-    """Run the plant and the controller in this process until the plant is done."""
+    """Run the plant and the controller (``--kinematics``: and the kinematics node) in this
+    process until the plant is done.
+    """
     from stewart_control.controller_node import ControllerNode
     from stewart_platform.ros import runtime
     from stewart_sim import plant_node
-    return runtime.run_node(plant_node.make_plant_node, 'plant_controller', args,
-                            until=plant_node.finished, companions=(ControllerNode,),
-                            setup=link)
+    argv = list(sys.argv if args is None else args)
+    ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    with_kinematics = '--kinematics' in argv[:ros]
+    companions = (ControllerNode,)
+    if with_kinematics:
+        from stewart_control.kinematics_node import KinematicsNode
+        argv.remove('--kinematics')
+        companions += (KinematicsNode,)
+    return runtime.run_node(plant_node.make_plant_node, 'plant_controller', argv,
+                            until=plant_node.finished, companions=companions,
+                            setup=link, exit_process=args is None)
 
 
 def link(nodes):
-    """Link the plant and the controller of ``nodes`` (``[plant, controller]``) in-process."""
-    plant, controller = nodes
-    controller.link_plant(plant.link_controller(controller.take_leg_state),
-                          publish=getattr(plant, 'publish_later', None))
+    """Link the nodes of ``nodes`` (``[plant, controller]`` or ``[plant, controller,
+    kinematics]``) in-process: each sample goes from the plant to the kinematics node (its
+    setpoint to the controller, and to a bridge for the handover), then to the controller, whose
+    command goes back to the plant.
+    """
+    plant, controller = nodes[:2]
+    publish = getattr(plant, 'publish_later', None)
+    if len(nodes) > 2:
+        kinematics = nodes[2]
+        take_state = kinematics.link_plant(publish=publish)
+        if take_state is not None:
+            plant.link_state(take_state)
+        kinematics.link_setpoints(controller.link_kinematics())
+        if hasattr(plant, 'link_kinematics'):
+            kinematics.link_setpoints(plant.link_kinematics())
+    controller.link_plant(plant.link_controller(controller.take_leg_state), publish=publish)
 
 
 if __name__ == '__main__':

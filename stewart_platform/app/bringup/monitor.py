@@ -20,7 +20,7 @@ class Monitor:
         bridge to hardware has).
     :param samples: record ``leg_state``, ``joint_states`` and ``valve_command`` (``False``: the
         pose and diagnostics only; three topics at the loop rate are a steady load for an
-        ordinary-priority process, see docs/realtime.md).
+        ordinary-priority process, see docs/bridge.md, real-time levers).
 
     ``leg_state``, ``joint_states`` (its stamped companion: the sample times) and
     ``valve_command`` are kept as the bytes on the wire (``raw=True`` subscriptions) and decoded
