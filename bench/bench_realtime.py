@@ -121,7 +121,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
                timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
-               joint_states=True, compose_kinematics=False):
+               joint_states=True, compose_kinematics=False, trajectory_priority=None):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -135,7 +135,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     nodes at ``PRIORITY - 20`` (the kinematics at ``PRIORITY - 10`` did worse: 1 of 2 tries
     engaged). Measured
     from one second after the handover for ``duration_s``; the tick figures are the rig's (its
-    ``--stats``: periods, missed deadlines, ticks without a new command while enabled).
+    ``--stats``: periods, missed deadlines); held commands are the unit's ticks without a new
+    command over the measured window (the bridge's ``unit: held ticks`` on diagnostics, against
+    its samples), ``state_at_end`` the bridge's state at its end.
     ``log_dir``: keep each process's output there (default: a temporary directory).
     ``timeouts``: ``(sensor, command, rig watchdog)`` [s] (default: the bridge's and the rig's
     own, 0.02, 0.05 and 0.1 s; the bridge tests use 0.1, 0.2 and 0.3 s).
@@ -147,6 +149,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     (``--kinematics``: its setpoint tick and FK estimate in the receive thread, before the
     controller). ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on
     every n-th ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
+    ``trajectory_priority``: the pose source's ``SCHED_FIFO`` priority (default
+    ``PRIORITY - 20``; above the loop's processes, ``PRIORITY - 3``, its light 100 Hz work is
+    never starved by theirs).
     """
     import re
     import signal
@@ -214,7 +219,7 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   '-p', 'generator:=sine', '-p', 'axis:=x',
                                   '-p', 'amplitude:=0.05', '-p', 'frequency_hz:=1.0',
                                   '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
-              PRIORITY - 20)
+              trajectory_priority or PRIORITY - 20)
         kin_params = [f'estimate_every_n:={int(estimate_every_n)}']
         compose_kinematics = compose and compose_kinematics
         if not compose_kinematics:
@@ -263,7 +268,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             running_until(end, lambda: f'no handover within {start_timeout_s:g} s: '
                           f'{monitor.plant_diag.get("message", "no plant diagnostics")}')
         t_handover = time.time()
-        monitor.spin_for(duration_s + 1.0)
+        monitor.spin_for(1.0)
+        diag_start = dict(monitor.plant_diag)     # the unit's counters at the window's start
+        monitor.spin_for(duration_s)
         diag = dict(monitor.plant_diag)
     except RuntimeError as exc:
         failed = str(exc)
@@ -295,13 +302,21 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     src = pose_source(cfg, platform)
     x_d = np.array([src.pose_at(ts)[0] for ts in t[keep]])
     ticks = int(rig.get('ticks', 0)) or 1
+
+    def window(key):        # a counter of the plant's diagnostics over the measured window
+        try:
+            return int(float(diag[key])) - int(float(diag_start[key]))
+        except (KeyError, ValueError):
+            return 0
+    samples = window('samples') or 1
     return {'ticks': ticks, 'missed': int(rig.get('missed deadlines', 0)),
             'missed_fraction': int(rig.get('missed deadlines', 0)) / ticks,
-            'held': int(rig.get('held_ticks', 0)),
-            'held_fraction': int(rig.get('held_ticks', 0)) / ticks,
+            'held': window('unit: held ticks'),
+            'held_fraction': window('unit: held ticks') / samples,
             'p99_run_s': float(rig.get('period p99 [s]', 'nan')),
             'x_error_amplitude_m': half_peak_to_peak(x_d - pose[keep, 1]),
             'samples_seen': int(keep.sum()), 'rig': rig,
+            'window_samples': samples, 'state_at_end': diag.get('bridge state', ''),
             'round_trip': {k: v for k, v in diag.items() if 'round trip' in k}}
 
 
@@ -388,9 +403,11 @@ def main(argv=None):
     r = run_bridge(platform, preset_file, f'{tag}_br', final_s)
     out['bridge'] = r
     row('bridge + rig', r)
-    # the best variant of docs/measurements.md: composed, the FK estimate at 100 Hz
+    # the best variant of docs/measurements.md: bridge, controller and kinematics composed,
+    # the FK estimate at 100 Hz, the pose source above the loop's processes
     r = run_bridge(platform, preset_file, f'{tag}_brc', final_s, compose=True,
-                   estimate_every_n=10)
+                   compose_kinematics=True, estimate_every_n=10,
+                   trajectory_priority=PRIORITY - 3)
     out['bridge composed'] = r
     row('bridge + rig, composed', r)
     if r.get('round_trip'):

@@ -374,8 +374,9 @@ class KinematicsNode(Node):
     def link_plant(self, publish=None):
         """Take ``leg_state`` from a plant in this process directly (a composed process): the
         plant hands each sample to :meth:`take_leg_state` (in its own thread: the bridge's
-        receive thread), before the controller, so the setpoint of a tick is there when the
-        controller answers that tick's sample. The DDS ``leg_state`` subscription is dropped.
+        receive thread), after the controller has answered it, so the setpoint of this tick
+        is the controller's for the next sample. The DDS ``leg_state`` subscription is
+        dropped.
 
         :param publish: optional ``publish(publisher, msg)`` that publishes this node's topics
             later from another thread (the bridge's publisher thread: no DDS write in the valve

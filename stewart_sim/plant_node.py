@@ -80,8 +80,8 @@ executor. A receive thread handles each sensor packet as it arrives: it publishe
 ``leg_state`` (calibrated) and ``joint_states`` (stamped with the ROS time of the arrival),
 runs the engage / park law and sends the commands. SIGINT / SIGTERM disable the valves at once
 (no park) and exit. ``/clock`` only with ``publish_clock`` (default off: hardware runs on the
-wall clock). ``autostart``: configure and activate by itself; a failure ends the process with
-status 1 and one line.
+wall clock). ``autostart``: configure and activate by itself, from a thread of its own (the
+engage does not hold the executor); a failure ends the process with status 1 and one line.
 
 Start::
 
@@ -358,7 +358,7 @@ class PlantNode(Node):
 
     def link_state(self, on_state):
         """Hand each published ``leg_state`` to ``on_state(msg)`` too, in the tick's thread and
-        in the order linked (a kinematics node in this process before the controller).
+        in the order linked (a kinematics node in this process after the controller).
         """
         self._state_sinks.append(on_state)
 
@@ -795,6 +795,8 @@ class BridgePlantNode(LifecycleNode):
         # the receive thread must get the GIL within a fraction of a period, not after the
         # default 5 ms switch interval of a thread that computes
         sys.setswitchinterval(min(sys.getswitchinterval(), 2e-4))
+        self._closing = False
+        self._autostart_thread = None
         if prm['autostart']:
             self._autostart = self.create_timer(0.0, self._on_autostart, clock=steady)
         self.get_logger().info(
@@ -914,7 +916,16 @@ class BridgePlantNode(LifecycleNode):
             host.close()
 
     def _on_autostart(self):
+        """Configure and activate by itself, in a thread of its own: the engage (seconds) must
+        not hold the executor, which serves this node's inputs and, in a composed process, the
+        controller's and the kinematics node's (their poses and setpoints) meanwhile.
+        """
         self._autostart.cancel()
+        self._autostart_thread = threading.Thread(target=self._run_autostart,
+                                                  name='bridge-autostart', daemon=True)
+        self._autostart_thread.start()
+
+    def _run_autostart(self):
         try:
             self.trigger_configure()
             if self.host is None:
@@ -924,15 +935,25 @@ class BridgePlantNode(LifecycleNode):
         except RCLError as exc:              # a transition not available (a manager was first)
             self.get_logger().warning(f'plant_node: autostart: {exc}')
             return
+        except KeyboardInterrupt:            # the stop of the process, during the engage
+            return
+        except Exception as exc:  # noqa: BLE001 - one line and status 1, never a traceback
+            if not self._closing:
+                self.failed = f'autostart failed: {exc!r}'
+                self.done = True
+            return
         if self.host is None or self.host.state not in (bridge.HOLDING, bridge.ACTIVE):
             self.done = True
 
     def destroy_node(self):
-        """Valves disabled, the link closed, the helper stopped, the node destroyed."""
+        """Valves disabled, the link closed, the helpers stopped, the node destroyed."""
+        self._closing = True
         self._close_host()
         self._safety_run = self._outbox_run = False
         self._outbox_ready.set()
-        for thread in (self._safety_thread, self._outbox_thread):
+        for thread in (self._safety_thread, self._outbox_thread, self._autostart_thread):
+            if thread is None:
+                continue
             if thread.is_alive():
                 thread.join(timeout=1.0)
         self._safety_exe.remove_node(self.safety)
@@ -965,7 +986,7 @@ class BridgePlantNode(LifecycleNode):
 
     def link_state(self, on_state):
         """Hand each sample to ``on_state(msg)`` (a ``leg_state`` message) in the receive
-        thread too, in the order linked (a kinematics node in this process before the
+        thread too, in the order linked (a kinematics node in this process after the
         controller).
         """
         self._state_sinks.append(on_state)

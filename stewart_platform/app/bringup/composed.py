@@ -22,9 +22,10 @@ to the controller and sends the command it answers to the unit at once; the topi
 linked nodes are then published from the bridge's publisher thread, never from its valve loop.
 
 ``--kinematics`` (before ``--ros-args``) composes the kinematics node too
-(:class:`stewart_control.kinematics_node.KinematicsNode`): each sample goes to it first (its
-setpoint tick, its FK estimate), its setpoint straight to the controller (and to a bridge for
-the handover), then the sample to the controller, all in the plant's thread; the DDS
+(:class:`stewart_control.kinematics_node.KinematicsNode`): each sample goes to the controller
+(its command out at once), then to the kinematics node (its setpoint tick, its FK estimate),
+whose setpoint goes straight to the controller for the next sample (and to a bridge for the
+handover), all in the plant's thread; the DDS
 ``leg_state`` and ``leg_length_setpoint`` subscriptions of the three are dropped. Its poses,
 timers and diagnostics run on the executor, serialised with the linked calls by a lock per node
 (:func:`stewart_platform.ros.runtime.serialized`).
@@ -71,21 +72,22 @@ def main(args=None):
 
 def link(nodes):
     """Link the nodes of ``nodes`` (``[plant, controller]`` or ``[plant, controller,
-    kinematics]``) in-process: each sample goes from the plant to the kinematics node (its
-    setpoint to the controller, and to a bridge for the handover), then to the controller, whose
-    command goes back to the plant.
+    kinematics]``) in-process: each sample goes from the plant to the controller, whose command
+    goes back to the plant at once, then to the kinematics node, whose setpoint (for the next
+    sample: one period more of lag, against the playout's tens of milliseconds) goes to the
+    controller and to a bridge for the handover.
     """
     plant, controller = nodes[:2]
     publish = getattr(plant, 'publish_later', None)
+    controller.link_plant(plant.link_controller(controller.take_leg_state), publish=publish)
     if len(nodes) > 2:
         kinematics = nodes[2]
         take_state = kinematics.link_plant(publish=publish)
-        if take_state is not None:
+        if take_state is not None:          # after the controller: the command goes first
             plant.link_state(take_state)
         kinematics.link_setpoints(controller.link_kinematics())
         if hasattr(plant, 'link_kinematics'):
             kinematics.link_setpoints(plant.link_kinematics())
-    controller.link_plant(plant.link_controller(controller.take_leg_state), publish=publish)
 
 
 if __name__ == '__main__':
