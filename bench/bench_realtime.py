@@ -121,7 +121,8 @@ def run_realtime(platform, preset_file, tag, duration, options):
 
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
                timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
-               joint_states=True, compose_kinematics=False, trajectory_priority=None):
+               joint_states=True, compose_kinematics=False, trajectory_priority=None,
+               publish_every_n=1):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -149,6 +150,7 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     (``--kinematics``: its setpoint tick and FK estimate in the receive thread, before the
     controller). ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on
     every n-th ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
+    ``publish_every_n``: the bridge's graph rate (its ``publish_every_n``).
     ``trajectory_priority``: the pose source's ``SCHED_FIFO`` priority (default
     ``PRIORITY - 20``; above the loop's processes, ``PRIORITY - 3``, its light 100 Hz work is
     never starved by theirs).
@@ -245,7 +247,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             running_until(end, lambda: f'the nodes did not start within {start_timeout_s:g} s')
         plant_params = ['backend:=bridge', f'unit_port:={port}', 'autostart:=true',
                         f'realtime_priority:={PRIORITY - 5}',
-                        f'publish_joint_states:={str(bool(joint_states)).lower()}', *plant_extra]
+                        f'publish_joint_states:={str(bool(joint_states)).lower()}',
+                        f'publish_every_n:={int(publish_every_n)}', *plant_extra]
         if compose:         # each node's parameters under its /** key (see composed_params_text)
             text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
                 '    {}: {}\n'.format(*p.split(':=', 1)) for p in params)
@@ -404,10 +407,11 @@ def main(argv=None):
     out['bridge'] = r
     row('bridge + rig', r)
     # the best variant of docs/measurements.md: bridge, controller and kinematics composed,
-    # the FK estimate at 100 Hz, the pose source above the loop's processes
+    # the FK estimate at 100 Hz, the pose source above the loop's processes, the graph's
+    # copies of the loop-rate topics at 100 Hz
     r = run_bridge(platform, preset_file, f'{tag}_brc', final_s, compose=True,
                    compose_kinematics=True, estimate_every_n=10,
-                   trajectory_priority=PRIORITY - 3)
+                   trajectory_priority=PRIORITY - 3, publish_every_n=10)
     out['bridge composed'] = r
     row('bridge + rig, composed', r)
     if r.get('round_trip'):

@@ -363,12 +363,14 @@ class KinematicsNode(Node):
         for sink in self._setpoint_sinks:       # composed: the controller, the bridge
             sink(msg)
 
-    def _publish(self, publisher, msg):
-        """Publish at once, or through a composed plant's publisher thread (link_plant)."""
+    def _publish(self, publisher, msg, loop_rate=True):
+        """Publish at once, or through a composed plant's publisher thread (link_plant;
+        ``loop_rate``: a topic at the loop rate, which that thread may publish decimated).
+        """
         if self._publish_later is None:
             publisher.publish(msg)
         else:
-            self._publish_later(publisher, msg)
+            self._publish_later(publisher, msg, loop_rate)
 
     # -- the in-process link (composed) -------------------------------------------------------
     def link_plant(self, publish=None):
@@ -378,9 +380,10 @@ class KinematicsNode(Node):
         is the controller's for the next sample. The DDS ``leg_state`` subscription is
         dropped.
 
-        :param publish: optional ``publish(publisher, msg)`` that publishes this node's topics
-            later from another thread (the bridge's publisher thread: no DDS write in the valve
-            loop). Default: published at once.
+        :param publish: optional ``publish(publisher, msg, loop_rate)`` that publishes this
+            node's topics later from another thread (the bridge's publisher thread: no DDS
+            write in the valve loop; ``loop_rate``: a topic at the loop rate, which it may
+            decimate). Default: published at once.
         :returns: ``take_leg_state(msg)`` (``None`` when this node reads no ``leg_state``).
         """
         self._publish_later = publish
@@ -652,7 +655,8 @@ class KinematicsNode(Node):
         self.estimate = np.array(fk.pose)
         self._publish(self.pub_estimate, ros_io.pose_msg(
             self.estimate, self._now_ns(), self.frame_id,
-            None if self._publish_later is not None else self._est_msg))
+            None if self._publish_later is not None else self._est_msg),
+            loop_rate=prm['estimate_every_n'] == 1)
 
     # -- diagnostics --------------------------------------------------------------------------
     def _input_values(self):

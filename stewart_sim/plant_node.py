@@ -661,6 +661,10 @@ BRIDGE_PARAMS = (
           description='SCHED_FIFO priority of the receive thread (0: off)'),
     Param('autostart', 'bool', False, read_only=True,
           description='configure and activate without a lifecycle manager'),
+    Param('publish_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
+          description='publish leg_state and joint_states of every n-th sample only, and '
+                      'every n-th valve_command and leg_length_setpoint of the nodes composed '
+                      'with it; the loop itself runs at every sample'),
 )
 
 
@@ -786,6 +790,8 @@ class BridgePlantNode(LifecycleNode):
         # during the engage)
         self._outbox = collections.deque(maxlen=OUTBOX_SAMPLES)
         self._later = collections.deque(maxlen=OUTBOX_SAMPLES)    # (publisher, msg)
+        self._every_n = prm['publish_every_n']
+        self._n_seen = collections.Counter()     # per stream: samples, publishers (every_n)
         self._outbox_ready = threading.Event()
         self._outbox_run = True
         self.counts['unpublished samples'] = 0
@@ -1002,11 +1008,17 @@ class BridgePlantNode(LifecycleNode):
             self.sub_setpoint = None
         return self._on_setpoint
 
-    def publish_later(self, publisher, msg):
+    def publish_later(self, publisher, msg, loop_rate=True):
         """Publish ``msg`` on ``publisher`` from the publisher thread (never in the receive
         thread, which is the valve loop); the oldest waiting message goes if the queue is full
-        (counted in ``unpublished samples``).
+        (counted in ``unpublished samples``). ``loop_rate``: a topic at the loop rate, of which
+        ``publish_every_n`` = n publishes every n-th message only (the first, then every n-th).
         """
+        if loop_rate and self._every_n > 1:
+            seen = self._n_seen[id(publisher)]
+            self._n_seen[id(publisher)] = seen + 1
+            if seen % self._every_n:
+                return
         if len(self._later) == self._later.maxlen:
             self.counts['unpublished samples'] += 1
         self._later.append((publisher, msg))
@@ -1018,9 +1030,12 @@ class BridgePlantNode(LifecycleNode):
         at once), queued for the publisher thread (never published here, see
         ``_publish_samples``); the oldest queued sample goes if the queue is full.
         """
-        if len(self._outbox) == self._outbox.maxlen:
-            self.counts['unpublished samples'] += 1
-        self._outbox.append((sample, self.get_clock().now().nanoseconds))
+        seen = self._n_seen['samples']
+        self._n_seen['samples'] = seen + 1
+        if not seen % self._every_n:
+            if len(self._outbox) == self._outbox.maxlen:
+                self.counts['unpublished samples'] += 1
+            self._outbox.append((sample, self.get_clock().now().nanoseconds))
         host = self.host
         for sink in self._state_sinks:
             try:

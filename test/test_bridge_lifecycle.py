@@ -168,8 +168,8 @@ def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
     command computed and sent in the bridge's receive thread (no valve_command subscription;
     with the kinematics node no leg_state or leg_length_setpoint subscription either: its
     setpoint of each sample goes straight to the controller and to the bridge's handover), every
-    topic still published for the graph; a foreign valve_command publisher still gives the safe
-    state.
+    topic still published for the graph (with the kinematics node at a tenth of the loop rate,
+    ``publish_every_n`` 10); a foreign valve_command publisher still gives the safe state.
     """
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import Float64MultiArray
@@ -181,7 +181,8 @@ def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
     proc = bridge_rig.composed(
         ns, port, tmp_path, ('engage_speed_mps: 0.2', 'realtime_priority: 75',
                              f'sensor_timeout_s: {SENSOR_TIMEOUT_S}',
-                             f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0'),
+                             f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0',
+                             f'publish_every_n: {10 if kinematics else 1}'),
         kinematics=kinematics)
     m = bridge_rig.Manager(ns)
     commands, setpoints = [], []
@@ -219,14 +220,23 @@ def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
         feed(30)
         assert m.wait_diag(lambda lv, msg, v: v.get('bridge state') == 'active', 5.0), \
             m.last_diag()[1]
-        before = int(m.last_diag()[2]['external commands'])
+        values = m.last_diag()[2]
+        before, samples0 = int(values['external commands']), int(values['samples'])
+        states0, setpoints0 = m.n_states, len(setpoints)
         feed(25)
         values = m.last_diag()[2]
         assert int(values['external commands']) - before > 200      # about 500 in 0.5 s
+        # the graph's copies: every sample, or every 10th (the loop ran at every sample)
+        per = (m.n_states - states0) / (int(values['samples']) - samples0)
+        per_sp = (len(setpoints) - setpoints0) / (int(values['samples']) - samples0)
+        if kinematics:
+            assert 0.05 < per < 0.2 and 0.05 < per_sp < 0.2, (per, per_sp)
+        else:
+            assert per > 0.7, per
         assert int(values['commands']) >= int(values['external commands'])
         assert np.max(np.abs(_lengths(m) - HOME_L)) < 5e-3
-        if kinematics:          # its setpoints (one per sample) reach the graph
-            assert len(setpoints) > 200
+        if kinematics:          # its setpoints reach the graph
+            assert len(setpoints) > 20
             np.testing.assert_allclose(ros_io.read_leg_vector(setpoints[-1]), HOME_L,
                                        atol=1e-6)
         # a second publisher on valve_command: refused, the safe state at once
