@@ -70,7 +70,6 @@ Start::
         -p use_sim_time:=true -p sync_setpoints:=true
 """
 
-import array
 import collections
 import sys
 import threading
@@ -352,9 +351,10 @@ class ControllerNode(Node):
         of every sample), and each ``valve_command`` also goes to ``take_command(msg)``. Both
         topics are still published for the rest of the graph (monitors, a recorder).
 
-        :param publish: optional ``publish(publisher, msg)`` that publishes ``valve_command``
-            later from another thread (the bridge's publisher thread: no DDS write in its valve
-            loop); the message is a copy. Default: published at once.
+        :param publish: optional ``publish(publisher, make_msg)`` that publishes
+            ``valve_command`` later from another thread (the bridge's publisher thread: no DDS
+            write and no message built in its valve loop; ``make_msg()`` builds the message of
+            this command). Default: published at once.
         """
         if self.sub_state is not None:
             self.destroy_subscription(self.sub_state)
@@ -364,8 +364,8 @@ class ControllerNode(Node):
             pub = self.pub_command
 
             def publish_later(msg):
-                publish(pub, Float64MultiArray(layout=msg.layout,
-                                               data=array.array('d', msg.data)))
+                u = self.command                # a new array each sample: no copy needed
+                publish(pub, lambda: ros_io.leg_vector_msg(u))
             self._publish_command = publish_later
 
     def link_kinematics(self):

@@ -353,24 +353,27 @@ class KinematicsNode(Node):
         return np.column_stack([force, ldot])
 
     def _publish_setpoint(self, setpoint):
-        later = self._publish_later is not None      # a fresh message each: it is queued
-        if self.pub_ff is not None and self.force_ff is not None:
-            self._publish(self.pub_ff, ros_io.feedforward_msg(
-                self.force_ff[:, 0], self.force_ff[:, 1], None if later else self._ff_msg))
+        ff = self.force_ff
+        if self.pub_ff is not None and ff is not None:
+            self._publish(self.pub_ff, lambda msg=None: ros_io.feedforward_msg(
+                ff[:, 0], ff[:, 1], msg), self._ff_msg)
         self.setpoint = setpoint
-        msg = ros_io.leg_vector_msg(setpoint, None if later else self._sp_msg)
-        self._publish(self.pub_setpoint, msg)
+        msg = ros_io.leg_vector_msg(setpoint, self._sp_msg)
+        self._publish(self.pub_setpoint, lambda: ros_io.leg_vector_msg(setpoint), msg=msg)
         for sink in self._setpoint_sinks:       # composed: the controller, the bridge
             sink(msg)
 
-    def _publish(self, publisher, msg, loop_rate=True):
-        """Publish at once, or through a composed plant's publisher thread (link_plant;
-        ``loop_rate``: a topic at the loop rate, which that thread may publish decimated).
+    def _publish(self, publisher, make, reuse=None, msg=None, loop_rate=True):
+        """Publish at once (``msg``, or ``make(reuse)``: the message built into ``reuse``),
+        or through a composed plant's publisher thread (link_plant), which builds its own
+        message with ``make()`` only when it publishes it (``loop_rate``: a topic at the loop
+        rate, which that thread may publish decimated). The values ``make`` reads are new
+        arrays each call, never changed afterwards.
         """
         if self._publish_later is None:
-            publisher.publish(msg)
+            publisher.publish(msg if msg is not None else make(reuse))
         else:
-            self._publish_later(publisher, msg, loop_rate)
+            self._publish_later(publisher, make, loop_rate)
 
     # -- the in-process link (composed) -------------------------------------------------------
     def link_plant(self, publish=None):
@@ -380,10 +383,10 @@ class KinematicsNode(Node):
         is the controller's for the next sample. The DDS ``leg_state`` subscription is
         dropped.
 
-        :param publish: optional ``publish(publisher, msg, loop_rate)`` that publishes this
-            node's topics later from another thread (the bridge's publisher thread: no DDS
-            write in the valve loop; ``loop_rate``: a topic at the loop rate, which it may
-            decimate). Default: published at once.
+        :param publish: optional ``publish(publisher, make_msg, loop_rate)`` that publishes
+            this node's topics later from another thread (the bridge's publisher thread: no DDS
+            write and no message built in the valve loop; ``loop_rate``: a topic at the loop
+            rate, which it may decimate). Default: published at once.
         :returns: ``take_leg_state(msg)`` (``None`` when this node reads no ``leg_state``).
         """
         self._publish_later = publish
@@ -653,10 +656,10 @@ class KinematicsNode(Node):
             self.counts['fk failures'] += 1
             return
         self.estimate = np.array(fk.pose)
-        self._publish(self.pub_estimate, ros_io.pose_msg(
-            self.estimate, self._now_ns(), self.frame_id,
-            None if self._publish_later is not None else self._est_msg),
-            loop_rate=prm['estimate_every_n'] == 1)
+        estimate, stamp_ns, frame = self.estimate, self._now_ns(), self.frame_id
+        self._publish(self.pub_estimate,
+                      lambda msg=None: ros_io.pose_msg(estimate, stamp_ns, frame, msg),
+                      self._est_msg, loop_rate=prm['estimate_every_n'] == 1)
 
     # -- diagnostics --------------------------------------------------------------------------
     def _input_values(self):

@@ -1011,8 +1011,10 @@ class BridgePlantNode(LifecycleNode):
     def publish_later(self, publisher, msg, loop_rate=True):
         """Publish ``msg`` on ``publisher`` from the publisher thread (never in the receive
         thread, which is the valve loop); the oldest waiting message goes if the queue is full
-        (counted in ``unpublished samples``). ``loop_rate``: a topic at the loop rate, of which
-        ``publish_every_n`` = n publishes every n-th message only (the first, then every n-th).
+        (counted in ``unpublished samples``). ``msg``: the message, or a function without
+        arguments that makes it, called in the publisher thread only for what is published.
+        ``loop_rate``: a topic at the loop rate, of which ``publish_every_n`` = n publishes
+        every n-th message only (the first, then every n-th).
         """
         if loop_rate and self._every_n > 1:
             seen = self._n_seen[id(publisher)]
@@ -1061,7 +1063,7 @@ class BridgePlantNode(LifecycleNode):
                 try:
                     while later:
                         publisher, msg = later.popleft()
-                        publisher.publish(msg)
+                        publisher.publish(msg() if callable(msg) else msg)
                     if not outbox:
                         continue
                     sample, stamp = outbox.popleft()
