@@ -1039,12 +1039,14 @@ class BridgePlantNode(LifecycleNode):
                 self.counts['unpublished samples'] += 1
             self._outbox.append((sample, self.get_clock().now().nanoseconds))
         host = self.host
-        for sink in self._state_sinks:
-            try:
-                sink(ros_io.leg_state_msg(sample.leg_state, self._link_msg))
-            except Exception as exc:  # noqa: BLE001 - the valve loop outlives a controller bug
-                if host is not None:
-                    host.go_safe(f'the controller in this process failed: {exc!r}')
+        if self._state_sinks:
+            msg = ros_io.leg_state_msg(sample.leg_state, self._link_msg)  # once for every sink
+            for sink in self._state_sinks:
+                try:
+                    sink(msg)
+                except Exception as exc:  # noqa: BLE001 - the valve loop outlives a node's bug
+                    if host is not None:
+                        host.go_safe(f'a node linked in this process failed: {exc!r}')
         self._outbox_ready.set()        # after the command: the publisher waits for the GIL
         self._tick_walls.append(sample.wall)
         max_samples = self.params['max_samples']
