@@ -164,6 +164,7 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     import numpy as np
 
     from stewart_platform.app.bringup import RunConfig, ros_args
+    from stewart_platform.app.bringup.commands import params_file_text
     from stewart_platform.app.bringup.figures import pose_source
     from stewart_platform.app.bringup.monitor import Monitor
     from stewart_platform.ros.dds import use_fastdds_profile
@@ -249,13 +250,12 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                         f'realtime_priority:={PRIORITY - 5}',
                         f'publish_joint_states:={str(bool(joint_states)).lower()}',
                         f'publish_every_n:={int(publish_every_n)}', *plant_extra]
-        if compose:         # each node's parameters under its /** key (see composed_params_text)
-            text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(
-                '    {}: {}\n'.format(*p.split(':=', 1)) for p in params)
-                for node, params in (('plant_node', plant_params),
-                                     ('controller_node', ctl_params),
-                                     ('kinematics_node', kin_params)) if params)
-            (work / 'composed.yaml').write_text(text)
+        if compose:         # each node's parameters under its /** key
+            (work / 'composed.yaml').write_text(params_file_text(
+                {node: [p.split(':=', 1) for p in params]
+                 for node, params in (('plant_node', plant_params),
+                                      ('controller_node', ctl_params),
+                                      ('kinematics_node', kin_params))}))
             cmd = [py, '-m', 'stewart_platform.app.bringup.composed',
                    *(['--kinematics'] if compose_kinematics else []), *base, '--params-file',
                    str(work / 'composed.yaml')]

@@ -363,13 +363,13 @@ def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
     ``namespace``; each node's parameters go to a parameter file in ``params_dir`` under its
     ``/**/`` key, as ``stewart run`` writes it.
     """
+    from stewart_platform.app.bringup.commands import params_file_text
     nodes = {'plant_node': ['backend: bridge', f'unit_port: {port}',
                             'diagnostics_period_s: 0.1', *plant_params],
              'controller_node': ['engage_time_s: 0.0', *controller_params]}
-    text = ''.join(f'/**/{node}:\n  ros__parameters:\n' + ''.join(f'    {p}\n' for p in params)
-                   for node, params in nodes.items())
     path = Path(params_dir) / 'composed.yaml'
-    path.write_text(text)
+    path.write_text(params_file_text({node: [p.split(': ', 1) for p in params]
+                                      for node, params in nodes.items()}))
     cmd = [sys.executable, '-m', 'stewart_platform.app.bringup.composed',
            *(['--kinematics'] if kinematics else []), '--ros-args', '-r',
            f'__ns:={namespace}', '-p', 'executor:=events', '--params-file', str(path)]

@@ -169,20 +169,33 @@ def node_command(cfg, name, period_s, params_file=None):
 
 
 def composed_params_text(cfg, period_s):
-    """The parameter file (YAML text) of the composed plant + controller process.
+    """The parameter file (YAML text) of the composed plant + controller process: each node's
+    own parameters under ``/**/<node name>`` (:func:`params_file_text`).
 
-    Each node's own parameters go under ``/**/<node name>``: a command-line rule ``-p
-    plant_node:mode:=realtime`` is matched against the node's fully qualified name, so under a
-    namespace (``/run/plant_node``) it reaches neither node and the plant silently ran with its
-    defaults (lockstep) -- the wildcard key matches in any namespace. Each value is written as
-    its command-line text, so rcl types it as it types a ``-p`` value.
+    :raises StewartError: for a value that is not one YAML scalar or flow sequence.
+    """
+    return params_file_text({node: _node_params(cfg, node, period_s)
+                             for node in ('controller_node', 'plant_node')})
 
+
+def params_file_text(node_params):
+    """A parameter file (YAML text) with each node's parameters under ``/**/<node name>``.
+
+    A command-line rule ``-p plant_node:mode:=realtime`` is matched against the node's fully
+    qualified name, so under a namespace (``/run/plant_node``) it reaches no node of a composed
+    process and the plant silently ran with its defaults (lockstep); the wildcard key matches in
+    any namespace. Each value is written as its command-line text, so rcl types it as it types
+    a ``-p`` value; a node without parameters gets no entry.
+
+    :param node_params: ``{node name: [(parameter name, value text)]}``.
     :raises StewartError: for a value that is not one YAML scalar or flow sequence.
     """
     import yaml
     lines = []
-    for node in ('controller_node', 'plant_node'):
-        params = _node_params(cfg, node, period_s)
+    for node, params in node_params.items():
+        params = list(params)
+        if not params:
+            continue
         lines += [f'/**/{node}:', '  ros__parameters:']
         lines += [f'    {key}: {value}' for key, value in params]
         try:
