@@ -34,6 +34,10 @@ def _diag(b):
     return b.monitor.plant_diag
 
 
+# one rerun, as the other process-restart tests: under CI load the restarted controller once
+# did not reach 1000 commands within 60 s after Fast DDS refused the shared-memory port the
+# SIGKILLed process had left locked ("open_and_lock_file failed"); 3 of 3 passed alone
+@pytest.mark.flaky(reruns=1)
 def test_realtime_controller_restarted_after_sigkill_reaches_the_plant():
     timeout_s = 0.2
     b = bringup.Bringup(_config(extra_params={'plant_node': [
