@@ -70,7 +70,6 @@ Start::
         -p use_sim_time:=true -p sync_setpoints:=true
 """
 
-import collections
 import sys
 import threading
 import time
@@ -82,21 +81,15 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from stewart_control.estimators import AdaptiveBulkModulusLaw
-from stewart_control.feedforward import friction
+from stewart_control.controller_core import ControllerCore
 from stewart_control.gain_limits import default_kp, stable_kp_max
-from stewart_control.laws import LAW_NAMES, make_law
-from stewart_control.setpoint import SetpointGate, SetpointGuard
-from stewart_platform.conventions import LEG_NAMES
+from stewart_control.laws import LAW_NAMES
 from stewart_platform.errors import InputError, ParameterError, StewartError
-from stewart_platform.hydraulics import home_pressure, operating_point, static_pressures
+from stewart_platform.hydraulics import home_pressure, operating_point
 from stewart_platform.ros import messages as ros_io
 from stewart_platform.ros import qos, runtime
 from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
-
-#: Gain parameters and the law attribute each sets.
-GAIN_PARAMS = {'kp_per_m2': 'kp', 'kq_m2ps': 'kq', 'kff': 'kff'}
 
 PARAMS = (
     Param('law', 'string', 'pressure_feedback', read_only=True, choices=LAW_NAMES,
@@ -146,10 +139,6 @@ PARAMS = (
               description='ROS-time gap between two leg_state samples that counts as a '
                           'resumed loop (a stopped process, a restarted plant)'),
 )
-#: The guard's run-time parameters, in SetpointGuard.set_limits order.
-GUARD_PARAMS = ('stroke_margin_m', 'max_setpoint_velocity_mps', 'max_setpoint_acceleration_mps2',
-                'engage_time_s', 'engage_threshold_m', 'resume_gap_s')
-
 
 def _preset_kp(platform, law):
     ctl = platform.control
@@ -182,28 +171,17 @@ class ControllerNode(Node):
         self.executor_kind = prm['executor']
         self.kp_limit = stable_kp_max(self.platform, prm['law'])
         self._check_kp(prm['kp_per_m2'], ParameterError)
-        options = {}
-        if prm['law'] == 'model_based':
-            options = {'kq': prm['kq_m2ps'], 'kff': prm['kff']}
         try:
-            self.law = make_law(prm['law'], self.platform, kp=prm['kp_per_m2'], **options)
+            self.core = ControllerCore(self.platform, {p.name: prm[p.name] for p in PARAMS})
         except InputError as exc:
-            raise ParameterError(f'parameter law: {exc}', name='law') from None
-        if prm['identify_bulk_modulus']:
-            if prm['law'] == 'p':
-                raise ParameterError('parameter identify_bulk_modulus = true needs a law with '
-                                     'pressure feedback, not p', name='identify_bulk_modulus')
-            self.law = AdaptiveBulkModulusLaw(self.law, self.platform)
-        self.model_based = prm['law'] == 'model_based'
-        self.sync = prm['sync_setpoints']
-        geo = self.platform.geometry
-        self.guard = SetpointGuard(geo.l_min, geo.l_max,
-                                   period_s=self.platform.control.sample_period)
-        self.guard.set_limits(*(prm[n] for n in GUARD_PARAMS))
-        self.gate = SetpointGate(prm['setpoint_timeout_s'], self.sync, prm['sync_every_n'],
-                                 prm['sync_timeout_s'], self.model_based, guard=self.guard)
-        self.command = np.zeros(6)
-        self.counts = collections.Counter()
+            name = 'identify_bulk_modulus' if prm['identify_bulk_modulus'] and \
+                prm['law'] == 'p' else 'law'
+            text = f'parameter {exc}' if name != 'law' else f'parameter law: {exc}'
+            raise ParameterError(text, name=name) from None
+        self.law, self.guard, self.gate = self.core.law, self.core.guard, self.core.gate
+        self.model_based = self.core.model_based
+        self.sync = self.core.sync
+        self.counts = self.core.counts          # the core's and the node's (time jumps)
         self.rejects = ros_io.RejectLog(self.get_logger())
         runtime.guard_clock(self, self.rejects)
         self._cmd_msg = ros_io.leg_vector_msg(np.zeros(6))
@@ -252,17 +230,8 @@ class ControllerNode(Node):
     def _on_gains(self, changed):
         if 'kp_per_m2' in changed:
             self._check_kp(changed['kp_per_m2'], ValueError)
-        limits = [k for k in GUARD_PARAMS if k in changed]
-        if limits:
-            values = {k: changed.get(k, self.params[k]) for k in GUARD_PARAMS}
-            self.guard.set_limits(*(values[k] for k in GUARD_PARAMS))
-        gains = {GAIN_PARAMS[k]: v for k, v in changed.items() if k in GAIN_PARAMS}
-        unknown = [k for k in gains if k not in self.law.gain_names]
-        if unknown:
-            raise ValueError(f'law {self.law.name} has no gain {unknown[0]} (its gains: '
-                             f'{", ".join(self.law.gain_names)})')
+        gains = self.core.set_parameters(changed)   # validated before any is applied
         if gains:
-            self.law.set_gains(**gains)   # validated before any is applied
             self.get_logger().info(f'controller_node: gains {gains}')
 
     # -- inputs -------------------------------------------------------------------------------
@@ -279,12 +248,11 @@ class ControllerNode(Node):
     @runtime.serialized
     def _on_setpoint(self, msg):
         try:
-            sp = self.guard.check(ros_io.read_leg_vector(msg))
+            due = self.core.on_setpoint(ros_io.read_leg_vector(msg), self._now_ns())
         except (ros_io.MessageError, StewartError) as exc:
             self.rejects.reject('leg_length_setpoint', exc)
             return
-        self.counts['setpoints'] += 1
-        self._answer_all(self.gate.on_setpoint(sp, self._now_ns()))
+        self._answer_all(due)
 
     @runtime.serialized
     def _on_feedforward(self, msg):
@@ -293,11 +261,7 @@ class ControllerNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_force_feedforward', exc)
             return
-        force, ldot = ff[:, 0], ff[:, 1]
-        p_ff = static_pressures(self.platform, force + friction(self.platform, ldot))
-        self.counts['feed-forwards'] += 1
-        self._answer_all(self.gate.on_feedforward(np.column_stack([p_ff, ldot]),
-                                                  self._now_ns()))
+        self._answer_all(self.core.on_feedforward(ff, self._now_ns()))
 
     @runtime.serialized
     def _on_leg_state(self, msg):
@@ -306,12 +270,11 @@ class ControllerNode(Node):
         except ros_io.MessageError as exc:
             self.rejects.reject('leg_state', exc)
             return
-        self.counts['samples'] += 1
-        self._answer_all(self.gate.on_sample(y, time.monotonic()))
+        self._answer_all(self.core.on_sample(y, time.monotonic()))
 
     @runtime.serialized
     def _on_sync_timer(self):
-        due = self.gate.on_timer(time.monotonic())
+        due = self.core.on_timer(time.monotonic())
         if due:
             self.get_logger().warning(
                 'controller_node: no new setpoint within sync_timeout_s; answering with the '
@@ -324,24 +287,19 @@ class ControllerNode(Node):
             self._answer(y)
 
     def _answer(self, y):
-        l_d, ff = self.gate.inputs(y, self._now_ns())
-        if self.gate.transition == 'tracking':
-            self.get_logger().info('controller_node: tracking the setpoint')
-        elif self.gate.transition == 'holding':
-            self.get_logger().warning(
-                'controller_node: setpoint stale or absent; holding the measured lengths',
-                throttle_duration_sec=1.0)
-        u = self.law.update(l_d, y, ff)
-        if self.guard.command_weight != 1.0:
-            u = self.guard.command_weight * u           # a resumed loop fades its command in
-        # belt and braces: nothing outside [-1, 1] and nothing non-finite ever leaves
-        u = np.clip(np.where(np.isfinite(u), u, 0.0), -1.0, 1.0)
-        self.command = u
-        if np.any(self.law.fault):
-            self.counts['faulted samples'] += 1
+        u = self.core.answer(y, self._now_ns())
+        self._log_transition(self.core.transition)
         self._publish_command(ros_io.leg_vector_msg(u, self._cmd_msg))
         for sink in self._command_sinks:
             sink(self._cmd_msg)
+
+    def _log_transition(self, transition):
+        if transition == 'tracking':
+            self.get_logger().info('controller_node: tracking the setpoint')
+        elif transition == 'holding':
+            self.get_logger().warning(
+                'controller_node: setpoint stale or absent; holding the measured lengths',
+                throttle_duration_sec=1.0)
 
     def link_plant(self, take_command, publish=None):
         """Answer a plant in this process directly (a composed process; the plant's
@@ -364,7 +322,7 @@ class ControllerNode(Node):
             pub = self.pub_command
 
             def publish_later(msg):
-                u = self.command                # a new array each sample: no copy needed
+                u = self.core.command           # a new array each sample: no copy needed
                 publish(pub, lambda: ros_io.leg_vector_msg(u))
             self._publish_command = publish_later
 
@@ -391,33 +349,27 @@ class ControllerNode(Node):
     # -- diagnostics --------------------------------------------------------------------------
     @runtime.serialized
     def _publish_diag(self):
+        self._publish_status(self.core.status())
+
+    def _publish_status(self, values):
+        """Publish the controller's diagnostics from a core status (:meth:`ControllerCore.status
+        <stewart_control.controller_core.ControllerCore.status>`).
+        """
+        sync_lost = values.pop('sync lost')
         level, text = ros_io.OK, 'tracking the setpoint'
-        if self.counts['samples'] == 0:
+        if not values.get('samples'):
             level, text = ros_io.WARN, 'no leg_state received yet'
-        elif self.gate.holding:
+        elif values['holding']:
             level, text = ros_io.WARN, 'setpoint stale or absent: holding the measured lengths'
-        elif np.any(self.law.fault):
+        elif values['leg faults']:
             level, text = ros_io.ERROR, 'leg fault: non-finite input, valve at null'
-        elif self.gate.sync_lost:
+        elif sync_lost:
             level, text = ros_io.WARN, 'sync_setpoints: timed out, using the latest setpoint'
         elif self.rejects.total:
             level, text = ros_io.WARN, f'{self.rejects.total} rejected message(s)'
-        values = {'law': self.law.name, 'kp [1/m^2]': self.law.kp,
-                  'sync_setpoints': self.sync, 'holding': self.gate.holding,
-                  'leg faults': ''.join(LEG_NAMES[i] for i in np.flatnonzero(self.law.fault)),
-                  'last command': self.command}
-        if self.model_based:
-            values.update({'kq [m^2/s]': self.law.kq, 'kff': self.law.kff})
-        if hasattr(self.law, 'estimator'):
-            values['bulk modulus estimate [Pa]'] = self.law.estimator.beta
-        if self.gate.latched is not None:
-            values['held lengths [m]'] = self.gate.latched
         if self.kp_limit is not None:
             values['stable kp limit [1/m^2]'] = self.kp_limit
-        values['engaging'] = self.guard.engaging
-        values.update({f'setpoint {k}': v for k, v in self.guard.counts.items() if v})
         values.update(dict(self.counts))
-        values.update({k: v for k, v in self.gate.counts.items() if v})
         values.update(self.rejects.values())
         status = ros_io.diagnostic_status(f'{self.get_name()}: controller', level, text, values)
         self.pub_diag.publish(ros_io.diagnostic_array([status], self._now_ns()))

@@ -31,7 +31,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from stewart_control import controller_node  # noqa: E402
+from stewart_control import controller_core, controller_node  # noqa: E402
 from stewart_control.laws import make_law  # noqa: E402
 from stewart_control.setpoint import (  # noqa: E402
     PosePlayout,
@@ -141,7 +141,7 @@ def _guarded_closed_loop(setpoints):
     """
     ctl = {p.name: p.default for p in controller_node.PARAMS}
     guard = SetpointGuard(GEO.l_min, GEO.l_max, period_s=PLATFORM.control.sample_period)
-    guard.set_limits(*(ctl[n] for n in controller_node.GUARD_PARAMS))
+    guard.set_limits(*(ctl[n] for n in controller_core.GUARD_PARAMS))
     gate = SetpointGate(ctl['setpoint_timeout_s'], guard=guard)
     plant = Plant(PLATFORM)
     law = make_law('pressure_feedback', PLATFORM)
