@@ -122,7 +122,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
                timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
                joint_states=True, compose_kinematics=False, trajectory_priority=None,
-               publish_every_n=1):
+               publish_every_n=1, valve_process=False):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -151,6 +151,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     controller). ``estimate_every_n``: the kinematics node's FK estimate (the measured pose) on
     every n-th ``leg_state`` only. ``joint_states``: whether the bridge publishes them.
     ``publish_every_n``: the bridge's graph rate (its ``publish_every_n``).
+    ``valve_process`` (with ``compose``): the valve loop and the controller's law in a process
+    of its own (``--valve-process``; its receive thread at ``PRIORITY - 2``, the ROS process at
+    ``PRIORITY - 10``).
     ``trajectory_priority``: the pose source's ``SCHED_FIFO`` priority (default
     ``PRIORITY - 20``; above the loop's processes, ``PRIORITY - 3``, its light 100 Hz work is
     never starved by theirs).
@@ -246,8 +249,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                 monitor.count('pose_command', True) < 1:
             monitor.spin_for(0.1)
             running_until(end, lambda: f'the nodes did not start within {start_timeout_s:g} s')
+        valve_process = compose and valve_process
         plant_params = ['backend:=bridge', f'unit_port:={port}', 'autostart:=true',
-                        f'realtime_priority:={PRIORITY - 5}',
+                        f'realtime_priority:={PRIORITY - (2 if valve_process else 5)}',
                         f'publish_joint_states:={str(bool(joint_states)).lower()}',
                         f'publish_every_n:={int(publish_every_n)}', *plant_extra]
         if compose:         # each node's parameters under its /** key
@@ -257,12 +261,13 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                       ('controller_node', ctl_params),
                                       ('kinematics_node', kin_params))}))
             cmd = [py, '-m', 'stewart_platform.app.bringup.composed',
-                   *(['--kinematics'] if compose_kinematics else []), *base, '--params-file',
+                   *(['--kinematics'] if compose_kinematics else []),
+                   *(['--valve-process'] if valve_process else []), *base, '--params-file',
                    str(work / 'composed.yaml')]
         else:
             cmd = [py, '-m', 'stewart_sim.plant_node', *base,
                    *[a for p in plant_params for a in ('-p', p)]]
-        spawn('plant_node', cmd, PRIORITY - 5)
+        spawn('plant_node', cmd, PRIORITY - (10 if valve_process else 5))
         while monitor.plant_diag.get('bridge state') != 'active':
             monitor.spin_for(0.1)
             if monitor.plant_diag.get('bridge state') in ('safe', 'e-stop'):
@@ -414,8 +419,16 @@ def main(argv=None):
                    trajectory_priority=PRIORITY - 3, publish_every_n=10)
     out['bridge composed'] = r
     row('bridge + rig, composed', r)
-    if r.get('round_trip'):
-        print('  bridge round trip: ' + ', '.join(f'{k} {v}' for k, v in r['round_trip'].items()))
+    # the same with the valve loop and the controller's law in a process of their own
+    r2 = run_bridge(platform, preset_file, f'{tag}_brv', final_s, compose=True,
+                    compose_kinematics=True, estimate_every_n=10,
+                    trajectory_priority=PRIORITY - 3, publish_every_n=10, valve_process=True)
+    out['bridge valve process'] = r2
+    row('bridge + rig, valve process', r2)
+    for name, res in (('composed', r), ('valve process', r2)):
+        if res.get('round_trip'):
+            print(f'  bridge round trip, {name}: ' +
+                  ', '.join(f'{k} {v}' for k, v in res['round_trip'].items()))
 
     final_name, final_options = LEVERS[-1]
     print(f'\nFinal set-up ({final_name[2:]}, every lever), {final_s:g} s')

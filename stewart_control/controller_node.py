@@ -195,6 +195,7 @@ class ControllerNode(Node):
         self.sub_state = self.create_subscription(Float64MultiArray, 'leg_state',
                                                   self._on_leg_state, qos.LOOP)
         self._command_sinks = []            # composed: the plant in this process (link_plant)
+        self._valve_plant = None            # composed: the law in the valve loop
         self._publish_command = self.pub_command.publish
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.sync:
@@ -231,6 +232,9 @@ class ControllerNode(Node):
         if 'kp_per_m2' in changed:
             self._check_kp(changed['kp_per_m2'], ValueError)
         gains = self.core.set_parameters(changed)   # validated before any is applied
+        host = self._loop_host()
+        if host is not None:
+            host.set_controller_parameters(changed)
         if gains:
             self.get_logger().info(f'controller_node: gains {gains}')
 
@@ -248,7 +252,12 @@ class ControllerNode(Node):
     @runtime.serialized
     def _on_setpoint(self, msg):
         try:
-            due = self.core.on_setpoint(ros_io.read_leg_vector(msg), self._now_ns())
+            sp = ros_io.read_leg_vector(msg)
+            if self._valve_plant is not None:       # the law runs in the valve loop
+                self._valve_plant.valve_setpoint(self.guard.check(sp))
+                self.counts['setpoints'] += 1
+                return
+            due = self.core.on_setpoint(sp, self._now_ns())
         except (ros_io.MessageError, StewartError) as exc:
             self.rejects.reject('leg_length_setpoint', exc)
             return
@@ -326,6 +335,41 @@ class ControllerNode(Node):
                 publish(pub, lambda: ros_io.leg_vector_msg(u))
             self._publish_command = publish_later
 
+    def link_valve_process(self, plant):
+        """Run this controller's law in the bridge's valve-loop process (a composed process
+        with ``--valve-process``; :meth:`stewart_sim.plant_node.BridgePlantNode.
+        link_valve_process`): the law, the guard's rate limits and fade-in and the setpoint's
+        freshness run there on every sensor packet (:class:`~stewart_control.controller_core.
+        ControllerCore`, built from this node's parameter values). This node keeps its
+        parameters (gain changes are checked here, then applied there too), checks each
+        setpoint against the stroke (a refused one never reaches the loop) and hands it to
+        the loop, publishes the loop's ``valve_command`` for the graph and the loop's core on
+        ``diagnostics``. The DDS ``leg_state`` subscription is dropped.
+        """
+        if self.sync:
+            raise ParameterError('parameter sync_setpoints = true is for lockstep; the valve-loop'
+                                 ' process runs in real time; allowed false',
+                                 name='sync_setpoints')
+        if self.model_based:
+            raise ParameterError('parameter law = model_based needs leg_force_feedforward, which'
+                                 ' the valve-loop process does not take; allowed p, '
+                                 'pressure_feedback, modal_pressure_feedback', name='law')
+        if self.sub_state is not None:
+            self.destroy_subscription(self.sub_state)
+            self.sub_state = None
+        self._valve_plant = plant
+        pub = self.pub_command
+
+        def publish_command(u):
+            plant.publish_later(pub, lambda: ros_io.leg_vector_msg(u))
+        plant.take_loop_commands(publish_command)
+        plant.link_valve_process(self)
+
+    def _loop_host(self):
+        plant = getattr(self, '_valve_plant', None)
+        host = None if plant is None else plant.host
+        return host if host is not None and getattr(host, 'alive', False) else None
+
     def link_kinematics(self):
         """Take setpoints from a kinematics node in this process directly (a composed process;
         :meth:`stewart_control.kinematics_node.KinematicsNode.link_setpoints`): the DDS
@@ -349,7 +393,16 @@ class ControllerNode(Node):
     # -- diagnostics --------------------------------------------------------------------------
     @runtime.serialized
     def _publish_diag(self):
-        self._publish_status(self.core.status())
+        host = self._loop_host()
+        values = None
+        if host is not None:
+            try:
+                values = host.controller_status()
+                values['setpoints'] = self.counts['setpoints']   # checked here, then handed on
+                values['law runs in'] = f'the valve-loop process (pid {host.pid})'
+            except StewartError:
+                values = None
+        self._publish_status(values if values is not None else self.core.status())
 
     def _publish_status(self, values):
         """Publish the controller's diagnostics from a core status (:meth:`ControllerCore.status

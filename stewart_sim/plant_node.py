@@ -123,6 +123,7 @@ from stewart_platform.ros.params import NodeParameters
 from stewart_platform.schema import Param
 from stewart_sim.backends import BACKENDS, SAFE_COMMAND, leg_forces, make_backend
 from stewart_sim.bridge import host as bridge
+from stewart_sim.bridge.valve_process import ProcessHost
 from stewart_sim.closed_loop import DelayLine
 
 MODES = ('lockstep', 'realtime')
@@ -767,6 +768,10 @@ class BridgePlantNode(LifecycleNode):
         # the controller in the receive thread, its command taken back there
         self._state_sinks = []
         self._link_msg = ros_io.leg_state_msg(np.zeros((6, 3)))
+        # composed with the valve loop in a process of its own (link_valve_process)
+        self._valve_controller = None
+        self._command_out = None
+        self._poller = None
         self.sub_setpoint = self.create_subscription(Float64MultiArray, 'leg_length_setpoint',
                                                      self._on_setpoint, qos.LOOP)
         # the safety helper: e-stop and diagnostics on a thread of their own
@@ -867,11 +872,18 @@ class BridgePlantNode(LifecycleNode):
 
     def on_configure(self, state):
         """Connect to the unit and read sensors only."""
-        self.host = bridge.BridgeHost(self.platform, self.settings, self._on_sample, self._log)
         try:
+            if self._valve_controller is not None:
+                self.host = ProcessHost(self.platform, self.settings,
+                                        self._valve_controller.core.values, self._on_sample,
+                                        self._log)
+                self._start_polling(self.host)
+            else:
+                self.host = bridge.BridgeHost(self.platform, self.settings, self._on_sample,
+                                              self._log)
             self.host.configure()
         except bridge.BridgeError as exc:
-            self.host = None
+            self._close_host()
             self.failed = f'configure failed: {exc}'
             self.get_logger().error(f'plant_node: configure failed: {exc}')
             return TransitionCallbackReturn.FAILURE
@@ -920,6 +932,35 @@ class BridgePlantNode(LifecycleNode):
         host, self.host = self.host, None
         if host is not None:
             host.close()
+        poller, self._poller = self._poller, None
+        if poller is not None and poller is not threading.current_thread():
+            poller.join(timeout=1.0)
+
+    def _start_polling(self, host):
+        self._poller = threading.Thread(target=self._poll_samples, args=(host,),
+                                        name='bridge-poll', daemon=True)
+        self._poller.start()
+
+    def _poll_samples(self, host):
+        """The valve-loop process's samples (its ring) to the publisher thread and the linked
+        nodes (a kinematics node's setpoint tick), at the loop rate; its end said once (the
+        unit's watchdog and the closed socket have disabled the valves).
+        """
+        period = self.platform.control.sample_period
+        while self.host is host and not self._closing:
+            try:
+                host.poll()
+            except Exception as exc:  # noqa: BLE001 - a linked node's bug: one line, safe
+                host.go_safe(f'a node linked in this process failed: {exc!r}')
+            if not host.alive:
+                if self.host is host and not self._closing:
+                    self.failed = host.ended or 'the valve-loop process ended'
+                    self.get_logger().error(f'plant_node: {self.failed}; the valves are '
+                                            "off (the unit's watchdog)")
+                    if self.params['autostart']:
+                        self.done = True            # the process ends, status 1
+                return
+            time.sleep(period)
 
     def _on_autostart(self):
         """Configure and activate by itself, in a thread of its own: the engage (seconds) must
@@ -990,6 +1031,32 @@ class BridgePlantNode(LifecycleNode):
         self.link_state(on_state)
         return self._on_command
 
+    def link_valve_process(self, controller):
+        """Run the valve loop in a process of its own with ``controller``'s law
+        (:class:`stewart_sim.bridge.valve_process.ProcessHost`; the controller node's
+        :meth:`~stewart_control.controller_node.ControllerNode.link_valve_process`): the host
+        and the controller's core answer each sensor packet there; this node keeps the
+        lifecycle, the topics and the diagnostics, and hands the loop's samples to the linked
+        nodes (:meth:`link_state`) from a thread that polls them. The DDS ``valve_command`` and
+        ``leg_length_setpoint`` subscriptions are dropped (the controller gives the setpoints
+        through :meth:`valve_setpoint`); the ``valve_command`` publishers are still watched.
+        """
+        for sub in ('sub_command', 'sub_setpoint'):
+            if getattr(self, sub) is not None:
+                self.destroy_subscription(getattr(self, sub))
+                setattr(self, sub, None)
+        self._valve_controller = controller
+
+    def take_loop_commands(self, publish_command):
+        """``publish_command(u)`` gets the command the valve loop sent with each sample."""
+        self._command_out = publish_command
+
+    def valve_setpoint(self, lengths):
+        """A checked setpoint (6,) [m] for the valve loop's controller and the handover."""
+        host = self.host
+        if host is not None:
+            host.on_setpoint(lengths)
+
     def link_state(self, on_state):
         """Hand each sample to ``on_state(msg)`` (a ``leg_state`` message) in the receive
         thread too, in the order linked (a kinematics node in this process after the
@@ -1039,6 +1106,8 @@ class BridgePlantNode(LifecycleNode):
                 self.counts['unpublished samples'] += 1
             self._outbox.append((sample, self.get_clock().now().nanoseconds))
         host = self.host
+        if self._command_out is not None:
+            self._command_out(sample.command)
         if self._state_sinks:
             msg = ros_io.leg_state_msg(sample.leg_state, self._link_msg)  # once for every sink
             for sink in self._state_sinks:

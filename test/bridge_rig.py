@@ -357,11 +357,12 @@ def controller(namespace, *params, priority=PLANT_PRIORITY):
 
 
 def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
-             kinematics=False, priority=PLANT_PRIORITY):
+             kinematics=False, priority=PLANT_PRIORITY, valve_process=False):
     """Start the composed process (the bridge plant and the controller, linked in-process:
     :mod:`stewart_platform.app.bringup.composed`; ``kinematics``: the kinematics node too) in
     ``namespace``; each node's parameters go to a parameter file in ``params_dir`` under its
-    ``/**/`` key, as ``stewart run`` writes it.
+    ``/**/`` key, as ``stewart run`` writes it. ``valve_process``: the valve loop in a process
+    of its own (``--valve-process``).
     """
     from stewart_platform.app.bringup.commands import params_file_text
     nodes = {'plant_node': ['backend: bridge', f'unit_port: {port}',
@@ -371,6 +372,7 @@ def composed(namespace, port, params_dir, plant_params=(), controller_params=(),
     path.write_text(params_file_text({node: [p.split(': ', 1) for p in params]
                                       for node, params in nodes.items()}))
     cmd = [sys.executable, '-m', 'stewart_platform.app.bringup.composed',
-           *(['--kinematics'] if kinematics else []), '--ros-args', '-r',
+           *(['--kinematics'] if kinematics else []),
+           *(['--valve-process'] if valve_process else []), '--ros-args', '-r',
            f'__ns:={namespace}', '-p', 'executor:=events', '--params-file', str(path)]
     return Proc(cmd, env=node_env(priority))

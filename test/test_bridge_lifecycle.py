@@ -162,15 +162,20 @@ def test_lifecycle_engage_handover_timeout_estop_park_cleanup():
         print(rig.text()[-2000:])
 
 
-@pytest.mark.parametrize('kinematics', [False, True], ids=['controller', 'and-kinematics'])
-def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
+@pytest.mark.parametrize('kinematics, valve_process', [(False, False), (True, False),
+                                                       (True, True)],
+                         ids=['controller', 'and-kinematics', 'valve-process'])
+def test_composed_bridge_is_linked_in_process(tmp_path, kinematics, valve_process):
     """The bridge plant and the controller (and the kinematics node) in one process: each
     command computed and sent in the bridge's receive thread (no valve_command subscription;
     with the kinematics node no leg_state or leg_length_setpoint subscription either: its
     setpoint of each sample goes straight to the controller and to the bridge's handover), every
     topic still published for the graph (with the kinematics node at a tenth of the loop rate,
     ``publish_every_n`` 10); a foreign valve_command publisher still gives the safe state.
+    ``valve_process``: the host and the controller's law in a child process, the same contract
+    seen from the graph; the child killed, the unit disables the valves and the bridge says so.
     """
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import Float64MultiArray
 
@@ -183,13 +188,18 @@ def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
                              f'sensor_timeout_s: {SENSOR_TIMEOUT_S}',
                              f'command_timeout_s: {COMMAND_TIMEOUT_S}', 'settle_timeout_s: 10.0',
                              f'publish_every_n: {10 if kinematics else 1}'),
-        kinematics=kinematics)
+        kinematics=kinematics, valve_process=valve_process)
     m = bridge_rig.Manager(ns)
     commands, setpoints = [], []
     m.node.create_subscription(Float64MultiArray, 'valve_command', commands.append, qos.LOOP)
     m.node.create_subscription(Float64MultiArray, 'leg_length_setpoint', setpoints.append,
                                qos.LOOP)
     pub_pose = m.node.create_publisher(PoseStamped, 'pose_command', qos.POSE)
+    ctl_diag = []       # the controller's diagnostics (values)
+    m.node.create_subscription(
+        DiagnosticArray, 'diagnostics',
+        lambda msg: ctl_diag.extend({kv.key: kv.value for kv in st.values} for st in msg.status
+                                    if st.name.endswith(': controller')), qos.DIAGNOSTICS)
 
     def feed(n):
         """``n`` turns of 20 ms: the home pose (stamped now) or the home lengths."""
@@ -233,12 +243,26 @@ def test_composed_bridge_is_linked_in_process(tmp_path, kinematics):
             assert 0.05 < per < 0.2 and 0.05 < per_sp < 0.2, (per, per_sp)
         else:
             assert per > 0.7, per
-        assert int(values['commands']) >= int(values['external commands'])
+        if valve_process:       # the loop and its law in another process than the node's
+            child = int(values['valve-loop process'])
+            assert child != proc.proc.pid and os.path.exists(f'/proc/{child}')
+            assert m.spin_until(lambda: any('law runs in' in v for v in ctl_diag), 5.0)
+            last = ctl_diag[-1]
+            assert int(last['samples']) > 1000 and last['holding'] == 'False', last
+        else:
+            assert int(values['commands']) >= int(values['external commands'])
         assert np.max(np.abs(_lengths(m) - HOME_L)) < 5e-3
         if kinematics:          # its setpoints reach the graph
             assert len(setpoints) > 20
             np.testing.assert_allclose(ros_io.read_leg_vector(setpoints[-1]), HOME_L,
                                        atol=1e-6)
+        if valve_process:       # the loop's process killed: the unit's watchdog, said so
+            os.kill(child, signal.SIGKILL)
+            rig.wait_line(r'disabled: watchdog', timeout=10.0)
+            assert m.wait_diag(lambda lv, msg, v: lv == bridge_rig.ERROR and
+                               'valve-loop process' in msg, 10.0), m.last_diag()[1]
+            assert proc.stop() == 0
+            return
         # a second publisher on valve_command: refused, the safe state at once
         m.command(np.zeros(6))
         assert m.wait_diag(lambda lv, msg, v: lv == bridge_rig.ERROR and

@@ -30,6 +30,14 @@ handover), all in the plant's thread; the DDS
 timers and diagnostics run on the executor, serialised with the linked calls by a lock per node
 (:func:`stewart_platform.ros.runtime.serialized`).
 
+``--valve-process`` (before ``--ros-args``; with ``plant_node:backend:=bridge``) runs the valve
+loop in a process of its own (:mod:`stewart_sim.bridge.valve_process`): the bridge host and the
+controller's law (:class:`stewart_control.controller_core.ControllerCore`, built from the
+controller node's parameters) answer each sensor packet in a child process that shares no
+interpreter lock with the ROS nodes; the controller node checks the setpoints and hands them
+on through shared memory, and publishes the loop's ``valve_command``; the bridge node keeps its
+lifecycle, topics and diagnostics. Not with ``sync_setpoints`` or the ``model_based`` law.
+
 Parameters go to one node with the node-name prefix (``-p plant_node:mode:=realtime``,
 ``-p controller_node:law:=p``); unprefixed ones (the preset file, ``executor``) reach both::
 
@@ -60,6 +68,9 @@ def main(args=None):
     argv = list(sys.argv if args is None else args)
     ros = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     with_kinematics = '--kinematics' in argv[:ros]
+    valve_process = '--valve-process' in argv[:ros]
+    if valve_process:
+        argv.remove('--valve-process')
     companions = (ControllerNode,)
     if with_kinematics:
         from stewart_control.kinematics_node import KinematicsNode
@@ -67,7 +78,8 @@ def main(args=None):
         companions += (KinematicsNode,)
     return runtime.run_node(plant_node.make_plant_node, 'plant_controller', argv,
                             until=plant_node.finished, companions=companions,
-                            setup=link, exit_process=args is None)
+                            setup=link_valve_process if valve_process else link,
+                            exit_process=args is None)
 
 
 def link(nodes):
@@ -88,6 +100,30 @@ def link(nodes):
         kinematics.link_setpoints(controller.link_kinematics())
         if hasattr(plant, 'link_kinematics'):
             kinematics.link_setpoints(plant.link_kinematics())
+
+
+
+def link_valve_process(nodes):
+    """Link ``nodes`` (``[bridge plant, controller]`` or with the kinematics node) for the
+    valve loop in a process of its own: the controller's law runs there, the kinematics node's
+    setpoints go to the controller (checked, then to the loop), the loop's samples to the
+    kinematics node (its FK estimate).
+
+    :raises ParameterError: the plant is not the bridge, or the controller's parameters do not
+        fit the loop (one line, status 2).
+    """
+    from stewart_platform.errors import ParameterError
+    plant, controller = nodes[:2]
+    if not hasattr(plant, 'link_valve_process'):
+        raise ParameterError('--valve-process needs the bridge backend '
+                             '(-p plant_node:backend:=bridge)', name='backend')
+    controller.link_valve_process(plant)
+    if len(nodes) > 2:
+        kinematics = nodes[2]
+        take_state = kinematics.link_plant(publish=plant.publish_later)
+        if take_state is not None:
+            plant.link_state(take_state)
+        kinematics.link_setpoints(controller.link_kinematics())
 
 
 if __name__ == '__main__':

@@ -1,0 +1,421 @@
+# Copyright 2026 The stewart_platform authors
+# SPDX-License-Identifier: Apache-2.0
+r"""The bridge's valve loop in a process of its own, with the controller's law beside it.
+
+In one process with the ROS nodes, the bridge's receive thread (the valve loop) shares the
+interpreter lock with the publisher thread, the executor and the nodes' callbacks: traced on the
+2-core machine, it waited for the lock thousands of times in 14 s and the unit held its command
+on 7-27 % of its ticks (docs/measurements.md). :class:`ProcessHost` moves the loop out: a child
+process (started with ``spawn``, no rclpy imported) runs the :class:`~stewart_sim.bridge.host.
+BridgeHost` (socket, calibration, checks, limits, engage, park, safe state) and the controller's
+own per-sample work (:class:`stewart_control.controller_core.ControllerCore`, built from the
+controller node's parameter values): each sensor packet is answered by its command from that
+process's receive thread, which has nothing to share the lock with. The ROS process keeps
+everything else (the lifecycle, the topics, the parameters, the diagnostics, the kinematics
+node), as ros2_control's controller manager runs its controllers in its real-time loop and the
+nodes beside it.
+
+Between the two processes, no system call in the loop: shared memory only.
+
+* Setpoints (ROS -> loop): a seqlock of 7 doubles ``[sequence, l_1..l_6]`` [m]; the loop reads
+  it on every sample and takes a new setpoint when the sequence has changed and reads the same
+  before and after the values (the writer bumps it after the values).
+* Samples (loop -> ROS): a ring of :data:`RING` slots of :data:`SLOT` doubles (leg state (6, 3),
+  supply [Pa], wall time [s, CLOCK_MONOTONIC], state index in
+  :data:`~stewart_sim.bridge.host.STATES`, the command sent (6,)) and 2 int64 (device time [ns],
+  the unit's sequence); the slot count, written last, is the number of samples so far. The ROS
+  process polls it (:meth:`ProcessHost.poll`) and publishes what it finds; a reader that falls
+  :data:`RING` samples behind loses the oldest (counted).
+* Calls (ROS -> loop: configure, activate, deactivate, e-stop, status, gains): a pipe, each call
+  served by a thread of its own in the child (an e-stop is served while an engage blocks); the
+  child's log lines come back on it. The pipe's end is the child's end too: the ROS process
+  gone, the child disables the valves (the safe state, then the socket closed) and exits; the
+  child gone, every call fails with one line and the node goes to the safe state.
+"""
+
+import itertools
+import multiprocessing
+import threading
+import time
+
+import numpy as np
+
+from stewart_platform.errors import StewartError
+from stewart_sim.bridge import host as bridge_host
+from stewart_sim.bridge.host import BridgeError
+
+#: Samples the ring holds (4 s at 1 kHz).
+RING = 4096
+#: Doubles per sample slot: leg state 18, supply, wall, state index, command 6.
+SLOT = 27
+#: Longest wait for the child to start [s] (a fresh interpreter importing numpy, the model).
+START_TIMEOUT_S = 60.0
+
+
+class ValveProcessError(BridgeError):
+    """The valve-loop process failed or is gone (one line)."""
+
+
+def _arrays():
+    ctx = multiprocessing.get_context('spawn')
+    return {'setpoint': ctx.RawArray('d', 7), 'ring': ctx.RawArray('d', RING * SLOT),
+            'ring_i': ctx.RawArray('q', RING * 2), 'count': ctx.RawArray('q', 1)}
+
+
+def _views(arrays):
+    return {'setpoint': np.frombuffer(arrays['setpoint'], dtype=np.float64),
+            'ring': np.frombuffer(arrays['ring'], dtype=np.float64).reshape(RING, SLOT),
+            'ring_i': np.frombuffer(arrays['ring_i'], dtype=np.int64).reshape(RING, 2),
+            'count': np.frombuffer(arrays['count'], dtype=np.int64)}
+
+
+class ProcessHost:
+    """A :class:`~stewart_sim.bridge.host.BridgeHost` and the controller's core in a child
+    process (see the module docstring); the calls of a ``BridgeHost`` that the bridge node
+    makes, the same answers.
+
+    :param platform: :class:`stewart_platform.preset.Platform`.
+    :param settings: :class:`~stewart_sim.bridge.host.BridgeSettings`.
+    :param controller_values: the controller node's parameter values ``{name: value}``
+        (:class:`~stewart_control.controller_core.ControllerCore`).
+    :param on_sample: called with each :class:`~stewart_sim.bridge.host.Sample` (and its
+        command, :attr:`Sample.command`) from :meth:`poll`'s thread.
+    :param log: ``log(level, text)``.
+    :raises ValveProcessError: the child did not start.
+    """
+
+    def __init__(self, platform, settings, controller_values, on_sample=None, log=None):
+        settings.check(platform)
+        self.cfg = settings
+        self.on_sample = on_sample
+        self.log = log or (lambda level, text: None)
+        self.counts = {'samples': 0, 'samples lost (ring)': 0}
+        self._arrays = _arrays()
+        self._v = _views(self._arrays)
+        self._read = 0
+        self._sp_seq = 0
+        self._ids = itertools.count(1)
+        self._waiting = {}                   # call id -> [event, reply]
+        self._send_lock = threading.Lock()
+        self._gone = ''
+        ctx = multiprocessing.get_context('spawn')
+        self._conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=child_main, name='stewart-valve-loop', daemon=True,
+                                args=(child, self._arrays, platform, settings,
+                                      dict(controller_values)))
+        self.proc.start()
+        child.close()
+        self._reader = threading.Thread(target=self._read_replies, name='valve-loop-calls',
+                                        daemon=True)
+        self._reader.start()
+        self.pid = self.proc.pid
+        self._call('ping', timeout_s=START_TIMEOUT_S)
+
+    # -- the calls -------------------------------------------------------------------------
+    def _read_replies(self):
+        while True:
+            try:
+                msg = self._conn.recv()
+            except (EOFError, OSError):
+                break
+            if msg[0] == 'log':
+                self.log(msg[1], msg[2])
+                continue
+            slot = self._waiting.get(msg[1])
+            if slot is not None:
+                slot[1] = msg
+                slot[0].set()
+        code = self.proc.exitcode if not self.proc.is_alive() else None
+        self._gone = 'the valve-loop process ended' + \
+            (f' (exit status {code})' if code is not None else '')
+        for slot in list(self._waiting.values()):
+            slot[0].set()
+
+    def _call(self, name, *args, timeout_s=10.0):
+        if self._gone:
+            raise ValveProcessError(self._gone)
+        call = next(self._ids)
+        slot = [threading.Event(), None]
+        self._waiting[call] = slot
+        try:
+            with self._send_lock:
+                self._conn.send(('call', call, name, args))
+            if not slot[0].wait(timeout_s):
+                raise ValveProcessError(f'the valve-loop process did not answer {name} within '
+                                        f'{timeout_s:g} s')
+        except (OSError, ValueError) as exc:
+            raise ValveProcessError(f'the valve-loop process is gone ({exc})') from None
+        finally:
+            self._waiting.pop(call, None)
+        reply = slot[1]
+        if reply is None:
+            raise ValveProcessError(self._gone or f'no answer to {name}')
+        _, _, ok, value = reply
+        if ok:
+            return value
+        kind, text = value
+        if kind == 'BridgeError':
+            raise BridgeError(text)
+        if kind == 'ValueError':
+            raise ValueError(text)
+        raise ValveProcessError(f'{name} failed in the valve-loop process: {text}')
+
+    def configure(self):
+        """Connect, read sensors only (:meth:`BridgeHost.configure`); returns the rest pose."""
+        pose = self._call('configure', timeout_s=self.cfg.connect_timeout_s + 10.0)
+        self.poll()
+        return pose
+
+    def activate(self, timeout_s=None):
+        """Engage (:meth:`BridgeHost.activate`); blocks; ``(ok, text)``."""
+        try:
+            return self._call('activate', timeout_s, timeout_s=3600.0)
+        except ValveProcessError as exc:
+            return False, str(exc)
+
+    def deactivate(self, timeout_s=None):
+        """Park (:meth:`BridgeHost.deactivate`); blocks; ``(ok, text)``."""
+        try:
+            return self._call('deactivate', timeout_s, timeout_s=3600.0)
+        except ValveProcessError as exc:
+            return False, str(exc)
+
+    def estop(self, reason='e-stop requested'):
+        """E-stop at once (:meth:`BridgeHost.estop`); ``(ok, text)``."""
+        try:
+            return self._call('estop', reason)
+        except ValveProcessError as exc:
+            return False, str(exc)
+
+    def go_safe(self, reason):
+        """The safe state, for ``reason``."""
+        try:
+            self._call('go_safe', reason)
+        except ValveProcessError:
+            pass                        # the child is gone: its valves are off with it
+
+    def status(self):
+        """The host's diagnostics snapshot (:meth:`BridgeHost.status`) and the ring's count."""
+        try:
+            st = self._call('status')
+        except ValveProcessError as exc:
+            return {'bridge state': bridge_host.SAFE, 'reason': str(exc), 'handover': '',
+                    'sensor faults': 'unknown', 'unit status': 'unknown',
+                    'samples lost (ring)': self.counts['samples lost (ring)']}
+        st['samples lost (ring)'] = self.counts['samples lost (ring)']
+        st['valve-loop process'] = self.pid
+        return st
+
+    def loss_rate(self, now, window_s=1.0):
+        """Fraction of sensor packets lost over the last second (:meth:`BridgeHost.loss_rate`)."""
+        try:
+            return self._call('loss_rate', now, window_s)
+        except ValveProcessError:
+            return 0.0
+
+    def controller_status(self):
+        """The controller core's diagnostics snapshot (:meth:`ControllerCore.status`)."""
+        return self._call('controller_status')
+
+    def set_controller_parameters(self, changed):
+        """Apply changed controller parameters in the loop (:meth:`ControllerCore.
+        set_parameters`); returns the gains applied; raises ``ValueError`` when refused.
+        """
+        return self._call('set_controller_parameters', dict(changed))
+
+    def close(self):
+        """Valves disabled, the child's link closed, the child ended."""
+        if not self._gone:
+            try:
+                self._call('close', timeout_s=5.0)
+            except ValveProcessError:
+                pass
+            try:
+                with self._send_lock:
+                    self._conn.send(('exit',))
+            except (OSError, ValueError):
+                pass
+        self.proc.join(timeout=2.0)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(timeout=2.0)
+        self._conn.close()
+
+    @property
+    def state(self):
+        """The host's state (one of :data:`~stewart_sim.bridge.host.STATES`)."""
+        try:
+            return self._call('state')
+        except ValveProcessError:
+            return bridge_host.SAFE
+
+    @property
+    def ended(self):
+        """Why the child ended (``''`` while it runs)."""
+        return self._gone
+
+    @property
+    def alive(self):
+        """Whether the child process runs."""
+        return not self._gone and self.proc.is_alive()
+
+    # -- shared memory -----------------------------------------------------------------------
+    def on_setpoint(self, lengths):
+        """The latest ``leg_length_setpoint`` (6,) [m]: for the loop's controller and the
+        handover (written to the seqlock; the loop takes it on its next sample).
+        """
+        sp = self._v['setpoint']
+        self._sp_seq += 1
+        sp[0] = -self._sp_seq               # odd state: being written
+        sp[1:7] = lengths
+        sp[0] = self._sp_seq
+
+    def poll(self):
+        """Read the samples the loop wrote since the last call, hand each to ``on_sample``;
+        returns how many. One thread calls it.
+        """
+        count = int(self._v['count'][0])
+        start = self._read
+        if count - start > RING - 16:            # fallen behind: the oldest are overwritten
+            lost = count - start - (RING - 16)
+            self.counts['samples lost (ring)'] += lost
+            start += lost
+        ring, ring_i = self._v['ring'], self._v['ring_i']
+        for k in range(start, count):
+            row = ring[k % RING]
+            stamp_ns, seq = (int(v) for v in ring_i[k % RING])
+            state = bridge_host.STATES[int(row[20])]
+            s = bridge_host.Sample(row[:18].reshape(6, 3).copy(), float(row[18]), stamp_ns,
+                                   float(row[19]), seq, state)
+            s.command = row[21:27].copy()
+            self.counts['samples'] = k + 1
+            if self.on_sample is not None:
+                self.on_sample(s)
+        self._read = count
+        self.counts['samples'] = count
+        return count - start
+
+
+# -- the child ---------------------------------------------------------------------------------
+class _Loop:
+    """The child's side: the host, the controller core, the shared memory."""
+
+    def __init__(self, conn, arrays, platform, settings, values):
+        from stewart_control.controller_core import ControllerCore
+        self.conn = conn
+        self.send_lock = threading.Lock()
+        self.v = _views(arrays)
+        self.core = ControllerCore(platform, values)
+        self.core_lock = threading.Lock()
+        self.host = bridge_host.BridgeHost(platform, settings, self.on_sample, self.log)
+        self.state_index = {s: i for i, s in enumerate(bridge_host.STATES)}
+        self.sp_seq = 0
+        self.count = 0
+
+    def log(self, level, text):
+        self.send(('log', level, text))
+
+    def send(self, msg):
+        try:
+            with self.send_lock:
+                self.conn.send(msg)
+        except (OSError, ValueError):
+            pass                    # the ROS process is gone: the main thread ends us
+
+    def take_setpoint(self):
+        sp = self.v['setpoint']
+        seq = sp[0]
+        if seq <= 0 or seq == self.sp_seq:
+            return None
+        values = sp[1:7].copy()
+        if sp[0] != seq:
+            return None             # written meanwhile: the next sample takes it
+        self.sp_seq = seq
+        return values
+
+    def on_sample(self, sample):
+        """The receive thread, each sensor sample: the controller's command to the unit at
+        once, then the sample to the ring.
+        """
+        now_ns = time.monotonic_ns()
+        host, core = self.host, self.core
+        u = np.zeros(6)
+        with self.core_lock:
+            sp = self.take_setpoint()
+            if sp is not None:
+                host.on_setpoint(sp)
+                try:
+                    core.on_setpoint(sp, now_ns)
+                except StewartError:    # outside the stroke (the node refused it already)
+                    core.counts['setpoints refused'] += 1
+            y = sample.leg_state
+            for yk in core.on_sample(y, sample.wall):
+                u = core.answer(yk, now_ns)
+        host.on_command(u)
+        sent = host.u_sent                       # what went out last (0: disabled)
+        k = self.count % RING
+        row = self.v['ring'][k]
+        row[:18] = y.ravel()
+        row[18] = sample.supply
+        row[19] = sample.wall
+        row[20] = self.state_index[host.state]
+        row[21:27] = sent
+        self.v['ring_i'][k] = (sample.stamp_ns, sample.seq)
+        self.count += 1
+        self.v['count'][0] = self.count          # last: the reader sees whole slots only
+
+    def call(self, name, args):
+        host = self.host
+        if name == 'ping':
+            return 'pong'
+        if name == 'configure':
+            pose = host.configure()
+            return None if pose is None else np.asarray(pose)
+        if name == 'state':
+            return host.state
+        if name == 'controller_status':
+            with self.core_lock:
+                return self.core.status()
+        if name == 'set_controller_parameters':
+            with self.core_lock:
+                return self.core.set_parameters(args[0])
+        if name in ('activate', 'deactivate', 'estop', 'go_safe', 'status', 'loss_rate', 'close'):
+            return getattr(host, name)(*args)
+        raise ValueError(f'no call {name!r}')
+
+    def serve(self, call, name, args):
+        try:
+            reply = ('reply', call, True, self.call(name, args))
+        except BridgeError as exc:
+            reply = ('reply', call, False, ('BridgeError', str(exc)))
+        except ValueError as exc:
+            reply = ('reply', call, False, ('ValueError', str(exc)))
+        except Exception as exc:  # noqa: BLE001 - one line back, never a traceback
+            reply = ('reply', call, False, (type(exc).__name__, repr(exc)))
+        self.send(reply)
+
+    def run(self):
+        while True:
+            try:
+                msg = self.conn.recv()
+            except (EOFError, OSError):
+                break                           # the ROS process is gone
+            if msg[0] == 'exit':
+                break
+            _, call, name, args = msg
+            threading.Thread(target=self.serve, args=(call, name, args), daemon=True,
+                             name=f'valve-loop-{name}').start()
+        self.host.go_safe('the ROS process of the bridge is gone')
+        self.host.close()
+
+
+def child_main(conn, arrays, platform, settings, values):
+    """The valve-loop process (spawned by :class:`ProcessHost`)."""
+    import signal
+
+    from stewart_platform.realtime import freeze_heap
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the ROS process's to handle
+    loop = _Loop(conn, arrays, platform, settings, values)
+    freeze_heap()
+    loop.run()
+
