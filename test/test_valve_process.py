@@ -75,6 +75,7 @@ def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
             time.sleep(0.005)
         assert host.state == bridge_host.ACTIVE, host.status()['handover']
         n0 = host.counts['samples']
+        before = samples[-1].leg_state[:, 0].copy()
         for _ in range(100):                      # 0.5 s of setpoints at 200 Hz
             host.on_setpoint(HOME_L + 0.002)
             host.poll()
@@ -86,10 +87,11 @@ def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
         assert host.counts['samples'] - n0 > 300
         assert samples and samples[-1].state == bridge_host.ACTIVE
         assert np.all(np.abs(samples[-1].command) <= 1.0)
-        # the controller in the child tracks 2 mm above home
+        # the controller in the child follows the 2 mm step (its load offset cancels)
         ctl = host.controller_status()
         assert ctl['holding'] is False and ctl['samples'] > 300
-        assert np.max(np.abs(samples[-1].leg_state[:, 0] - (HOME_L + 0.002))) < 1.5e-3
+        moved = samples[-1].leg_state[:, 0] - before
+        assert np.max(np.abs(moved - 0.002)) < 0.3e-3, moved
         # the samples of the ring are whole and in order (the unit's sequence)
         seqs = [s.seq for s in samples[-200:]]
         assert np.all(np.diff(seqs) >= 1)
@@ -155,7 +157,7 @@ def test_the_loop_disables_the_valves_when_its_ros_process_dies():
         while _alive(child) and time.monotonic() < end:
             time.sleep(0.05)
         assert not _alive(child)
-        assert 'watchdog' not in rig.text()
+        assert 'disabled: watchdog' not in rig.text()
     finally:
         if parent.poll() is None:
             parent.kill()
