@@ -278,11 +278,14 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
         t_handover = time.time()
         monitor.spin_for(1.0)
         diag_start = dict(monitor.plant_diag)     # the unit's counters at the window's start
+        cpu_start = _cpu_times()
         monitor.spin_for(duration_s)
         diag = dict(monitor.plant_diag)
+        steal = _steal_fraction(cpu_start, _cpu_times())
     except RuntimeError as exc:
         failed = str(exc)
         diag = {}
+        steal = float('nan')
     finally:
         for name in ('trajectory_node', 'kinematics_node', 'controller_node', 'plant_node',
                      'rig'):
@@ -325,7 +328,28 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             'x_error_amplitude_m': half_peak_to_peak(x_d - pose[keep, 1]),
             'samples_seen': int(keep.sum()), 'rig': rig,
             'window_samples': samples, 'state_at_end': diag.get('bridge state', ''),
+            'steal_fraction': steal,
             'round_trip': {k: v for k, v in diag.items() if 'round trip' in k}}
+
+
+def _cpu_times():
+    """The machine's CPU time counters (``/proc/stat``, the ``cpu`` line; ``[]`` elsewhere)."""
+    try:
+        with open('/proc/stat') as f:
+            return [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return []
+
+
+def _steal_fraction(before, after):
+    """Share of the CPU time the hypervisor took (steal) between two :func:`_cpu_times`: a
+    virtual machine's CPUs lost to other guests, which no trace inside it shows.
+    """
+    if len(before) < 8 or len(after) < 8:
+        return float('nan')
+    d = [b - a for a, b in zip(before, after)]
+    total = sum(d[:8])
+    return d[7] / total if total > 0 else float('nan')
 
 
 def _verdict(ok):
@@ -398,7 +422,9 @@ def main(argv=None):
             return
         print(f'  {name:34s} {r["ticks"]:7d} {100 * r["missed_fraction"]:7.3f}% '
               f'{100 * r["held_fraction"]:7.3f}% {1e3 * r["p99_run_s"]:9.3f} '
-              f'{1e3 * r["x_error_amplitude_m"]:10.3f} {100 * dx:+10.1f}%')
+              f'{1e3 * r["x_error_amplitude_m"]:10.3f} {100 * dx:+10.1f}%' +
+              (f'  (VM steal {100 * r["steal_fraction"]:.1f} %)' if 'steal_fraction' in r
+               else ''))
 
     for i, (name, options) in enumerate(LEVERS):
         r = run_realtime(platform, preset_file, f'{tag}_lv{i}', lever_s, options)
