@@ -324,12 +324,103 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             'missed_fraction': int(rig.get('missed deadlines', 0)) / ticks,
             'held': window('unit: held ticks'),
             'held_fraction': window('unit: held ticks') / samples,
+            # over the rig's whole run: held ticks that followed a full period (the host's
+            # share; the others followed a late tick of the rig itself)
+            'held_full_period_fraction': (int(rig.get('held_ticks', 0)) -
+                                          int(rig.get('held_ticks_short', 0))) / ticks,
             'p99_run_s': float(rig.get('period p99 [s]', 'nan')),
             'x_error_amplitude_m': half_peak_to_peak(x_d - pose[keep, 1]),
             'samples_seen': int(keep.sum()), 'rig': rig,
             'window_samples': samples, 'state_at_end': diag.get('bridge state', ''),
             'steal_fraction': steal,
             'round_trip': {k: v for k, v in diag.items() if 'round trip' in k}}
+
+
+def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
+    """The floor of the bridge on this machine: the rig and the valve-loop process with no ROS.
+
+    ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``) and a
+    :class:`stewart_sim.bridge.valve_process.ProcessHost` (its receive thread at ``PRIORITY -
+    2``) driven from this process: engage, hand over, then every leg follows a 1 Hz sine of
+    ``amplitude_m`` about home for ``duration_s`` (setpoints at 500 Hz through the shared
+    memory). Whatever the ROS pipeline adds comes on top of these figures: held commands
+    (the unit's counter over the window), the rig's missed deadlines and the share of its held
+    ticks that followed a full period, the round trip, the VM's steal.
+    """
+    import re
+    import subprocess
+    import tempfile
+    import time
+
+    import numpy as np
+
+    from stewart_control import controller_node
+    from stewart_platform.kinematics import leg_lengths
+    from stewart_sim.bridge.host import ACTIVE, BridgeSettings
+    from stewart_sim.bridge.valve_process import ProcessHost
+    home = leg_lengths(platform.geometry, platform.geometry.home_pose)
+    values = {p.name: p.default for p in controller_node.PARAMS}
+    for name in ('kp_per_m2', 'kq_m2ps'):
+        values.update(controller_node._defaults(platform, values, name))
+    with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
+        stats = Path(tmp) / 'rig.json'
+        rig = subprocess.Popen(
+            [sys.executable, '-m', 'stewart_platform.app.cli', 'rig', '--port', '0',
+             '--realtime-priority', str(PRIORITY), '--stats', str(stats), '--duration',
+             f'{duration_s + 60.0:g}'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, start_new_session=True)
+        host = None
+        try:
+            port = None
+            for line in rig.stdout:
+                m = re.search(r'listening on [\d.]+:(\d+) ', line)
+                if m:
+                    port = int(m.group(1))
+                    break
+            if port is None:
+                return _failed('the rig did not start')
+            host = ProcessHost(platform, BridgeSettings(unit=('127.0.0.1', port),
+                                                        realtime_priority=PRIORITY - 2),
+                               values)
+            host.configure()
+            ok, text = host.activate()
+            if not ok:
+                return _failed(f'engage: {text}')
+            end = time.monotonic() + 10.0
+            while host.state != ACTIVE and time.monotonic() < end:
+                host.on_setpoint(home)
+                time.sleep(0.002)
+            t0 = time.monotonic()
+            st0 = host.status()
+            cpu0 = _cpu_times()
+            while time.monotonic() - t0 < duration_s:
+                t = time.monotonic() - t0
+                host.on_setpoint(home + amplitude_m * np.sin(2.0 * np.pi * t))
+                host.poll()
+                time.sleep(0.002)
+            st = host.status()
+            steal = _steal_fraction(cpu0, _cpu_times())
+        finally:
+            if host is not None:
+                host.close()
+            rig.terminate()
+            try:
+                rig.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                rig.kill()
+                rig.wait()
+        r = json.loads(stats.read_text())
+    samples = (int(st['samples']) - int(st0['samples'])) or 1
+    ticks = int(r.get('ticks', 0)) or 1
+    return {'state_at_end': st['bridge state'], 'window_samples': samples,
+            'held_fraction': (int(st['unit: held ticks']) - int(st0['unit: held ticks'])) /
+            samples,
+            'held_full_period_fraction': (int(r.get('held_ticks', 0)) -
+                                          int(r.get('held_ticks_short', 0))) / ticks,
+            'missed_fraction': int(r.get('missed deadlines', 0)) / ticks,
+            'p99_run_s': float(r.get('period p99 [s]', 'nan')),
+            'round_trip': {k: v for k, v in st.items() if 'round trip' in k},
+            'steal_fraction': steal, 'rig': r}
 
 
 def _cpu_times():
@@ -423,7 +514,8 @@ def main(argv=None):
         print(f'  {name:34s} {r["ticks"]:7d} {100 * r["missed_fraction"]:7.3f}% '
               f'{100 * r["held_fraction"]:7.3f}% {1e3 * r["p99_run_s"]:9.3f} '
               f'{1e3 * r["x_error_amplitude_m"]:10.3f} {100 * dx:+10.1f}%' +
-              (f'  (VM steal {100 * r["steal_fraction"]:.1f} %)' if 'steal_fraction' in r
+              (f'  (VM steal {100 * r["steal_fraction"]:.1f} %; held after a full period '
+               f'{100 * r["held_full_period_fraction"]:.3f} %)' if 'steal_fraction' in r
                else ''))
 
     for i, (name, options) in enumerate(LEVERS):
@@ -431,6 +523,14 @@ def main(argv=None):
         out['levers'][name] = r
         row(name, r)
 
+    r = run_valve_loop_alone(platform, final_s)
+    out['valve loop alone'] = r
+    print(f'\nThe valve loop and the rig alone, no ROS ({final_s:g} s, the floor of the bridge '
+          'here): ' + ('FAILED: ' + r['failed'] if 'failed' in r else
+                       f'held {100 * r["held_fraction"]:.2f} % (after a full period '
+                       f'{100 * r["held_full_period_fraction"]:.3f} %), rig missed '
+                       f'{100 * r["missed_fraction"]:.3f} %, p99 {1e3 * r["p99_run_s"]:.2f} ms, '
+                       f'VM steal {100 * r["steal_fraction"]:.1f} %'))
     print(f"\nBridge + virtual rig (wall clock, {final_s:g} s after the handover; the rig's "
           'ticks)')
     print(head)

@@ -210,7 +210,8 @@ def _report(args, stats):
     print(f'stewart rig: {stats["ticks"]} ticks (period median {1e3 * med:.3f} ms, p99 '
           f'{1e3 * p99:.3f} ms, {stats.get("missed deadlines", 0)} missed), '
           f'{stats["rx"]} commands received, {stats["rx_rejected"]} rejected, '
-          f'{stats["rx_lost"]} lost, {stats["held_ticks"]} held ticks, '
+          f'{stats["rx_lost"]} lost, {stats["held_ticks"]} held ticks '
+          f'({stats["held_ticks_short"]} after a late tick of the rig), '
           f'{stats["watchdog trips"]} watchdog trips, {stats["e-stops"]} e-stops', flush=True)
     if args.stats:
         try:

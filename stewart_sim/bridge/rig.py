@@ -15,7 +15,9 @@
    ESTOP latches the e-stop, RESET clears the latches (and never enables in the same packet);
    the watchdog trips when no valid command arrived for ``watchdog_s`` while enabled (spools to
    null, status bit set, latched until RESET); enabled ticks without a new command are counted
-   (``held_ticks``); the command is quantised to the preset's D/A converter
+   (``held_ticks``; those whose previous tick was less than 0.9 ``T_s`` before, so that the host
+   had less than that to answer the rig's own late packet, also as ``held_ticks_short``, to
+   tell the rig's jitter from the host's); the command is quantised to the preset's D/A converter
    (``valve.dac_bits``);
 3. measure (sensor models: gain, offset, Gaussian noise, quantisation to the converter's bits
    over its range, saturation at its ends; :class:`Channel`) and send the sensor packet of
@@ -203,8 +205,10 @@ class VirtualRig:
         self.u = np.zeros(6)            # spool command applied over the current period
         self.last_reading = None        # (lengths, pressures, supply) of the previous tick
         self.last_packet = None
-        self.counts = {'rx': 0, 'rx_rejected': 0, 'rx_lost': 0, 'held_ticks': 0, 'tx': 0,
-                       'watchdog trips': 0, 'e-stops': 0, 'ticks': 0}
+        self.counts = {'rx': 0, 'rx_rejected': 0, 'rx_lost': 0, 'held_ticks': 0,
+                       'held_ticks_short': 0, 'tx': 0, 'watchdog trips': 0, 'e-stops': 0,
+                       'ticks': 0}
+        self._prev_tick = -math.inf     # wall time of the previous tick (held_ticks_short)
         self.reject_reasons = {}
         self.tick_walls = []
         self.events = []                # (seconds since the fault epoch, text)
@@ -304,6 +308,8 @@ class VirtualRig:
         if enable:
             if not self.new_cmd and self.enabled:
                 self.counts['held_ticks'] += 1
+                if now - self._prev_tick < 0.9 * self.period_s:
+                    self.counts['held_ticks_short'] += 1
             u = np.rint(np.clip(cmd.spool, -1.0, 1.0) * self.dac_steps) / self.dac_steps
         else:
             u = np.zeros(6)
@@ -409,6 +415,7 @@ class VirtualRig:
         self.plant.params.hp[hydraulics.H_PS] = frac * self.supply_nominal
         self._send(now)
         self.plant.step_zoh(self.x, self.u)
+        self._prev_tick = now
         self.k += 1
         self.counts['ticks'] += 1
 

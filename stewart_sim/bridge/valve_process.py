@@ -6,16 +6,18 @@ In one process with the ROS nodes, the bridge's receive thread (the valve loop) 
 interpreter lock with the publisher thread, the executor and the nodes' callbacks: traced on the
 2-core machine, it waited for the lock thousands of times in 14 s and the unit held its command
 on 7-27 % of its ticks (docs/measurements.md). :class:`ProcessHost` moves the loop out: a child
-process (started with ``spawn``, no rclpy imported) runs the :class:`~stewart_sim.bridge.host.
-BridgeHost` (socket, calibration, checks, limits, engage, park, safe state) and the controller's
-own per-sample work (:class:`stewart_control.controller_core.ControllerCore`, built from the
-controller node's parameter values): each sensor packet is answered by its command from that
-process's receive thread, which has nothing to share the lock with. The ROS process keeps
-everything else (the lifecycle, the topics, the parameters, the diagnostics, the kinematics
-node), as ros2_control's controller manager runs its controllers in its real-time loop and the
-nodes beside it.
+process (``python -m stewart_sim.bridge.valve_process``, no rclpy imported) runs the
+:class:`~stewart_sim.bridge.host.BridgeHost` (socket, calibration, checks, limits, engage,
+park, safe state) and the controller's own per-sample work
+(:class:`stewart_control.controller_core.ControllerCore`, built from the controller node's
+parameter values): each sensor packet is answered by its command from that process's receive
+thread, which has nothing to share the lock with. The ROS process keeps everything else (the
+lifecycle, the topics, the parameters, the diagnostics, the kinematics node), as
+ros2_control's controller manager runs its controllers in its real-time loop and the nodes
+beside it.
 
-Between the two processes, no system call in the loop: shared memory only.
+Between the two processes, no system call in the loop: shared memory only (an anonymous
+``memfd`` both map, :data:`LAYOUT`).
 
 * Setpoints (ROS -> loop): a seqlock of 7 doubles ``[sequence, l_1..l_6]`` [m]; the loop reads
   it on every sample and takes a new setpoint when the sequence has changed and reads the same
@@ -26,17 +28,24 @@ Between the two processes, no system call in the loop: shared memory only.
   the unit's sequence); the slot count, written last, is the number of samples so far. The ROS
   process polls it (:meth:`ProcessHost.poll`) and publishes what it finds; a reader that falls
   :data:`RING` samples behind loses the oldest (counted).
-* Calls (ROS -> loop: configure, activate, deactivate, e-stop, status, gains): a pipe, each call
+* Calls (ROS -> loop: configure, activate, deactivate, e-stop, status, gains): a socket pair
+  (pickled messages), each call
   served by a thread of its own in the child (an e-stop is served while an engage blocks); the
-  child's log lines come back on it. The pipe's end is the child's end too: the ROS process
+  child's log lines come back on it. Its end is the child's end too: the ROS process
   gone, the child disables the valves (the safe state, then the socket closed) and exits; the
   child gone, every call fails with one line and the node goes to the safe state.
 """
 
 import itertools
-import multiprocessing
+import mmap
+import os
+import socket
+import subprocess
+import sys
 import threading
 import time
+from multiprocessing.connection import Connection
+from pathlib import Path
 
 import numpy as np
 
@@ -56,17 +65,20 @@ class ValveProcessError(BridgeError):
     """The valve-loop process failed or is gone (one line)."""
 
 
-def _arrays():
-    ctx = multiprocessing.get_context('spawn')
-    return {'setpoint': ctx.RawArray('d', 7), 'ring': ctx.RawArray('d', RING * SLOT),
-            'ring_i': ctx.RawArray('q', RING * 2), 'count': ctx.RawArray('q', 1)}
+#: The shared memory: (name, dtype, shape) in order, 8-byte items.
+LAYOUT = (('setpoint', np.float64, (7,)), ('ring', np.float64, (RING, SLOT)),
+          ('ring_i', np.int64, (RING, 2)), ('count', np.int64, (1,)))
+SHARED_BYTES = 8 * sum(int(np.prod(shape)) for _, _, shape in LAYOUT)
 
 
-def _views(arrays):
-    return {'setpoint': np.frombuffer(arrays['setpoint'], dtype=np.float64),
-            'ring': np.frombuffer(arrays['ring'], dtype=np.float64).reshape(RING, SLOT),
-            'ring_i': np.frombuffer(arrays['ring_i'], dtype=np.int64).reshape(RING, 2),
-            'count': np.frombuffer(arrays['count'], dtype=np.int64)}
+def _views(buffer):
+    """``{name: array}`` views of :data:`LAYOUT` on ``buffer`` (an mmap of the memfd)."""
+    out, offset = {}, 0
+    for name, dtype, shape in LAYOUT:
+        n = int(np.prod(shape))
+        out[name] = np.frombuffer(buffer, dtype=dtype, count=n, offset=offset).reshape(shape)
+        offset += 8 * n
+    return out
 
 
 class ProcessHost:
@@ -90,26 +102,45 @@ class ProcessHost:
         self.on_sample = on_sample
         self.log = log or (lambda level, text: None)
         self.counts = {'samples': 0, 'samples lost (ring)': 0}
-        self._arrays = _arrays()
-        self._v = _views(self._arrays)
+        # anonymous shared memory (a memfd, inherited by the child: no name to leak)
+        fd = os.memfd_create('stewart-valve-loop', 0)
+        os.ftruncate(fd, SHARED_BYTES)
+        self._mem = mmap.mmap(fd, SHARED_BYTES)
+        self._v = _views(self._mem)
         self._read = 0
         self._sp_seq = 0
         self._ids = itertools.count(1)
         self._waiting = {}                   # call id -> [event, reply]
         self._send_lock = threading.Lock()
         self._gone = ''
-        ctx = multiprocessing.get_context('spawn')
-        self._conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=child_main, name='stewart-valve-loop', daemon=True,
-                                args=(child, self._arrays, platform, settings,
-                                      dict(controller_values)))
-        self.proc.start()
-        child.close()
+        # a fresh interpreter running this module (not a fork of a process with DDS threads,
+        # and not multiprocessing's spawn, which re-runs the parent's main script)
+        ours, theirs = socket.socketpair()
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parents[2])       # where stewart_sim is
+        env['PYTHONPATH'] = os.pathsep.join(filter(None, (root, env.get('PYTHONPATH'))))
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, '-m', 'stewart_sim.bridge.valve_process',
+                 str(theirs.fileno()), str(fd)], pass_fds=(theirs.fileno(), fd),
+                stdin=subprocess.DEVNULL, env=env)
+        except OSError as exc:
+            ours.close()
+            raise ValveProcessError(f'the valve-loop process did not start ({exc})') from None
+        finally:
+            theirs.close()
+            os.close(fd)
+        self._conn = Connection(ours.detach())
+        self._conn.send(('init', platform, settings, dict(controller_values)))
         self._reader = threading.Thread(target=self._read_replies, name='valve-loop-calls',
                                         daemon=True)
         self._reader.start()
         self.pid = self.proc.pid
-        self._call('ping', timeout_s=START_TIMEOUT_S)
+        try:
+            self._call('ping', timeout_s=START_TIMEOUT_S)
+        except ValveProcessError:
+            self.close()
+            raise
 
     # -- the calls -------------------------------------------------------------------------
     def _read_replies(self):
@@ -125,7 +156,7 @@ class ProcessHost:
             if slot is not None:
                 slot[1] = msg
                 slot[0].set()
-        code = self.proc.exitcode if not self.proc.is_alive() else None
+        code = self.proc.returncode if self._wait_ok() else None
         self._gone = 'the valve-loop process ended' + \
             (f' (exit status {code})' if code is not None else '')
         for slot in list(self._waiting.values()):
@@ -235,10 +266,9 @@ class ProcessHost:
                     self._conn.send(('exit',))
             except (OSError, ValueError):
                 pass
-        self.proc.join(timeout=2.0)
-        if self.proc.is_alive():
+        if not self._wait_ok():
             self.proc.kill()
-            self.proc.join(timeout=2.0)
+            self.proc.wait(timeout=2.0)
         self._conn.close()
 
     @property
@@ -257,7 +287,14 @@ class ProcessHost:
     @property
     def alive(self):
         """Whether the child process runs."""
-        return not self._gone and self.proc.is_alive()
+        return not self._gone and self.proc.poll() is None
+
+    def _wait_ok(self, timeout_s=2.0):
+        try:
+            self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return False
+        return True
 
     # -- shared memory -----------------------------------------------------------------------
     def on_setpoint(self, lengths):
@@ -300,11 +337,11 @@ class ProcessHost:
 class _Loop:
     """The child's side: the host, the controller core, the shared memory."""
 
-    def __init__(self, conn, arrays, platform, settings, values):
+    def __init__(self, conn, buffer, platform, settings, values):
         from stewart_control.controller_core import ControllerCore
         self.conn = conn
         self.send_lock = threading.Lock()
-        self.v = _views(arrays)
+        self.v = _views(buffer)
         self.core = ControllerCore(platform, values)
         self.core_lock = threading.Lock()
         self.host = bridge_host.BridgeHost(platform, settings, self.on_sample, self.log)
@@ -409,13 +446,26 @@ class _Loop:
         self.host.close()
 
 
-def child_main(conn, arrays, platform, settings, values):
-    """The valve-loop process (spawned by :class:`ProcessHost`)."""
+def main(argv=None):
+    """The valve-loop process (started by :class:`ProcessHost`): ``python -m
+    stewart_sim.bridge.valve_process SOCKET_FD MEMFD``.
+    """
     import signal
 
     from stewart_platform.realtime import freeze_heap
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the ROS process's to handle
-    loop = _Loop(conn, arrays, platform, settings, values)
+    argv = sys.argv[1:] if argv is None else argv
+    conn = Connection(int(argv[0]))
+    buffer = mmap.mmap(int(argv[1]), SHARED_BYTES)
+    try:
+        _, platform, settings, values = conn.recv()
+    except (EOFError, OSError):
+        return 1
+    loop = _Loop(conn, buffer, platform, settings, values)
     freeze_heap()
     loop.run()
+    return 0
 
+
+if __name__ == '__main__':
+    sys.exit(main())
