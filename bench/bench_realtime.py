@@ -21,7 +21,11 @@ in the same run:
   ``platform_pose`` every 10th sample, no FK estimate in the kinematics node);
 * lockstep with the levers that apply to it (composed, ``SCHED_FIFO``) against the ping-pong:
   without ``sync``, so that the loop is the plant <-> controller round trip the ping-pong
-  stands for (the best of those cases is judged).
+  stands for (the best of those cases is judged);
+* the hardware bridge against a virtual rig (``run_bridge``): separate processes, composed
+  (bridge, controller, kinematics in one process) and with the valve loop in a process of its
+  own (``--valve-process``), each beside its floor measured in the same run: the rig and the
+  valve-loop process alone, no ROS (``run_valve_loop_alone``), and the VM's steal.
 
 Targets (issue 9), judged on the final set-up: missed deadlines (tick periods > 1.5 T_s) at most
 0.01 % of the ticks, held commands (ticks without a fresh command) at most 0.1 %, p99 tick
