@@ -12,8 +12,9 @@ kinematics, controller and plant nodes as processes, the 1 Hz 0.05 m x-sine, a m
 in the same run:
 
 * baselines: a bare two-process ping-pong of Float64MultiArray (the loop's message sizes and
-  QoS, EventsExecutor; ``bench_ros.ping_pong``) and lockstep (deterministic, the x error
-  amplitude every realtime case is compared with);
+  QoS, EventsExecutor; ``bench_ros.ping_pong``), a bare Python 1 kHz loop alone
+  (``run_bare_loop``: the floor of any realtime case on this machine) and lockstep
+  (deterministic, the x error amplitude every realtime case is compared with);
 * realtime, one lever added at a time: ``SCHED_FIFO`` (``--realtime-priority``), the plant's
   sleep-then-spin tick (``tick: spin``), manual garbage collection in the loop (``tick_gc:
   manual``; every process freezes its start-up heap anyway), the controller and the plant
@@ -340,6 +341,47 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
             'round_trip': {k: v for k, v in diag.items() if 'round trip' in k}}
 
 
+BARE_LOOP = """
+import json, os, sys, time
+import numpy as np
+from stewart_platform.realtime import Ticker, freeze_heap
+os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(sys.argv[1])))
+freeze_heap()
+ticker = Ticker(1e-3, 2e-4)
+walls = []
+end = time.monotonic() + float(sys.argv[2])
+ticker.start()
+while True:
+    now = ticker.wait()
+    if now >= end:
+        break
+    walls.append(now)
+    x = np.zeros(18)                     # a token of work: a small array, as a tick makes
+dt = np.diff(walls)
+print(json.dumps({'ticks': len(walls), 'missed': int(np.count_nonzero(dt > 1.5e-3)),
+                  'p99_period_s': float(np.percentile(dt, 99)), 'max_period_s': float(dt.max())}))
+"""
+
+
+def run_bare_loop(duration_s):
+    """The floor of any Python 1 kHz loop here: a bare sleep-then-spin :class:`Ticker` at
+    ``SCHED_FIFO`` ``PRIORITY`` in a process of its own, nothing else running, ``duration_s``;
+    its missed deadlines, its p99 period, the VM's steal over it.
+    """
+    import subprocess
+    cpu0 = _cpu_times()
+    proc = subprocess.run([sys.executable, '-c', BARE_LOOP, str(PRIORITY), f'{duration_s:g}'],
+                          capture_output=True, text=True, timeout=duration_s + 60.0)
+    steal = _steal_fraction(cpu0, _cpu_times())
+    if proc.returncode != 0:
+        return _failed(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else
+                       f'exit status {proc.returncode}')
+    r = json.loads(proc.stdout)
+    r['missed_fraction'] = r['missed'] / max(1, r['ticks'])
+    r['steal_fraction'] = steal
+    return r
+
+
 def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
     """The floor of the bridge on this machine: the rig and the valve-loop process with no ROS.
 
@@ -477,6 +519,13 @@ def main(argv=None):
     out['ping_pong'] = pp
     print(f'\nping-pong (two processes, events): median {pp["median_us"]:.0f} us, '
           f'p99 {pp["p99_us"]:.0f} us, mean {pp["mean_us"]:.0f} us')
+    bare = run_bare_loop(lever_s)
+    out['bare loop'] = bare
+    print(f'bare Python 1 kHz loop (SCHED_FIFO {PRIORITY}, sleep-then-spin, alone; the floor '
+          'of every realtime case): ' + ('FAILED: ' + bare['failed'] if 'failed' in bare else
+                                         f'missed {100 * bare["missed_fraction"]:.3f} %, p99 '
+                                         f'{1e3 * bare["p99_period_s"]:.3f} ms, VM steal '
+                                         f'{100 * bare["steal_fraction"]:.1f} %'))
 
     print(f'\nLockstep, {final_s:g} s of sim time')
     out['lockstep'] = {}
