@@ -194,8 +194,12 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                            start_new_session=True)
 
     def tail(name):
+        """The process's last error line (its last line when it has none): a throttled
+        warning of another thread can come after the line that says why it ended.
+        """
         lines = (work / f'{name}.log').read_text(errors='replace').strip().splitlines()
-        return lines[-1] if lines else ''
+        errors = [line for line in lines if 'error' in line.lower()]
+        return (errors or lines or [''])[-1]
 
     def running_until(deadline, why):
         """Raise for a process that exited, or ``why()`` once past ``deadline``."""
