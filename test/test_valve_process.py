@@ -162,3 +162,29 @@ def test_the_loop_disables_the_valves_when_its_ros_process_dies():
         if parent.poll() is None:
             parent.kill()
         rig.stop()
+
+
+def test_an_estop_is_served_while_the_engage_blocks():
+    """The engage (seconds, a thread of its own in the child) and an e-stop meanwhile: the
+    e-stop answers at once, the unit latches it, the engage ends without the valves.
+    """
+    import threading
+    rig, port = bridge_rig.rig('--watchdog', '0.3')
+    host = ProcessHost(PLATFORM, bridge_host.BridgeSettings(
+        unit=('127.0.0.1', port), **dict(SETTINGS, engage_speed_mps=0.02)), controller_values())
+    try:
+        host.configure()
+        result = []
+        engage = threading.Thread(target=lambda: result.append(host.activate()))
+        engage.start()
+        rig.wait_line(r': enabled$')
+        t0 = time.monotonic()
+        ok, text = host.estop('test e-stop')
+        assert ok and time.monotonic() - t0 < 1.0, text
+        rig.wait_line(r'disabled: e-stop', timeout=5.0)
+        engage.join(timeout=10.0)
+        assert result and result[0][0] is False, result
+        assert host.state == bridge_host.ESTOP
+    finally:
+        host.close()
+        rig.stop()

@@ -29,8 +29,8 @@ Between the two processes, no system call in the loop: shared memory only (an an
   process polls it (:meth:`ProcessHost.poll`) and publishes what it finds; a reader that falls
   :data:`RING` samples behind loses the oldest (counted).
 * Calls (ROS -> loop: configure, activate, deactivate, e-stop, status, gains): a socket pair
-  (pickled messages), each call
-  served by a thread of its own in the child (an e-stop is served while an engage blocks); the
+  (pickled messages); the blocking ones (:data:`BLOCKING_CALLS`) each served by a thread of
+  its own in the child, the others at once (an e-stop is served while an engage blocks); the
   child's log lines come back on it. Its end is the child's end too: the ROS process
   gone, the child disables the valves (the safe state, then the socket closed) and exits; the
   child gone, every call fails with one line and the node goes to the safe state.
@@ -57,6 +57,8 @@ from stewart_sim.bridge.host import BridgeError
 RING = 4096
 #: Doubles per sample slot: leg state 18, supply, wall, state index, command 6.
 SLOT = 27
+#: Calls that block (an engage, a park, a connect): each served by a thread of its own.
+BLOCKING_CALLS = ('configure', 'activate', 'deactivate')
 #: Longest wait for the child to start [s] (a fresh interpreter importing numpy, the model).
 START_TIMEOUT_S = 60.0
 
@@ -440,8 +442,11 @@ class _Loop:
             if msg[0] == 'exit':
                 break
             _, call, name, args = msg
-            threading.Thread(target=self.serve, args=(call, name, args), daemon=True,
-                             name=f'valve-loop-{name}').start()
+            if name in BLOCKING_CALLS:      # seconds: a thread of its own (an e-stop meanwhile)
+                threading.Thread(target=self.serve, args=(call, name, args), daemon=True,
+                                 name=f'valve-loop-{name}').start()
+            else:                           # quick: here, no thread started per call
+                self.serve(call, name, args)
         self.host.go_safe('the ROS process of the bridge is gone')
         self.host.close()
 
