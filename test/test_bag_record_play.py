@@ -282,7 +282,9 @@ def test_stewart_run_record_from_the_command_line(tmp_path):
 @pytest.mark.slow
 def test_the_recorder_loses_nothing_at_1_khz_for_60_s(tmp_path):
     bag = tmp_path / 'long'
-    cfg = _config(duration_s=60.0, record=str(bag), raw=False)
+    # the plant and the controller composed: the same topics at twice the lockstep rate of
+    # separate processes (the recorder is what is tested, the loop only feeds it)
+    cfg = _config(duration_s=60.0, record=str(bag), raw=False, compose=True)
     t0 = time.monotonic()
     result = bringup.run(cfg, PLATFORM)
     wall = time.monotonic() - t0

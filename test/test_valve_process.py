@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -52,7 +53,8 @@ def _alive(pid):
 def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
     """Configure / activate through the pipe; the setpoint through shared memory; each sensor
     packet answered by the child's law (the handover, then the external commands); every sample
-    back through the ring; a gain refused there is one ValueError; close ends the child.
+    back through the ring; a gain refused there is one ValueError; an e-stop answered at once
+    while the park blocks; close ends the child.
     """
     rig, port = bridge_rig.rig('--watchdog', '0.3')
     samples = []
@@ -100,6 +102,20 @@ def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
         assert host.set_controller_parameters({'kp_per_m2': 10.0}) == {'kp': 10.0}
         assert host.controller_status()['kp [1/m^2]'] == 10.0
         assert any('handover' in text for _, text in logs), logs
+        # the park blocks (a thread of its own in the child): an e-stop is served meanwhile
+        park = []
+        parking = threading.Thread(target=lambda: park.append(host.deactivate()))
+        parking.start()
+        end = time.monotonic() + 5.0
+        while host.state != bridge_host.PARKING and time.monotonic() < end:
+            time.sleep(0.01)
+        t0 = time.monotonic()
+        ok, text = host.estop('test e-stop')
+        assert ok and time.monotonic() - t0 < 1.0, text
+        rig.wait_line(r'disabled: e-stop', timeout=5.0)
+        parking.join(timeout=20.0)
+        assert park and park[0][0] is False, park
+        assert host.state == bridge_host.ESTOP
     finally:
         host.close()
         rig.stop()
@@ -129,10 +145,11 @@ PARENT = textwrap.dedent("""
 """)
 
 
-def test_the_loop_disables_the_valves_when_its_ros_process_dies():
-    """The process that owns the loop SIGKILLed while the valves are driven: the child sees
-    the pipe's end, disables the valves at once (the unit is disabled without its watchdog)
-    and exits.
+@pytest.mark.parametrize('victim', ['owner', 'loop'])
+def test_the_loop_disables_the_valves_when_it_or_its_ros_process_ends(victim):
+    """While the valves are driven: the process that owns the loop SIGKILLed (the child sees
+    the pipe's end), or the loop's process sent SIGTERM: the valves are disabled at once (the
+    unit is disabled without its watchdog) and the child exits.
     """
     rig, port = bridge_rig.rig('--watchdog', '2.0')
     parent = subprocess.Popen(
@@ -149,8 +166,11 @@ def test_the_loop_disables_the_valves_when_its_ros_process_dies():
         child = int(line.split()[1])
         rig.wait_line(r': enabled$')
         killed = time.monotonic()
-        parent.send_signal(signal.SIGKILL)
-        parent.wait(timeout=10)
+        if victim == 'owner':
+            parent.send_signal(signal.SIGKILL)
+            parent.wait(timeout=10)
+        else:
+            os.kill(child, signal.SIGTERM)
         arrival, _ = rig.wait_line(r': disabled$', timeout=5.0, after=killed)
         assert arrival - killed < 1.0          # not the 2 s watchdog
         end = time.monotonic() + 5.0
@@ -163,28 +183,3 @@ def test_the_loop_disables_the_valves_when_its_ros_process_dies():
             parent.kill()
         rig.stop()
 
-
-def test_an_estop_is_served_while_the_engage_blocks():
-    """The engage (seconds, a thread of its own in the child) and an e-stop meanwhile: the
-    e-stop answers at once, the unit latches it, the engage ends without the valves.
-    """
-    import threading
-    rig, port = bridge_rig.rig('--watchdog', '0.3')
-    host = ProcessHost(PLATFORM, bridge_host.BridgeSettings(
-        unit=('127.0.0.1', port), **dict(SETTINGS, engage_speed_mps=0.02)), controller_values())
-    try:
-        host.configure()
-        result = []
-        engage = threading.Thread(target=lambda: result.append(host.activate()))
-        engage.start()
-        rig.wait_line(r': enabled$')
-        t0 = time.monotonic()
-        ok, text = host.estop('test e-stop')
-        assert ok and time.monotonic() - t0 < 1.0, text
-        rig.wait_line(r'disabled: e-stop', timeout=5.0)
-        engage.join(timeout=10.0)
-        assert result and result[0][0] is False, result
-        assert host.state == bridge_host.ESTOP
-    finally:
-        host.close()
-        rig.stop()

@@ -195,7 +195,7 @@ class ProcessHost:
 
     def configure(self):
         """Connect, read sensors only (:meth:`BridgeHost.configure`); returns the rest pose."""
-        pose = self._call('configure', timeout_s=self.cfg.connect_timeout_s + 10.0)
+        pose = self._call('configure', timeout_s=self.cfg.connect_timeout_s + 30.0)
         self.poll()
         return pose
 
@@ -434,21 +434,47 @@ class _Loop:
         self.send(reply)
 
     def run(self):
-        while True:
-            try:
-                msg = self.conn.recv()
-            except (EOFError, OSError):
-                break                           # the ROS process is gone
-            if msg[0] == 'exit':
-                break
-            _, call, name, args = msg
-            if name in BLOCKING_CALLS:      # seconds: a thread of its own (an e-stop meanwhile)
-                threading.Thread(target=self.serve, args=(call, name, args), daemon=True,
-                                 name=f'valve-loop-{name}').start()
-            else:                           # quick: here, no thread started per call
-                self.serve(call, name, args)
-        self.host.go_safe('the ROS process of the bridge is gone')
-        self.host.close()
+        """Serve the calls until ``exit``, the pipe's end or SIGTERM; then the valves off."""
+        why = 'the ROS process of the bridge is gone'
+        try:
+            while True:
+                try:
+                    msg = self.conn.recv()
+                except (EOFError, OSError):
+                    break                       # the ROS process is gone
+                if msg[0] == 'exit':
+                    why = 'closed'
+                    break
+                _, call, name, args = msg
+                if name in BLOCKING_CALLS:  # seconds: a thread of its own (an e-stop meanwhile)
+                    threading.Thread(target=self.serve, args=(call, name, args), daemon=True,
+                                     name=f'valve-loop-{name}').start()
+                else:                       # quick: here, no thread started per call
+                    self.serve(call, name, args)
+        except SystemExit:
+            why = 'the valve-loop process was stopped (SIGTERM)'
+        finally:
+            self.host.go_safe(why)
+            self.host.close()
+
+
+def warm_up(platform, values):
+    """Compile (numba) what the loop and its engage call, before the child answers its first
+    call: with a cold cache (a fresh clone) forward kinematics alone compiled for seconds
+    under load, inside the configure call's time limit.
+    """
+    from stewart_control.controller_core import ControllerCore
+    from stewart_platform.kinematics import forward_kinematics, leg_lengths
+    geo = platform.geometry
+    home = np.asarray(geo.home_pose, dtype=np.float64)
+    lengths = leg_lengths(geo, home)
+    forward_kinematics(geo, lengths, home)
+    core = ControllerCore(platform, values)          # a throwaway: its state is not kept
+    y = np.column_stack([lengths, np.zeros(6),
+                         np.full(6, 0.5 * platform.actuator.supply_pressure)])
+    core.on_sample(y, 0.0)
+    core.on_setpoint(lengths, 0)
+    core.answer(y, 0)
 
 
 def main(argv=None):
@@ -459,6 +485,7 @@ def main(argv=None):
 
     from stewart_platform.realtime import freeze_heap
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the ROS process's to handle
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(0))    # valves off, then end
     argv = sys.argv[1:] if argv is None else argv
     conn = Connection(int(argv[0]))
     buffer = mmap.mmap(int(argv[1]), SHARED_BYTES)
@@ -466,6 +493,7 @@ def main(argv=None):
         _, platform, settings, values = conn.recv()
     except (EOFError, OSError):
         return 1
+    warm_up(platform, values)
     loop = _Loop(conn, buffer, platform, settings, values)
     freeze_heap()
     loop.run()
