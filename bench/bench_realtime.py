@@ -409,9 +409,7 @@ def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
     from stewart_sim.bridge.host import ACTIVE, BridgeSettings
     from stewart_sim.bridge.valve_process import ProcessHost
     home = leg_lengths(platform.geometry, platform.geometry.home_pose)
-    values = {p.name: p.default for p in controller_node.PARAMS}
-    for name in ('kp_per_m2', 'kq_m2ps'):
-        values.update(controller_node._defaults(platform, values, name))
+    values = controller_node.parameter_values(platform)
     with tempfile.TemporaryDirectory(prefix='bench_loop_') as tmp:
         stats = Path(tmp) / 'rig.json'
         rig = subprocess.Popen(

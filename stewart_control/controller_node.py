@@ -155,6 +155,19 @@ def _defaults(platform, values, name):
     return None
 
 
+def parameter_values(platform, **overrides):
+    """The controller's parameter values ``{name: value}`` as the node resolves them: the
+    defaults of :data:`PARAMS` with ``overrides``, the preset-derived gains filled in (for a
+    :class:`~stewart_control.controller_core.ControllerCore` built without a node).
+    """
+    values = {p.name: p.default for p in PARAMS}
+    values.update(overrides)
+    for spec in PARAMS:
+        if values[spec.name] is None:
+            values.update(_defaults(platform, values, spec.name) or {})
+    return values
+
+
 class ControllerNode(Node):
     """The controller node (see the module docstring).
 

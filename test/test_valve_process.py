@@ -32,13 +32,8 @@ SETTINGS = dict(sensor_timeout_s=0.2, command_timeout_s=0.3, engage_speed_mps=0.
 
 def controller_values(**overrides):
     """The controller node's parameter values with its defaults (as the node resolves them)."""
-    from stewart_control import controller_node
-    values = {p.name: p.default for p in controller_node.PARAMS}
-    values.update(overrides)
-    for name in ('kp_per_m2', 'kq_m2ps'):
-        if values[name] is None:
-            values.update(controller_node._defaults(PLATFORM, values, name))
-    return values
+    from stewart_control.controller_node import parameter_values
+    return parameter_values(PLATFORM, **overrides)
 
 
 def _alive(pid):
@@ -53,8 +48,9 @@ def _alive(pid):
 def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
     """Configure / activate through the pipe; the setpoint through shared memory; each sensor
     packet answered by the child's law (the handover, then the external commands); every sample
-    back through the ring; a gain refused there is one ValueError; an e-stop answered at once
-    while the park blocks; close ends the child.
+    back through the ring; a gain refused there is one ValueError; the safe state on request,
+    then an engage again; an e-stop answered at once while the park blocks; close ends the
+    child.
     """
     rig, port = bridge_rig.rig('--watchdog', '0.3')
     samples = []
@@ -102,6 +98,16 @@ def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
         assert host.set_controller_parameters({'kp_per_m2': 10.0}) == {'kp': 10.0}
         assert host.controller_status()['kp [1/m^2]'] == 10.0
         assert any('handover' in text for _, text in logs), logs
+        # the safe state asked for from the ROS side (a foreign valve_command publisher, a
+        # linked node's failure): the valves off at once; deactivate, then engage again
+        t_safe = time.monotonic()
+        host.go_safe('test safe state')
+        assert host.state == bridge_host.SAFE
+        rig.wait_line(r': disabled$', timeout=5.0, after=t_safe)
+        assert host.status()['reason'] == 'test safe state'
+        assert host.deactivate()[0] and host.state == bridge_host.INACTIVE
+        ok, text = host.activate()
+        assert ok and host.state == bridge_host.HOLDING, text
         # the park blocks (a thread of its own in the child): an e-stop is served meanwhile
         park = []
         parking = threading.Thread(target=lambda: park.append(host.deactivate()))
