@@ -278,9 +278,16 @@ class Bringup:
     def shutdown(self):
         """Stop every node process (SIGINT, SIGTERM, SIGKILL), then the recorder, and close the
         monitor. A run that finished stops the recorder first, while the (lingering) plant's
-        writers still hold what the recorder has not taken yet.
+        writers still hold what the recorder has not taken yet; the pose source goes before it:
+        a stream that keeps publishing (a wall-clock source, an external cueing node in its
+        place) kept the recorder's drain, which waits for 0.1 s without a message, going for
+        its whole 60 s.
         """
         if self.plant_finished:
+            source = self.node_names[0]
+            proc = self.procs.get(source)
+            if proc is not None:
+                self.exit_codes[source] = stop_process(proc)
             self._stop_recorder()
         for name in reversed(self.node_names):
             proc = self.procs.get(name)
