@@ -379,7 +379,7 @@ class ControllerNode(Node):
         plant.link_valve_process(self)
 
     def _loop_host(self):
-        plant = getattr(self, '_valve_plant', None)
+        plant = self._valve_plant
         host = None if plant is None else plant.host
         return host if host is not None and getattr(host, 'alive', False) else None
 

@@ -305,7 +305,7 @@ class ProcessHost:
         """
         sp = self._v['setpoint']
         self._sp_seq += 1
-        sp[0] = -self._sp_seq               # odd state: being written
+        sp[0] = -self._sp_seq               # negative: being written (the reader waits)
         sp[1:7] = lengths
         sp[0] = self._sp_seq
 
@@ -382,9 +382,9 @@ class _Loop:
         with self.core_lock:
             sp = self.take_setpoint()
             if sp is not None:
-                host.on_setpoint(sp)
                 try:
                     core.on_setpoint(sp, now_ns)
+                    host.on_setpoint(sp)            # the handover: only a setpoint the law took
                 except StewartError:    # outside the stroke (the node refused it already)
                     core.counts['setpoints refused'] += 1
             y = sample.leg_state
