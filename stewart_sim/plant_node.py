@@ -98,6 +98,7 @@ Start::
 import collections
 import dataclasses
 import math
+import os
 import sys
 import threading
 import time
@@ -660,6 +661,10 @@ BRIDGE_PARAMS = (
           description='time constant of the leg velocity estimate (differentiated lengths)'),
     Param('realtime_priority', 'int', 0, '-', 0, 99, read_only=True,
           description='SCHED_FIFO priority of the receive thread (0: off)'),
+    Param('realtime_cpus', 'string', '', read_only=True, allow_empty=True,
+          description='CPUs the receive thread may run on, a list such as 1 or 0,2-3 (empty: '
+                      'those of the process); with the other processes kept off them, the '
+                      'valve loop has a CPU of its own'),
     Param('autostart', 'bool', False, read_only=True,
           description='configure and activate without a lifecycle manager'),
     Param('publish_every_n', 'int', 1, 'samples', 1, 1000, read_only=True,
@@ -714,7 +719,24 @@ def bridge_settings(params):
         handover_tolerance_m=params['handover_tolerance_m'],
         stuck_timeout_s=params['stuck_timeout_s'],
         velocity_filter_s=params['velocity_filter_s'],
-        realtime_priority=params['realtime_priority'])
+        realtime_priority=params['realtime_priority'],
+        realtime_cpus=_realtime_cpus(params['realtime_cpus']))
+
+
+def _realtime_cpus(text):
+    """The CPU tuple of the ``realtime_cpus`` parameter (``()``: unchanged).
+
+    :raises ParameterError: naming the value and the CPUs allowed.
+    """
+    from stewart_platform.realtime import parse_cpus
+    if not text.strip():
+        return ()
+    try:
+        return parse_cpus(text)
+    except ValueError as exc:
+        allowed = ','.join(map(str, sorted(os.sched_getaffinity(0))))
+        raise ParameterError(f'parameter realtime_cpus: {exc}', name='realtime_cpus',
+                             value=text, allowed=f'CPUs {allowed}') from None
 
 
 class BridgePlantNode(LifecycleNode):

@@ -156,6 +156,11 @@ BAD_INPUTS = {
     'spin tick in lockstep': (['run', '--tick', 'spin', '--duration', '1'], '--tick spin'),
     'priority out of range': (['run', '--realtime-priority', '100'], '100'),
     'priority not a number': (['run', '--realtime-priority', 'high'], "'high'"),
+    'cpu not here': (['run', '--realtime-cpus', '4096'], 'CPU 4096'),
+    'cpu list malformed': (['run', '--realtime-cpus', '1-'], "'1-'"),
+    'cpu latency negative': (['run', '--cpu-latency-us', '-1'], '-1'),
+    'rig cpu not here': (['rig', '--cpus', '4096'], 'CPU 4096'),
+    'rig cpu latency': (['rig', '--cpu-latency-us', 'low'], "'low'"),
 }
 
 

@@ -216,6 +216,15 @@ def test_process_with_a_bad_choice_exits_non_zero_with_one_line():
     assert 'one of p, pressure_feedback, model_based' in lines[0]
 
 
+@pytest.mark.parametrize('text', ['4096', 'one', '0-'])
+def test_a_bridge_cpu_list_it_cannot_use_names_the_parameter(rig, text):
+    from stewart_platform.errors import ParameterError
+    from stewart_sim.plant_node import BridgePlantNode
+    with pytest.raises(ParameterError) as err:
+        rig.make(BridgePlantNode, backend='bridge', unit_port=5600, realtime_cpus=text)
+    assert err.value.name == 'realtime_cpus' and repr(text) in str(err.value), str(err.value)
+
+
 def test_the_bridge_node_refuses_run_time_changes_it_would_not_apply(rig):
     """The bridge copies its settings at start-up: ``command_timeout_s`` (run-time settable on
     the sim plant) is read-only there, so ``ros2 param set`` says no instead of doing nothing.
@@ -228,5 +237,6 @@ def test_the_bridge_node_refuses_run_time_changes_it_would_not_apply(rig):
         res = node.set_parameters([Parameter('command_timeout_s', value=1.0)])[0]
         assert not res.successful
         assert node.host is None and node.settings.command_timeout_s == 0.05
+        assert node.settings.realtime_cpus == ()        # empty: the process's CPUs
     finally:
         node.destroy_node()

@@ -36,6 +36,16 @@ def controller_values(**overrides):
     return parameter_values(PLATFORM, **overrides)
 
 
+def _allowed_cpus(pid):
+    """``{thread id: its allowed CPU list}`` of process ``pid`` (``/proc``)."""
+    out = {}
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        for line in (task / 'status').read_text().splitlines():
+            if line.startswith('Cpus_allowed_list:'):
+                out[int(task.name)] = line.split(':', 1)[1].strip()
+    return out
+
+
 def _alive(pid):
     """Whether process ``pid`` runs (a zombie does not)."""
     try:
@@ -55,14 +65,22 @@ def test_the_loop_engages_hands_over_and_tracks_from_its_own_process():
     rig, port = bridge_rig.rig('--watchdog', '0.3')
     samples = []
     logs = []
+    loop_cpu = max(os.sched_getaffinity(0))   # the receive thread's CPU of its own
     host = ProcessHost(PLATFORM, bridge_host.BridgeSettings(unit=('127.0.0.1', port),
+                                                            realtime_cpus=(loop_cpu,),
                                                             **SETTINGS),
                        controller_values(engage_time_s=0.0), samples.append,
                        lambda level, text: logs.append((level, text)))
     try:
         assert host.pid != os.getpid() and _alive(host.pid)
+        everywhere = _allowed_cpus(host.pid)[host.pid]
         pose = host.configure()
         assert pose is not None and abs(pose[2] - PLATFORM.geometry.home_pose[2]) < 0.5
+        # the receive thread alone is moved to its CPU; the child's main thread keeps its own
+        cpus = _allowed_cpus(host.pid)
+        assert list(cpus.values()).count(str(loop_cpu)) == 1 or everywhere == str(loop_cpu), \
+            cpus
+        assert cpus[host.pid] == everywhere, cpus
         ok, text = host.activate()
         assert ok, text
         assert host.state == bridge_host.HOLDING

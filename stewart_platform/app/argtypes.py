@@ -113,6 +113,20 @@ MAX_NAMESPACE_LENGTH = 128
 _NS_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 
 
+def cpu_list(text):
+    """Argparse type: a CPU list such as ``1`` or ``0,2-3``, each CPU one this process may use
+    (:func:`stewart_platform.realtime.parse_cpus`); a sorted tuple.
+    """
+    from stewart_platform.realtime import parse_cpus
+    try:
+        return parse_cpus(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+cpu_list.__name__ = 'CPU list'
+
+
 def check_namespace(text):
     """A ROS namespace (``''``, ``'rig1'``, ``'/rig1'``, ``'/a/b'``) as ``'/a/b'`` or ``''``.
 

@@ -48,11 +48,13 @@ from stewart_platform.app.argtypes import (
     OneLineParser,
     bounded_float,
     bounded_int,
+    cpu_list,
     namespace,
     one_line,
     run_guarded,
 )
 from stewart_platform.conventions import AXES, LEG_NAMES
+from stewart_platform.realtime import CPU_LATENCY_MAX_US
 
 POSE_NAMES = ('X', 'Y', 'Z', 'ROLL', 'PITCH', 'YAW')
 LENGTH_NAMES = ('L1', 'L2', 'L3', 'L4', 'L5', 'L6')
@@ -466,7 +468,8 @@ def cmd_run(args):
         sync_every=args.sync_every or 1, trajectory_rate_hz=args.trajectory_rate,
         extra_params=extra, log_dir=args.log_dir, record=args.record,
         record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay,
-        compose=args.compose, realtime_priority=args.realtime_priority, tick=args.tick)
+        compose=args.compose, realtime_priority=args.realtime_priority, tick=args.tick,
+        realtime_cpus=args.realtime_cpus or (), cpu_latency_us=args.cpu_latency_us)
     if args.tick != 'timer' and args.mode != 'realtime':
         raise CommandError(f'--tick {args.tick} goes with --mode realtime')
     if args.record is None and (args.storage is not None or args.force):
@@ -787,6 +790,14 @@ def build_parser(argv=None):
                      help='SCHED_FIFO priority P for the plant and the controller, P - 10 for '
                           'the other nodes (default 0: off; needs root or CAP_SYS_NICE, else '
                           'each node says so and runs on)')
+    run.add_argument('--realtime-cpus', type=cpu_list, default=None, metavar='LIST',
+                     help='the plant and the controller on these CPUs, every other node on the '
+                          'CPUs left, e.g. 1 (default: every process on every CPU)')
+    run.add_argument('--cpu-latency-us', type=bounded_int(0, CPU_LATENCY_MAX_US, 'us'),
+                     default=None, metavar='US',
+                     help="hold the CPUs' wake-up latency at most US microseconds while the "
+                          'plant runs (/dev/cpu_dma_latency; 0: idle CPUs poll instead of '
+                          'halting; needs root, else the plant says so and runs on)')
     run.add_argument('--param', action='append', type=_node_param, metavar='NODE:NAME:=VALUE',
                      help='extra parameter of one node (repeatable), e.g. '
                           'controller_node:kp_per_m2:=40.0')

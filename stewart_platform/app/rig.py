@@ -20,7 +20,14 @@ import math
 import signal
 import sys
 
-from stewart_platform.app.argtypes import finite_float, nonnegative_float, one_line
+from stewart_platform.app.argtypes import (
+    bounded_int,
+    cpu_list,
+    finite_float,
+    nonnegative_float,
+    one_line,
+)
+from stewart_platform.realtime import CPU_LATENCY_MAX_US
 
 #: Priority of ``--realtime-priority`` suggested in the help.
 SUGGESTED_PRIORITY = 80
@@ -99,6 +106,12 @@ def add_parser(sub, common, epilog):
                         f'{SUGGESTED_PRIORITY} for a rehearsal; needs root or CAP_SYS_NICE)')
     p.add_argument('--lock-memory', action='store_true',
                    help='mlockall the process (no page faults in the loop)')
+    p.add_argument('--cpus', type=cpu_list, default=None, metavar='LIST',
+                   help='run on these CPUs only, e.g. 1 or 0,2-3 (default: every CPU)')
+    p.add_argument('--cpu-latency-us', type=bounded_int(0, CPU_LATENCY_MAX_US, 'us'),
+                   default=None, metavar='US',
+                   help="hold the CPUs' wake-up latency at most US microseconds while it "
+                        'runs (/dev/cpu_dma_latency; 0: idle CPUs poll; needs root)')
     p.add_argument('--spin', type=nonnegative_float, default=1e-4, metavar='S',
                    help='busy-wait this long before each tick [s] (default 1e-4)')
     p.add_argument('--duration', type=nonnegative_float, default=0.0, metavar='S',
@@ -132,6 +145,9 @@ def _levers(args):
     from stewart_platform import realtime
     for ok, text in ([realtime.set_realtime(args.realtime_priority)]
                      if args.realtime_priority else []) + \
+            ([realtime.set_affinity(args.cpus, all_threads=True)] if args.cpus else []) + \
+            ([realtime.hold_cpu_latency(args.cpu_latency_us)]
+             if args.cpu_latency_us is not None else []) + \
             ([realtime.lock_memory()] if args.lock_memory else []):
         print(f'stewart rig: {text}', file=sys.stderr if not ok else sys.stdout, flush=True)
 

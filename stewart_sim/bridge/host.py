@@ -113,6 +113,7 @@ class BridgeSettings:
     stuck_timeout_s: float = 0.5
     velocity_filter_s: float = 0.005
     realtime_priority: int = 0
+    realtime_cpus: tuple = ()
 
     RANGES = {'sensor_timeout_s': (1e-3, 10.0), 'connect_timeout_s': (0.01, 60.0),
               'command_timeout_s': (1e-3, 60.0), 'stroke_margin_m': (0.0, 0.2),
@@ -652,6 +653,10 @@ class BridgeHost:
         if self.cfg.realtime_priority:
             from stewart_platform.realtime import set_realtime
             ok, text = set_realtime(int(self.cfg.realtime_priority))
+            self.log('info' if ok else 'warn', f'bridge receive thread: {text}')
+        if self.cfg.realtime_cpus:
+            from stewart_platform.realtime import set_affinity
+            ok, text = set_affinity(self.cfg.realtime_cpus)
             self.log('info' if ok else 'warn', f'bridge receive thread: {text}')
         last = time.monotonic()
         while self.running:

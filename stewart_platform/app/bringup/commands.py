@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """What ``stewart run`` starts: the run's configuration and each process's command line."""
 
+import os
 import sys
 from dataclasses import dataclass, field
 
@@ -69,6 +70,10 @@ class RunConfig:
     :param realtime_priority: ``SCHED_FIFO`` priority of the loop's processes (the plant and
         the controller; the trajectory and kinematics nodes 10 below), set by each process once
         started (``STEWART_RT_PRIORITY``); 0: off.
+    :param realtime_cpus: CPUs of the loop's processes (the plant and the controller); every
+        other process of the run on the CPUs left (``STEWART_RT_CPUS``); ``()``: every CPU.
+    :param cpu_latency_us: a CPU wake-up latency [us] the plant's process holds while it runs
+        (``STEWART_RT_CPU_LATENCY_US``; 0: idle CPUs poll); ``None``: no request.
     """
 
     preset_file: str
@@ -95,6 +100,8 @@ class RunConfig:
     compose: bool = False
     tick: str = 'timer'
     realtime_priority: int = 0
+    realtime_cpus: tuple = ()
+    cpu_latency_us: int = None
 
 
 def _ros_float(value):
@@ -145,6 +152,26 @@ def node_priority(cfg, name):
     if name in ('plant_node', 'controller_node'):
         return int(cfg.realtime_priority)
     return max(1, int(cfg.realtime_priority) - 10)
+
+
+def node_environment(cfg, name):
+    """The real-time levers of process ``name`` as the environment variables it reads
+    (:mod:`stewart_platform.realtime`): its priority, its CPUs, the plant's latency request.
+    """
+    from stewart_platform import realtime
+    env = {}
+    priority = node_priority(cfg, name)
+    if priority:
+        env[realtime.PRIORITY_ENV] = str(priority)
+    if cfg.realtime_cpus:
+        loop = name in ('plant_node', 'controller_node')
+        rest = sorted(set(os.sched_getaffinity(0)).difference(cfg.realtime_cpus))
+        cpus = cfg.realtime_cpus if loop else rest
+        if cpus:
+            env[realtime.CPUS_ENV] = ','.join(map(str, cpus))
+    if cfg.cpu_latency_us is not None and name == 'plant_node':
+        env[realtime.CPU_LATENCY_ENV] = str(int(cfg.cpu_latency_us))
+    return env
 
 
 def node_command(cfg, name, period_s, params_file=None):

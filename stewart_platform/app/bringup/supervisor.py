@@ -18,8 +18,8 @@ from stewart_platform.app.bringup.commands import (
     composed_params_text,
     max_samples,
     node_command,
+    node_environment,
     node_names,
-    node_priority,
     recorder_command,
 )
 from stewart_platform.app.bringup.figures import RunResult
@@ -95,10 +95,7 @@ class Bringup:
             params_file.write_text(composed_params_text(self.cfg, self.period_s))
         command = recorder_command(self.cfg) if name == RECORDER else \
             node_command(self.cfg, name, self.period_s, params_file)
-        env = self.env
-        priority = node_priority(self.cfg, name)
-        if priority:
-            env = dict(env, STEWART_RT_PRIORITY=str(priority))
+        env = dict(self.env, **node_environment(self.cfg, name))
         try:
             self.procs[name] = subprocess.Popen(
                 command, stdin=subprocess.DEVNULL,
