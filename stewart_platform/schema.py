@@ -39,6 +39,8 @@ class Param:
     :param choices: allowed values of a string parameter (empty: any string).
     :param length: required length of a ``float_array`` (0: any non-empty length).
     :param allow_empty: a ``string`` parameter may be empty.
+    :param integer_text: a ``string`` parameter takes an integer as its decimal text (the
+        command line's ``-p name:=1`` gives an integer).
     """
 
     name: str
@@ -53,6 +55,7 @@ class Param:
     choices: tuple = ()
     length: int = 0
     allow_empty: bool = False
+    integer_text: bool = False
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -108,6 +111,8 @@ class Param:
                 self._fail(value, 'is not a bool')
             return value
         if self.kind == 'string':
+            if self.integer_text and isinstance(value, int) and not isinstance(value, bool):
+                value = str(value)
             if not isinstance(value, str):
                 self._fail(value, 'is not a string')
             if self.choices and value not in self.choices:

@@ -661,7 +661,7 @@ BRIDGE_PARAMS = (
           description='time constant of the leg velocity estimate (differentiated lengths)'),
     Param('realtime_priority', 'int', 0, '-', 0, 99, read_only=True,
           description='SCHED_FIFO priority of the receive thread (0: off)'),
-    Param('realtime_cpus', 'string', '', read_only=True, allow_empty=True,
+    Param('realtime_cpus', 'string', '', read_only=True, allow_empty=True, integer_text=True,
           description='CPUs the receive thread may run on, a list such as 1 or 0,2-3 (empty: '
                       'those of the process); with the other processes kept off them, the '
                       'valve loop has a CPU of its own'),

@@ -240,3 +240,10 @@ def test_the_bridge_node_refuses_run_time_changes_it_would_not_apply(rig):
         assert node.settings.realtime_cpus == ()        # empty: the process's CPUs
     finally:
         node.destroy_node()
+    cpu = max(os.sched_getaffinity(0))      # -p realtime_cpus:=1 is an integer on the line
+    node = rig.make(BridgePlantNode, backend='bridge', unit_port=5600, realtime_cpus=cpu)
+    try:
+        assert node.settings.realtime_cpus == (cpu,)
+        assert node.get_parameter('realtime_cpus').value == str(cpu)
+    finally:
+        node.destroy_node()
