@@ -61,6 +61,15 @@ X_ERROR_TOLERANCE = 0.10
 LOCKSTEP_PING_PONG_MAX = 1.5
 PRIORITY = 80
 
+#: The loop's CPU (the last one this process may use; measured on this VM: a spinning thread at
+#: SCHED_FIFO saw gaps of up to 2.8 ms in 5 s on CPU 0, none on CPU 1), and the CPUs left for
+#: everything else.
+LOOP_CPU = max(os.sched_getaffinity(0))
+OTHER_CPUS = ','.join(str(c) for c in sorted(os.sched_getaffinity(0)) if c != LOOP_CPU)
+
+#: The rig's CPU levers: on the loop's CPU, idle CPUs polling while it runs.
+RIG_CPU_LEVERS = ['--cpus', str(LOOP_CPU), '--cpu-latency-us', '0']
+
 FEWER_WAKEUPS = {'plant_node': [('clock_every_n', '10'), ('pose_every_n', '10')],
                  'kinematics_node': [('estimate_pose', 'false')]}
 
@@ -73,21 +82,31 @@ def _merge(*extras):
     return out
 
 
+def _levers():
+    """The realtime cases, one lever added at a time: ``[(name, RunConfig options)]``."""
+    steps = [
+        ('timer tick (today)', {}, {}),
+        ('+ SCHED_FIFO', {'realtime_priority': PRIORITY}, {}),
+        ('+ sleep-then-spin tick', {'tick': 'spin'}, {}),
+        ('+ manual gc in the loop', {}, {'plant_node': [('tick_gc', 'manual')]}),
+        ('+ plant and controller composed', {'compose': True}, {}),
+        ('+ fewer wake-ups', {}, FEWER_WAKEUPS),
+        ('+ the loop on a CPU of its own', {'realtime_cpus': (LOOP_CPU,)}, {}),
+        ('+ idle CPUs poll (latency 0)', {'cpu_latency_us': 0}, {}),
+        # the kinematics node's playout delay (one pose interval, 9 ms at 100 Hz) is lag the
+        # x error counts; without it the playout goes on along the last tangent between poses
+        ('+ no playout delay', {}, {'kinematics_node': [('max_interpolation_delay_s', '0.0')]}),
+    ]
+    out, options, params = [], {}, {}
+    for name, more, more_params in steps:
+        options = dict(options, **more)
+        params = _merge(params, more_params)
+        out.append((name, dict(options, extra_params=params) if params else dict(options)))
+    return out
+
+
 #: The realtime cases, one lever added at a time: (name, RunConfig options).
-LEVERS = [
-    ('timer tick (today)', {}),
-    ('+ SCHED_FIFO', {'realtime_priority': PRIORITY}),
-    ('+ sleep-then-spin tick', {'realtime_priority': PRIORITY, 'tick': 'spin'}),
-    ('+ manual gc in the loop', {'realtime_priority': PRIORITY, 'tick': 'spin',
-                                 'extra_params': {'plant_node': [('tick_gc', 'manual')]}}),
-    ('+ plant and controller composed', {'realtime_priority': PRIORITY, 'tick': 'spin',
-                                         'compose': True,
-                                         'extra_params': {'plant_node': [('tick_gc',
-                                                                          'manual')]}}),
-    ('+ fewer wake-ups', {'realtime_priority': PRIORITY, 'tick': 'spin', 'compose': True,
-                          'extra_params': _merge({'plant_node': [('tick_gc', 'manual')]},
-                                                 FEWER_WAKEUPS)}),
-]
+LEVERS = _levers()
 
 
 def realtime_figures(fig, diag):
@@ -127,7 +146,7 @@ def run_realtime(platform, preset_file, tag, duration, options):
 def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, log_dir=None,
                timeouts=None, controller_params=(), compose=False, estimate_every_n=1,
                joint_states=True, compose_kinematics=False, trajectory_priority=None,
-               publish_every_n=1, valve_process=False):
+               publish_every_n=1, valve_process=False, cpus=False, playout_delay_s=None):
     """The 1 Hz x-sine on the wall clock through the hardware bridge to a virtual rig.
 
     Real processes on loopback: ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``), the
@@ -159,6 +178,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     ``valve_process`` (with ``compose``): the valve loop and the controller's law in a process
     of its own (``--valve-process``; its receive thread at ``PRIORITY - 2``, the ROS process at
     ``PRIORITY - 10``).
+    ``cpus``: the CPU levers: the rig and the bridge's receive thread on ``LOOP_CPU``, every
+    ROS process on the others (``OTHER_CPUS``), the rig holding the CPU wake-up latency at 0.
+    ``playout_delay_s``: the kinematics node's ``max_interpolation_delay_s`` (default its own).
     ``trajectory_priority``: the pose source's ``SCHED_FIFO`` priority (default
     ``PRIORITY - 20``; above the loop's processes, ``PRIORITY - 3``, its light 100 Hz work is
     never starved by theirs).
@@ -185,6 +207,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
 
     base_env = dict(os.environ)
     use_fastdds_profile(base_env)       # the project's DDS profile, as stewart run's processes
+
+    if cpus and OTHER_CPUS:
+        base_env['STEWART_RT_CPUS'] = OTHER_CPUS
 
     def spawn(name, cmd, priority):
         env = dict(base_env, STEWART_RT_PRIORITY=str(priority)) if priority else base_env
@@ -221,7 +246,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                            f'command_timeout_s:={float(command_s)!r}']
         spawn('rig', [py, '-m', 'stewart_platform.app.cli', 'rig', '--port', '0',
                       '--realtime-priority', str(PRIORITY), '--stats', str(work / 'rig.json'),
-                      '--duration', f'{duration_s + start_timeout_s + 30.0:g}', *rig_extra], 0)
+                      '--duration', f'{duration_s + start_timeout_s + 30.0:g}', *rig_extra,
+                      *(RIG_CPU_LEVERS if cpus else [])], 0)
         end = time.monotonic() + 60.0
         port = None
         while port is None and time.monotonic() < end and procs['rig'].poll() is None:
@@ -236,6 +262,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
               trajectory_priority or PRIORITY - 20)
         kin_params = [f'estimate_every_n:={int(estimate_every_n)}']
+        if playout_delay_s is not None:
+            kin_params.append(f'max_interpolation_delay_s:={float(playout_delay_s)!r}')
         compose_kinematics = compose and compose_kinematics
         if not compose_kinematics:
             spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base,
@@ -262,7 +290,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
         plant_params = ['backend:=bridge', f'unit_port:={port}', 'autostart:=true',
                         f'realtime_priority:={PRIORITY - (2 if valve_process else 5)}',
                         f'publish_joint_states:={str(bool(joint_states)).lower()}',
-                        f'publish_every_n:={int(publish_every_n)}', *plant_extra]
+                        f'publish_every_n:={int(publish_every_n)}', *plant_extra,
+                        *([f'realtime_cpus:={LOOP_CPU}'] if cpus else [])]
         if compose:         # each node's parameters under its /** key
             (work / 'composed.yaml').write_text(params_file_text(
                 {node: [p.split(':=', 1) for p in params]
@@ -348,8 +377,11 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
 BARE_LOOP = """
 import json, os, sys, time
 import numpy as np
-from stewart_platform.realtime import Ticker, freeze_heap
+from stewart_platform.realtime import Ticker, freeze_heap, hold_cpu_latency
 os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(sys.argv[1])))
+if len(sys.argv) > 3:                    # the CPU levers: a CPU of its own, idle CPUs poll
+    os.sched_setaffinity(0, {int(sys.argv[3])})
+    hold_cpu_latency(0)
 freeze_heap()
 ticker = Ticker(1e-3, 2e-4)
 walls = []
@@ -367,14 +399,16 @@ print(json.dumps({'ticks': len(walls), 'missed': int(np.count_nonzero(dt > 1.5e-
 """
 
 
-def run_bare_loop(duration_s):
+def run_bare_loop(duration_s, cpus=False):
     """The floor of any Python 1 kHz loop here: a bare sleep-then-spin :class:`Ticker` at
     ``SCHED_FIFO`` ``PRIORITY`` in a process of its own, nothing else running, ``duration_s``;
-    its missed deadlines, its p99 period, the VM's steal over it.
+    its missed deadlines, its p99 period, the VM's steal over it. ``cpus``: the CPU levers
+    (on ``LOOP_CPU`` only, the CPU wake-up latency held at 0).
     """
     import subprocess
     cpu0 = _cpu_times()
-    proc = subprocess.run([sys.executable, '-c', BARE_LOOP, str(PRIORITY), f'{duration_s:g}'],
+    proc = subprocess.run([sys.executable, '-c', BARE_LOOP, str(PRIORITY), f'{duration_s:g}',
+                           *([str(LOOP_CPU)] if cpus else [])],
                           capture_output=True, text=True, timeout=duration_s + 60.0)
     steal = _steal_fraction(cpu0, _cpu_times())
     if proc.returncode != 0:
@@ -386,7 +420,7 @@ def run_bare_loop(duration_s):
     return r
 
 
-def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
+def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01, cpus=False):
     """The floor of the bridge on this machine: the rig and the valve-loop process with no ROS.
 
     ``stewart rig`` (port 0, ``SCHED_FIFO`` ``PRIORITY``) and a
@@ -395,7 +429,9 @@ def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
     ``amplitude_m`` about home for ``duration_s`` (setpoints at 500 Hz through the shared
     memory). Whatever the ROS pipeline adds comes on top of these figures: held commands
     (the unit's counter over the window), the rig's missed deadlines and the share of its held
-    ticks that followed a full period, the round trip, the VM's steal.
+    ticks that followed a full period, the round trip, the VM's steal. ``cpus``: the CPU
+    levers (the rig and the receive thread on ``LOOP_CPU``, the rig holding the CPU wake-up
+    latency at 0).
     """
     import re
     import subprocess
@@ -415,7 +451,8 @@ def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
         rig = subprocess.Popen(
             [sys.executable, '-m', 'stewart_platform.app.cli', 'rig', '--port', '0',
              '--realtime-priority', str(PRIORITY), '--stats', str(stats), '--duration',
-             f'{duration_s + 60.0:g}'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+             f'{duration_s + 60.0:g}', *(RIG_CPU_LEVERS if cpus else [])],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True, start_new_session=True)
         host = None
         try:
@@ -427,9 +464,9 @@ def run_valve_loop_alone(platform, duration_s, amplitude_m=0.01):
                     break
             if port is None:
                 return _failed('the rig did not start')
-            host = ProcessHost(platform, BridgeSettings(unit=('127.0.0.1', port),
-                                                        realtime_priority=PRIORITY - 2),
-                               values)
+            host = ProcessHost(platform, BridgeSettings(
+                unit=('127.0.0.1', port), realtime_priority=PRIORITY - 2,
+                realtime_cpus=(LOOP_CPU,) if cpus else ()), values)
             host.configure()
             ok, text = host.activate()
             if not ok:
@@ -521,13 +558,17 @@ def main(argv=None):
     out['ping_pong'] = pp
     print(f'\nping-pong (two processes, events): median {pp["median_us"]:.0f} us, '
           f'p99 {pp["p99_us"]:.0f} us, mean {pp["mean_us"]:.0f} us')
-    bare = run_bare_loop(lever_s)
-    out['bare loop'] = bare
-    print(f'bare Python 1 kHz loop (SCHED_FIFO {PRIORITY}, sleep-then-spin, alone; the floor '
-          'of every realtime case): ' + ('FAILED: ' + bare['failed'] if 'failed' in bare else
-                                         f'missed {100 * bare["missed_fraction"]:.3f} %, p99 '
-                                         f'{1e3 * bare["p99_period_s"]:.3f} ms, VM steal '
-                                         f'{100 * bare["steal_fraction"]:.1f} %'))
+    for key, cpus, how in (('bare loop', False, ''),
+                           ('bare loop, CPU levers', True,
+                            f', on CPU {LOOP_CPU} only, idle CPUs polling')):
+        bare = run_bare_loop(lever_s, cpus=cpus)
+        out[key] = bare
+        print(f'bare Python 1 kHz loop (SCHED_FIFO {PRIORITY}, sleep-then-spin, alone{how}; '
+              'the floor of every realtime case): ' +
+              ('FAILED: ' + bare['failed'] if 'failed' in bare else
+               f'missed {100 * bare["missed_fraction"]:.3f} %, p99 '
+               f'{1e3 * bare["p99_period_s"]:.3f} ms, VM steal '
+               f'{100 * bare["steal_fraction"]:.1f} %'))
 
     print(f'\nLockstep, {final_s:g} s of sim time')
     out['lockstep'] = {}
@@ -578,14 +619,18 @@ def main(argv=None):
         out['levers'][name] = r
         row(name, r)
 
-    r = run_valve_loop_alone(platform, final_s)
-    out['valve loop alone'] = r
-    print(f'\nThe valve loop and the rig alone, no ROS ({final_s:g} s, the floor of the bridge '
-          'here): ' + ('FAILED: ' + r['failed'] if 'failed' in r else
-                       f'held {100 * r["held_fraction"]:.2f} % (after a full period '
-                       f'{100 * r["held_full_period_fraction"]:.3f} %), rig missed '
-                       f'{100 * r["missed_fraction"]:.3f} %, p99 {1e3 * r["p99_run_s"]:.2f} ms, '
-                       f'VM steal {100 * r["steal_fraction"]:.1f} %'))
+    for key, cpus, how in (('valve loop alone', False, ''),
+                           ('valve loop alone, CPU levers', True,
+                            f', the loop on CPU {LOOP_CPU}, idle CPUs polling')):
+        r = run_valve_loop_alone(platform, final_s, cpus=cpus)
+        out[key] = r
+        print(f'The valve loop and the rig alone, no ROS ({final_s:g} s{how}; the floor of the '
+              'bridge here): ' + ('FAILED: ' + r['failed'] if 'failed' in r else
+                                  f'held {100 * r["held_fraction"]:.2f} % (after a full period '
+                                  f'{100 * r["held_full_period_fraction"]:.3f} %), rig missed '
+                                  f'{100 * r["missed_fraction"]:.3f} %, p99 '
+                                  f'{1e3 * r["p99_run_s"]:.2f} ms, VM steal '
+                                  f'{100 * r["steal_fraction"]:.1f} %'))
     print(f"\nBridge + virtual rig (wall clock, {final_s:g} s after the handover; the rig's "
           'ticks)')
     print(head)
@@ -606,7 +651,15 @@ def main(argv=None):
                     trajectory_priority=PRIORITY - 3, publish_every_n=10, valve_process=True)
     out['bridge valve process'] = r2
     row('bridge + rig, valve process', r2)
-    for name, res in (('composed', r), ('valve process', r2)):
+    # + the CPU levers (the rig and the valve loop on LOOP_CPU, the ROS processes on the
+    # others, idle CPUs polling) and no playout delay
+    r3 = run_bridge(platform, preset_file, f'{tag}_brl', final_s, compose=True,
+                    compose_kinematics=True, estimate_every_n=10,
+                    trajectory_priority=PRIORITY - 3, publish_every_n=10, valve_process=True,
+                    cpus=True, playout_delay_s=0.0)
+    out['bridge valve process, every lever'] = r3
+    row('bridge + rig, valve process, all', r3)
+    for name, res in (('composed', r), ('valve process', r2), ('valve process, all', r3)):
         if res.get('round_trip'):
             print(f'  bridge round trip, {name}: ' +
                   ', '.join(f'{k} {v}' for k, v in res['round_trip'].items()))
