@@ -75,10 +75,15 @@ FEWER_WAKEUPS = {'plant_node': [('clock_every_n', '10'), ('pose_every_n', '10')]
 
 
 def _merge(*extras):
+    """Node parameters ``{node: [(name, value)]}`` merged, a later value of a name replacing
+    an earlier one.
+    """
     out = {}
     for extra in extras:
         for node, params in extra.items():
-            out.setdefault(node, []).extend(params)
+            merged = dict(out.get(node, ()))
+            merged.update(params)
+            out[node] = list(merged.items())
     return out
 
 
@@ -96,6 +101,9 @@ def _levers():
         # the kinematics node's playout delay (one pose interval, 9 ms at 100 Hz) is lag the
         # x error counts; without it the playout goes on along the last tangent between poses
         ('+ no playout delay', {}, {'kinematics_node': [('max_interpolation_delay_s', '0.0')]}),
+        # the kinematics node ticks on /clock: at every 10th sample its setpoints are a 100 Hz
+        # staircase (measured: 10.7 against 9.2-9.3 mm of x error)
+        ('+ /clock at every sample', {}, {'plant_node': [('clock_every_n', '1')]}),
     ]
     out, options, params = [], {}, {}
     for name, more, more_params in steps:

@@ -117,10 +117,14 @@ def test_composed_process_takes_its_parameters_under_a_namespace_and_links_in_pr
     assert 0.0 < fig['command_abs_max'] <= 1.0
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
+@pytest.mark.parametrize('sig, keep', [(signal.SIGINT, None), (signal.SIGTERM, 0.2)])
+def test_a_signal_mid_run_stops_every_node_cleanly(sig, keep, tmp_path):
+    """A run until Ctrl-C stops every node cleanly on SIGINT or SIGTERM; its figures cover
+    the newest ``--keep`` seconds of samples (200 at 1 kHz), and it says so.
+    """
     ns = _namespace()
-    cmd, env = _command('--namespace', ns, '--log-dir', tmp_path)
+    cmd, env = _command('--namespace', ns, '--log-dir', tmp_path,
+                        *(['--keep', keep] if keep else []))
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env, cwd=REPO, start_new_session=True)
     try:
@@ -136,8 +140,13 @@ def test_a_signal_mid_run_stops_every_node_cleanly(sig, tmp_path):
             proc.wait()
     assert proc.returncode == 0, err
     samples = int(out.split(' samples,', 1)[0].split()[-1])
-    assert samples > 100
     assert 'RMS [mm]' in out
+    if keep is None:
+        assert samples > 100 and 'figures over the newest' not in out
+    else:
+        assert samples == 200, out
+        received = int(out.split('figures over the newest 200 of ', 1)[1].split()[0])
+        assert received > 200, out
     assert _no_node_left(ns)
     for name in NODE_NAMES:
         assert 'Traceback' not in (tmp_path / f'{name}.log').read_text()

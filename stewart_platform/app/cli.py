@@ -469,7 +469,8 @@ def cmd_run(args):
         extra_params=extra, log_dir=args.log_dir, record=args.record,
         record_storage=args.storage or 'mcap', record_force=args.force, replay=args.replay,
         compose=args.compose, realtime_priority=args.realtime_priority, tick=args.tick,
-        realtime_cpus=args.realtime_cpus or (), cpu_latency_us=args.cpu_latency_us)
+        realtime_cpus=args.realtime_cpus or (), cpu_latency_us=args.cpu_latency_us,
+        keep_s=args.keep)
     if args.tick != 'timer' and args.mode != 'realtime':
         raise CommandError(f'--tick {args.tick} goes with --mode realtime')
     if args.record is None and (args.storage is not None or args.force):
@@ -790,6 +791,9 @@ def build_parser(argv=None):
                      help='SCHED_FIFO priority P for the plant and the controller, P - 10 for '
                           'the other nodes (default 0: off; needs root or CAP_SYS_NICE, else '
                           'each node says so and runs on)')
+    run.add_argument('--keep', type=bounded_float(0.001, 1e5, 's'), default=600.0, metavar='S',
+                     help='without --duration: the figures at the end cover the newest S seconds '
+                          'of samples, and no more is kept (default 600: about 0.6 GB at 1 kHz)')
     run.add_argument('--realtime-cpus', type=cpu_list, default=None, metavar='LIST',
                      help='the plant and the controller on these CPUs, every other node on the '
                           'CPUs left, e.g. 1 (default: every process on every CPU)')

@@ -70,6 +70,9 @@ class RunConfig:
     :param realtime_priority: ``SCHED_FIFO`` priority of the loop's processes (the plant and
         the controller; the trajectory and kinematics nodes 10 below), set by each process once
         started (``STEWART_RT_PRIORITY``); 0: off.
+    :param keep_s: without a duration (until Ctrl-C), the monitor keeps the newest ``keep_s``
+        seconds of samples (sim time at the preset's rate) and the figures cover those: a run
+        of hours stays within its memory (about 1 MB per second of samples kept).
     :param realtime_cpus: CPUs of the loop's processes (the plant and the controller); every
         other process of the run on the CPUs left (``STEWART_RT_CPUS``); ``()``: every CPU.
     :param cpu_latency_us: a CPU wake-up latency [us] the plant's process holds while it runs
@@ -102,6 +105,7 @@ class RunConfig:
     realtime_priority: int = 0
     realtime_cpus: tuple = ()
     cpu_latency_us: int = None
+    keep_s: float = 600.0
 
 
 def _ros_float(value):
@@ -117,6 +121,13 @@ def ros_args(cfg):
         args += ['-r', f'__ns:=/{ns}', '-r', f'/clock:={clock_topic(ns)}']
     args += ['--params-file', str(cfg.preset_file), '-p', f'executor:={cfg.executor}']
     return args
+
+
+def monitor_keep(cfg, period_s):
+    """Samples the monitor keeps per topic (``None``: every one, a run with a duration)."""
+    if cfg.duration_s > 0.0:
+        return None
+    return max(1, int(round(cfg.keep_s / period_s)))
 
 
 def max_samples(cfg, period_s):

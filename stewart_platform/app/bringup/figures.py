@@ -73,6 +73,8 @@ class RunResult:
     :param time_source: ``'joint_states'`` (stamps) or ``'index'`` (see the module docstring).
     :param coverage: :func:`stewart_platform.app.stamps.coverage` of the stamps (with
         ``unpaired``: samples without a stamp), ``None`` with ``'index'``.
+    :param samples_received: every ``leg_state`` the monitor received, when it kept only the
+        newest (``RunConfig.keep_s``), else ``None``.
     """
 
     leg_state: np.ndarray
@@ -93,6 +95,7 @@ class RunResult:
     valve_command_raw: list = None
     time_source: str = 'index'
     coverage: dict = None
+    samples_received: int = None
 
     @staticmethod
     def sample_times(leg_state, period_s, joint_states=None):
@@ -156,11 +159,14 @@ class RunResult:
                                          record_summary=b.record_summary)
         ys = m.leg_state_arrays() if m.leg_state else np.zeros((0, 6, 3))
         js = m.joint_state_arrays() if m.joint_states else None
-        return cls.from_monitor_data(
-            b.cfg, b.platform, b.period_s, ys, js, m.pose, m.valve_command_arrays(),
-            m.leg_state_wall, m.plant_diag, b.exit_codes,
+        res = cls.from_monitor_data(
+            b.cfg, b.platform, b.period_s, ys, js, list(m.pose), m.valve_command_arrays(),
+            list(m.leg_state_wall), m.plant_diag, b.exit_codes,
             list(m.leg_state) if m.raw else None, b.record_summary,
             list(m.valve_command) if m.raw else None)
+        if m.leg_state_received > len(m.leg_state):
+            res.samples_received = m.leg_state_received
+        return res
 
     @property
     def samples(self):
@@ -217,6 +223,8 @@ class RunResult:
                'x_error_peak_m': float(np.max(np.abs(xe))) if len(xe) else math.nan,
                'command_abs_max': self.command_abs_max, 'commands': self.commands,
                'exit_codes': self.exit_codes}
+        if self.samples_received is not None:
+            out['samples_received'] = self.samples_received
         for key in ('period median [s]', 'period p99 [s]', 'period max [s]', 'missed deadlines',
                     'missed deadlines (run)', 'late commands', 'timeouts'):
             if key in self.plant_diag:
@@ -235,6 +243,10 @@ def format_figures(fig, mode):
     lines = [f'{fig["samples"]} samples, {fig["sim_s"]:.3f} s sim time in {fig["wall_s"]:.2f} s '
              f'wall ({mode}): {1e3 * fig["wall_per_sample_s"]:.3f} ms per sample, real-time '
              f'factor {fig["realtime_factor"]:.2f}', fig['coverage_line']]
+    if fig.get('samples_received') is not None:
+        lines.insert(0, f'figures over the newest {fig["samples"]} of {fig["samples_received"]} '
+                        'samples received (a run without --duration keeps the newest --keep '
+                        'seconds)')
     if fig['leg_rms_error_m']:
         lines.append('leg      ' + ''.join(f'{c:>10}' for c in LEG_NAMES))
         lines.append('RMS [mm] ' + ''.join(f'{1e3 * v:10.4f}' for v in fig['leg_rms_error_m']))

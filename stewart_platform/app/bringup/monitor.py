@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The monitor of ``stewart run``: a node in a private context that records a platform's topics."""
 
+import collections
 import time
 
 import numpy as np
@@ -28,7 +29,7 @@ class Monitor:
     """
 
     def __init__(self, namespace='', executor='events', raw=False, pose_topic='platform_pose',
-                 samples=True):
+                 samples=True, keep=None):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -52,11 +53,15 @@ class Monitor:
         self.executor = runtime.make_executor(executor, self.context)
         self.executor.add_node(self.node)
         self.raw = raw
-        self.leg_state = []            # wire bytes
-        self.valve_command = []        # wire bytes
-        self.joint_states = []         # wire bytes
-        self.leg_state_wall = []       # arrival wall time [s]
-        self.pose = []                 # (stamp ns, x, y, z)
+        def kept():
+            return collections.deque(maxlen=int(keep)) if keep else []
+        self.keep = int(keep) if keep else None
+        self.leg_state = kept()        # wire bytes
+        self.valve_command = kept()    # wire bytes
+        self.joint_states = kept()     # wire bytes
+        self.leg_state_wall = kept()   # arrival wall time [s]
+        self.pose = kept()             # (stamp ns, x, y, z)
+        self.leg_state_received = 0    # every leg_state, kept or not
         self.plant_diag = {}
         self.plant_diag_level = None
         node = self.node
@@ -65,10 +70,10 @@ class Monitor:
         if samples:
             node.create_subscription(Float64MultiArray, 'leg_state', self._on_leg_state, deep,
                                      raw=True)
-            node.create_subscription(JointState, 'joint_states', self.joint_states.append,
+            node.create_subscription(JointState, 'joint_states', self._on_joint_states,
                                      deep, raw=True)
             node.create_subscription(Float64MultiArray, 'valve_command',
-                                     self.valve_command.append, deep, raw=True)
+                                     self._on_valve_command, deep, raw=True)
         node.create_subscription(PoseStamped, pose_topic, self._on_pose, deep)
         node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.DIAGNOSTICS)
 
@@ -76,7 +81,15 @@ class Monitor:
         """Fully qualified name of the platform's relative topic ``name``."""
         return f'{self.ns}/{name}'
 
+    # rclpy reads a callback's signature (a deque's append has none): methods of their own
+    def _on_joint_states(self, msg):
+        self.joint_states.append(msg)
+
+    def _on_valve_command(self, msg):
+        self.valve_command.append(msg)
+
     def _on_leg_state(self, msg):
+        self.leg_state_received += 1
         self.leg_state_wall.append(time.monotonic())
         self.leg_state.append(msg)
 

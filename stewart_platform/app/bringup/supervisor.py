@@ -17,6 +17,7 @@ from stewart_platform.app.bringup.commands import (
     NodeFailedError,
     composed_params_text,
     max_samples,
+    monitor_keep,
     node_command,
     node_environment,
     node_names,
@@ -154,7 +155,8 @@ class Bringup:
         """
         cfg = self.cfg
         self._check_bags()
-        self.monitor = Monitor(cfg.namespace, cfg.executor, cfg.raw)
+        self.monitor = Monitor(cfg.namespace, cfg.executor, cfg.raw,
+                               keep=monitor_keep(cfg, self.period_s))
         end = time.monotonic() + cfg.start_timeout_s
         if cfg.record:
             # first: the plant's start gate counts its leg_state and /clock subscriptions
