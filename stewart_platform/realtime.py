@@ -27,6 +27,7 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import sys
 import time
 
 #: Environment variable a node process reads for its ``SCHED_FIFO`` priority (1..99; unset: off).
@@ -185,7 +186,7 @@ def hold_cpu_latency(max_us=0, device=CPU_LATENCY_DEVICE):
         return False, (f'CPU latency request refused ({device}: {exc.strerror or exc}); idle '
                        'CPUs keep their idle states (needs root)')
     try:
-        os.write(fd, int(max_us).to_bytes(4, 'little', signed=True))
+        os.write(fd, int(max_us).to_bytes(4, sys.byteorder, signed=True))
     except OSError as exc:
         os.close(fd)
         return False, f'CPU latency request refused ({device}: {exc.strerror or exc})'
@@ -199,7 +200,7 @@ def current_cpu_latency(device=CPU_LATENCY_DEVICE):
     """
     try:
         with open(device, 'rb') as f:
-            return int.from_bytes(f.read(4), 'little', signed=True)
+            return int.from_bytes(f.read(4), sys.byteorder, signed=True)
     except OSError:
         return None
 
@@ -210,9 +211,6 @@ def _env_int(env, key, check, what):
         return None
     try:
         value = int(text)
-    except ValueError:
-        raise ValueError(f'{key}={text!r} is not {what}') from None
-    try:
         check(value)
     except ValueError:
         raise ValueError(f'{key}={text!r} is not {what}') from None
