@@ -99,8 +99,11 @@ def _levers():
         ('+ the loop on a CPU of its own', {'realtime_cpus': (LOOP_CPU,)}, {}),
         ('+ idle CPUs poll (latency 0)', {'cpu_latency_us': 0}, {}),
         # the kinematics node's playout delay (one pose interval, 9 ms at 100 Hz) is lag the
-        # x error counts; without it the playout goes on along the last tangent between poses
-        ('+ no playout delay', {}, {'kinematics_node': [('max_interpolation_delay_s', '0.0')]}),
+        # x error counts; without it the playout goes on along the last tangent between poses,
+        # and a tick does not wait for a pose that comes at the stream's rate (it went out a
+        # tick late: 9.2-9.9 against 9.0-9.4 mm of x error)
+        ('+ no playout delay', {}, {'kinematics_node': [('max_interpolation_delay_s', '0.0'),
+                                                        ('pose_wait_s', '0.0')]}),
         # the kinematics node ticks on /clock: at every 10th sample its setpoints are a 100 Hz
         # staircase (measured: 10.7 against 9.2-9.3 mm of x error)
         ('+ /clock at every sample', {}, {'plant_node': [('clock_every_n', '1')]}),
@@ -188,7 +191,8 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
     ``PRIORITY - 10``).
     ``cpus``: the CPU levers: the rig and the bridge's receive thread on ``LOOP_CPU``, every
     ROS process on the others (``OTHER_CPUS``), the rig holding the CPU wake-up latency at 0.
-    ``playout_delay_s``: the kinematics node's ``max_interpolation_delay_s`` (default its own).
+    ``playout_delay_s``: the kinematics node's ``max_interpolation_delay_s``, its ticks not
+    waiting for a pose (``pose_wait_s`` 0); default: its own.
     ``trajectory_priority``: the pose source's ``SCHED_FIFO`` priority (default
     ``PRIORITY - 20``; above the loop's processes, ``PRIORITY - 3``, its light 100 Hz work is
     never starved by theirs).
@@ -270,8 +274,9 @@ def run_bridge(platform, preset_file, tag, duration_s, start_timeout_s=120.0, lo
                                   '-p', 'rate_hz:=100.0', '-p', 'time_origin:=zero'],
               trajectory_priority or PRIORITY - 20)
         kin_params = [f'estimate_every_n:={int(estimate_every_n)}']
-        if playout_delay_s is not None:
-            kin_params.append(f'max_interpolation_delay_s:={float(playout_delay_s)!r}')
+        if playout_delay_s is not None:     # and no wait for a pose (the levers' case)
+            kin_params += [f'max_interpolation_delay_s:={float(playout_delay_s)!r}',
+                           'pose_wait_s:=0.0']
         compose_kinematics = compose and compose_kinematics
         if not compose_kinematics:
             spawn('kinematics_node', [py, '-m', 'stewart_control.kinematics_node', *base,
