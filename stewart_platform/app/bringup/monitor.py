@@ -22,6 +22,8 @@ class Monitor:
     :param samples: record ``leg_state``, ``joint_states`` and ``valve_command`` (``False``: the
         pose and diagnostics only; three topics at the loop rate are a steady load for an
         ordinary-priority process, see docs/bridge.md, real-time levers).
+    :param keep: keep the newest ``keep`` messages of each topic only (``None``: all);
+        :attr:`leg_state_received` counts every ``leg_state``.
 
     ``leg_state``, ``joint_states`` (its stamped companion: the sample times) and
     ``valve_command`` are kept as the bytes on the wire (``raw=True`` subscriptions) and decoded
@@ -53,9 +55,8 @@ class Monitor:
         self.executor = runtime.make_executor(executor, self.context)
         self.executor.add_node(self.node)
         self.raw = raw
-        def kept():
-            return collections.deque(maxlen=int(keep)) if keep else []
-        self.keep = int(keep) if keep else None
+        # keep: the newest messages only (a run until Ctrl-C), else every one
+        kept = (lambda: collections.deque(maxlen=int(keep))) if keep else list
         self.leg_state = kept()        # wire bytes
         self.valve_command = kept()    # wire bytes
         self.joint_states = kept()     # wire bytes
