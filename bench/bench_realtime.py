@@ -65,7 +65,7 @@ PRIORITY = 80
 #: SCHED_FIFO saw gaps of up to 2.8 ms in 5 s on CPU 0, none on CPU 1), and the CPUs left for
 #: everything else.
 LOOP_CPU = max(os.sched_getaffinity(0))
-OTHER_CPUS = ','.join(str(c) for c in sorted(os.sched_getaffinity(0)) if c != LOOP_CPU)
+OTHER_CPUS = ','.join(str(c) for c in sorted(os.sched_getaffinity(0) - {LOOP_CPU}))
 
 #: The rig's CPU levers: on the loop's CPU, idle CPUs polling while it runs.
 RIG_CPU_LEVERS = ['--cpus', str(LOOP_CPU), '--cpu-latency-us', '0']

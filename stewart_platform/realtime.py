@@ -116,6 +116,11 @@ def freeze_heap():
     return gc.get_freeze_count()
 
 
+def cpu_text(cpus):
+    """A CPU list as text, ``'0,1'`` (the form :func:`parse_cpus` and :data:`CPUS_ENV` take)."""
+    return ','.join(str(c) for c in sorted(cpus))
+
+
 def parse_cpus(text):
     """The CPU set of a list such as ``'1'``, ``'0,2'`` or ``'0-1'``.
 
@@ -125,7 +130,7 @@ def parse_cpus(text):
         one or a CPU outside the allowed set.
     """
     allowed = sorted(os.sched_getaffinity(0))
-    where = f'(allowed here: {",".join(map(str, allowed))})'
+    where = f'(allowed here: {cpu_text(allowed)})'
     cpus = set()
     try:
         for part in str(text).split(','):
@@ -161,10 +166,10 @@ def set_affinity(cpus, pid=0, all_threads=False):
             except ProcessLookupError:      # a thread that ended meanwhile
                 continue
     except OSError as exc:
-        return False, (f'CPU affinity {",".join(map(str, cpus))} refused '
+        return False, (f'CPU affinity {cpu_text(cpus)} refused '
                        f'({exc.strerror or exc}); running on every CPU')
     what = f'{len(targets)} thread(s)' if all_threads else 'the calling thread'
-    return True, f'CPU {",".join(map(str, cpus))} only, for {what}'
+    return True, f'CPU {cpu_text(cpus)} only, for {what}'
 
 
 def hold_cpu_latency(max_us=0, device=CPU_LATENCY_DEVICE):

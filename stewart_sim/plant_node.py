@@ -728,15 +728,15 @@ def _realtime_cpus(text):
 
     :raises ParameterError: naming the value and the CPUs allowed.
     """
-    from stewart_platform.realtime import parse_cpus
+    from stewart_platform.realtime import cpu_text, parse_cpus
     if not text.strip():
         return ()
     try:
         return parse_cpus(text)
     except ValueError as exc:
-        allowed = ','.join(map(str, sorted(os.sched_getaffinity(0))))
         raise ParameterError(f'parameter realtime_cpus: {exc}', name='realtime_cpus',
-                             value=text, allowed=f'CPUs {allowed}') from None
+                             value=text,
+                             allowed=f'CPUs {cpu_text(os.sched_getaffinity(0))}') from None
 
 
 class BridgePlantNode(LifecycleNode):

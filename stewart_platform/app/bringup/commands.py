@@ -156,11 +156,15 @@ def node_names(cfg):
     return tuple(n for n in NODE_NAMES if not (cfg.compose and n == 'controller_node'))
 
 
+#: The loop's processes: the realtime levers' priority and CPUs are theirs.
+LOOP_NODES = ('plant_node', 'controller_node')
+
+
 def node_priority(cfg, name):
     """``SCHED_FIFO`` priority of process ``name`` (0: off)."""
     if not cfg.realtime_priority:
         return 0
-    if name in ('plant_node', 'controller_node'):
+    if name in LOOP_NODES:
         return int(cfg.realtime_priority)
     return max(1, int(cfg.realtime_priority) - 10)
 
@@ -175,11 +179,10 @@ def node_environment(cfg, name):
     if priority:
         env[realtime.PRIORITY_ENV] = str(priority)
     if cfg.realtime_cpus:
-        loop = name in ('plant_node', 'controller_node')
-        rest = sorted(set(os.sched_getaffinity(0)).difference(cfg.realtime_cpus))
-        cpus = cfg.realtime_cpus if loop else rest
+        rest = set(os.sched_getaffinity(0)).difference(cfg.realtime_cpus)
+        cpus = cfg.realtime_cpus if name in LOOP_NODES else rest
         if cpus:
-            env[realtime.CPUS_ENV] = ','.join(map(str, cpus))
+            env[realtime.CPUS_ENV] = realtime.cpu_text(cpus)
     if cfg.cpu_latency_us is not None and name == 'plant_node':
         env[realtime.CPU_LATENCY_ENV] = str(int(cfg.cpu_latency_us))
     return env
